@@ -1,0 +1,42 @@
+"""ompl_gcscert: certified motion planning on graphs of convex sets, for OMPL.
+
+Public names are imported lazily so that the geometry layers load without OMPL or pinocchio.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+_EXPORTS = {
+    "load_scene": "scene",
+    "Scene": "scene",
+    "certify_segment": "certificate",
+    "certify_path": "certificate",
+    "verify_path": "certificate",
+    "CoalValidityChecker": "validators",
+    "CertificateMotionValidator": "validators",
+    "make_setup": "validators",
+    "HPolytope": "polytope",
+    "RegionLibrary": "library",
+    "CertifiedGCS": "planners.certified",
+    "GCSStar": "planners.reference",
+    "GCSRelaxation": "planners.reference",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ompl_gcscert' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"ompl_gcscert.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__
