@@ -1,0 +1,779 @@
+"""Scenes and the collision oracle: robot(s) + obstacles from a small TOML file.
+
+A :class:`Scene` owns a pinocchio model and a coal collision model built once at load (meshes
+convexified), answers validity and clearance queries (single and batched, with counters), and
+carries the kinematic reach bounds every certificate rests on: per joint, per geometry and per
+collision pair.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import sys
+import time
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import robots as _robots
+
+SCENES_ENV = "GCSCERT_SCENES"
+#: Subtracted from every computed distance (m) so that GJK's tolerance never makes a reported
+#: clearance larger than the true one.
+DISTANCE_MARGIN = 1e-5
+_SHAPES = ("box", "cylinder", "sphere", "capsule", "mesh")
+
+
+def scenes_dir() -> Path:
+    """Directory of the shipped scenes (``$GCSCERT_SCENES`` overrides it)."""
+    env = os.environ.get(SCENES_ENV)
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parent.parent / "scenes"
+
+
+def robot_data_share() -> Path:
+    """The ``share`` folder holding example-robot-data (package root for ``package://`` URIs)."""
+    for entry in sys.path:
+        cand = Path(entry) / "cmeel.prefix" / "share"
+        if (cand / "example-robot-data").is_dir():
+            return cand
+    raise FileNotFoundError("example-robot-data is not installed (pip install example-robot-data)")
+
+
+@dataclass
+class OracleCounters:
+    """How often the oracle was asked: boolean checks, clearance queries, exact pair distances."""
+
+    valid_checks: int = 0
+    clearance_queries: int = 0
+    pair_distances: int = 0
+
+    def reset(self) -> None:
+        """Set all counters to zero."""
+        self.valid_checks = self.clearance_queries = self.pair_distances = 0
+
+    def snapshot(self) -> dict[str, int]:
+        """Counters as a plain dict."""
+        return {
+            "valid_checks": self.valid_checks,
+            "clearance_queries": self.clearance_queries,
+            "pair_distances": self.pair_distances,
+        }
+
+
+@dataclass(frozen=True)
+class GeometryInfo:
+    """A collision geometry: name, kind (robot/attached/obstacle), parent joint, bounding sphere."""
+
+    name: str
+    kind: str
+    joint: int
+    center: np.ndarray  # bounding-sphere centre in the parent joint frame (m)
+    radius: float  # bounding-sphere radius (m)
+    points: np.ndarray = field(repr=False)  # support points in the parent joint frame (m)
+    pad: float = 0.0  # geometry is inside the union of balls of radius pad around conv(points)
+
+
+# ----------------------------------------------------------------------------------------------
+# scene files
+
+
+def _err(source: str, msg: str) -> ValueError:
+    return ValueError(f"{source}: {msg}")
+
+
+def _vec(source: str, value: Any, n: int, what: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise _err(source, f"{what} must be a list of {n} numbers") from None
+    if arr.size != n or not np.all(np.isfinite(arr)):
+        raise _err(source, f"{what} must be {n} finite numbers, got {value!r}")
+    return arr
+
+
+def _resolve_path(uri: str, base: Path) -> Path:
+    if uri.startswith("erd:"):
+        return robot_data_share() / "example-robot-data" / "robots" / uri[4:]
+    p = Path(uri)
+    return p if p.is_absolute() else (base / p)
+
+
+def _find_scene_file(name_or_path: str | os.PathLike) -> Path:
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise FileNotFoundError(f"scene file not found: {p}")
+        return p
+    cand = scenes_dir() / f"{p.name}.toml"
+    if cand.is_file():
+        return cand
+    known = sorted(f.stem for f in scenes_dir().glob("*.toml"))
+    raise FileNotFoundError(f"unknown scene {str(name_or_path)!r}; shipped scenes: {', '.join(known)}")
+
+
+def _parse_override(name: str) -> tuple[str, dict[str, Any]]:
+    """``"klink:k=7"`` → ``("klink", {"k": 7})``."""
+    if ":" not in name or os.path.exists(name):
+        return name, {}
+    base, _, rest = name.partition(":")
+    out: dict[str, Any] = {}
+    for item in filter(None, rest.split(",")):
+        key, eq, val = item.partition("=")
+        if not eq:
+            raise ValueError(f"scene override {item!r} must be key=value")
+        try:
+            out[key.strip()] = json.loads(val)
+        except json.JSONDecodeError:
+            out[key.strip()] = val
+    return base, out
+
+
+def load_scene(name_or_path: str | os.PathLike, **overrides: Any) -> Scene:
+    """Load a scene by shipped name (``"panda_shelf"``, ``"klink:k=7"``) or by TOML path.
+
+    Overrides replace the scene's ``[parameters]`` (e.g. ``k`` for the k-link arm).
+    """
+    name = str(name_or_path)
+    name, inline = _parse_override(name)
+    inline.update(overrides)
+    path = _find_scene_file(name)
+    try:
+        spec = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: malformed TOML: {exc}") from None
+    return Scene(spec, source=path, overrides=inline)
+
+
+def _substitute(value: Any, params: Mapping[str, Any]) -> Any:
+    """Replace ``"$name"`` strings by scene parameters, recursively."""
+    if isinstance(value, str) and value.startswith("$"):
+        key = value[1:]
+        if key not in params:
+            raise KeyError(key)
+        return params[key]
+    if isinstance(value, list):
+        return [_substitute(v, params) for v in value]
+    if isinstance(value, dict):
+        return {k: _substitute(v, params) for k, v in value.items()}
+    return value
+
+
+# ----------------------------------------------------------------------------------------------
+# the scene
+
+
+class Scene:
+    """A robot (one or several) among obstacles, with a coal collision oracle.
+
+    Configurations are vectors of the unlocked joints in model order (rad for revolute joints,
+    m for prismatic ones). Distances are in metres.
+    """
+
+    def __init__(
+        self, spec: Mapping[str, Any], *, source: Path | None = None, overrides: Mapping[str, Any] | None = None
+    ) -> None:
+        t0 = time.perf_counter()
+        self.source = Path(source) if source is not None else None
+        src = str(self.source) if self.source else "<scene>"
+        self._overrides = dict(overrides or {})
+        base = self.source.parent if self.source else Path.cwd()
+        if not isinstance(spec, Mapping):
+            raise _err(src, "scene must be a table")
+        params = dict(spec.get("parameters", {}))
+        unknown = set(self._overrides) - set(params)
+        if unknown:
+            raise _err(src, f"unknown scene parameter(s) {sorted(unknown)}; known: {sorted(params)}")
+        params.update(self._overrides)
+        for key, rng in spec.get("parameter_ranges", {}).items():
+            lo, hi = rng
+            if key in params and not lo <= params[key] <= hi:
+                raise _err(src, f"parameter {key}={params[key]} outside [{lo}, {hi}]")
+        try:
+            spec = _substitute({k: v for k, v in spec.items() if k != "parameters"}, params)
+        except KeyError as exc:
+            raise _err(src, f"undefined parameter ${exc.args[0]}") from None
+        self.parameters = params
+        self.name = str(spec.get("name", self.source.stem if self.source else "scene"))
+        if self._overrides:
+            self.name += ":" + ",".join(f"{k}={v}" for k, v in sorted(self._overrides.items()))
+        self.description = str(spec.get("description", ""))
+        self.workspace_units = str(spec.get("units", "m"))
+        self._spec = spec
+        self._build(spec, src, base)
+        self.load_time = time.perf_counter() - t0
+
+    # -- construction ---------------------------------------------------------------------------
+
+    def _build(self, spec: Mapping[str, Any], src: str, base: Path) -> None:
+        import coal
+        import pinocchio as pin
+
+        robots = spec.get("robot")
+        if isinstance(robots, Mapping):
+            robots = [robots]
+        if not robots:
+            raise _err(src, "needs at least one [[robot]]")
+        roots, srdfs, locked, pkg_dirs, hash_parts = [], [], {}, [], []
+        for n, r in enumerate(robots):
+            where = f"robot {n + 1}"
+            prefix = str(r.get("prefix", ""))
+            urdf = r.get("urdf")
+            if not isinstance(urdf, str):
+                raise _err(src, f"{where}: 'urdf' (a path, erd:<path> or generated:<kind>) is required")
+            if urdf.startswith("generated:"):
+                kind = urdf.split(":", 1)[1]
+                if kind not in _robots.GENERATORS:
+                    raise _err(src, f"{where}: unknown generated robot {kind!r}; known: {sorted(_robots.GENERATORS)}")
+                try:
+                    text = _robots.GENERATORS[kind](r.get("params", {}))
+                except (TypeError, ValueError) as exc:
+                    raise _err(src, f"{where}: {exc}") from None
+            else:
+                path = _resolve_path(urdf, base)
+                if not path.is_file():
+                    raise FileNotFoundError(f"{src}: {where}: URDF not found: {path}")
+                text = path.read_text()
+            hash_parts.append(text)
+            try:
+                root = _robots.prefix_urdf(text, prefix)
+            except Exception as exc:  # noqa: BLE001 - XML errors of any kind are the user's file
+                raise _err(src, f"{where}: cannot parse URDF: {exc}") from None
+            xyz = tuple(_vec(src, r.get("base_xyz", [0, 0, 0]), 3, f"{where}: base_xyz"))
+            rpy = tuple(_vec(src, r.get("base_rpy", [0, 0, 0]), 3, f"{where}: base_rpy"))
+            roots.append((root, _robots.root_link(root), xyz, rpy))
+            if r.get("srdf"):
+                spath = _resolve_path(str(r["srdf"]), base)
+                if not spath.is_file():
+                    raise FileNotFoundError(f"{src}: {where}: SRDF not found: {spath}")
+                srdfs.append(_robots.prefix_srdf(spath.read_text(), prefix))
+            for jname, val in dict(r.get("locked", {})).items():
+                locked[prefix + jname] = float(val)
+            for d in r.get("package_dirs", []):
+                pkg_dirs.append(str(_resolve_path(d, base)))
+        if any("package://" in t for t in hash_parts):
+            pkg_dirs.append(str(robot_data_share()))
+        urdf_text = _robots.combine_urdfs(roots)
+        try:
+            model = pin.buildModelFromXML(urdf_text)
+            gmodel = pin.buildGeomFromUrdfString(model, urdf_text, pin.COLLISION, package_dirs=pkg_dirs)
+        except (RuntimeError, ValueError) as exc:
+            raise _err(src, f"pinocchio could not build the robot: {exc}") from None
+
+        # lock joints
+        if locked:
+            q_ref = pin.neutral(model)
+            ids = []
+            for jname, val in locked.items():
+                if not model.existJointName(jname):
+                    raise _err(src, f"locked joint {jname!r} is not in the robot")
+                jid = model.getJointId(jname)
+                if model.joints[jid].nq != 1:
+                    raise _err(src, f"locked joint {jname!r} must have one coordinate")
+                q_ref[model.joints[jid].idx_q] = val
+                ids.append(jid)
+            model, gmodel = pin.buildReducedModel(model, gmodel, ids, q_ref)
+        for jid in range(1, model.njoints):
+            if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
+                raise _err(src, f"joint {model.names[jid]!r} is not a 1-DOF revolute/prismatic joint")
+
+        kinds: dict[int, str] = {}
+        for gid, go in enumerate(gmodel.geometryObjects):
+            g = go.geometry
+            if isinstance(g, coal.BVHModelBase):  # collision meshes become their convex hulls
+                g.buildConvexHull(True, "Qt")
+                go.geometry = g.convex
+            kinds[gid] = "robot"
+
+        # obstacles and attached objects
+        for kind_key, kind in (("obstacle", "obstacle"), ("attached", "attached")):
+            for n, ob_spec in enumerate(spec.get(kind_key, [])):
+                where = f"{kind_key} {ob_spec.get('name', n + 1)}"
+                shape = self._make_shape(ob_spec, src, where, base)
+                local = pin.SE3(
+                    pin.rpy.rpyToMatrix(*_vec(src, ob_spec.get("rpy", [0, 0, 0]), 3, f"{where}: rpy")),
+                    _vec(src, ob_spec.get("xyz", [0, 0, 0]), 3, f"{where}: xyz"),
+                )
+                name = str(ob_spec.get("name", f"{kind_key}{n}"))
+                if kind == "obstacle":
+                    go = pin.GeometryObject(name, 0, 0, local, shape)
+                else:
+                    link = ob_spec.get("link")
+                    if not isinstance(link, str) or not model.existFrame(link):
+                        raise _err(src, f"{where}: attached to unknown link {link!r}")
+                    fid = model.getFrameId(link)
+                    frame = model.frames[fid]
+                    go = pin.GeometryObject(name, frame.parentJoint, fid, frame.placement * local, shape)
+                kinds[gmodel.addGeometryObject(go)] = kind
+
+        # collision pairs: all, minus SRDF-disabled, adjacent/same-joint robot parts, static-static
+        gmodel.addAllCollisionPairs()
+        for srdf in srdfs:
+            pin.removeCollisionPairsFromXML(model, gmodel, srdf, False)
+        keep = []
+        for cp in gmodel.collisionPairs:
+            a, b = cp.first, cp.second
+            ja, jb = gmodel.geometryObjects[a].parentJoint, gmodel.geometryObjects[b].parentJoint
+            if ja == 0 and jb == 0:
+                continue
+            if kinds[a] != "obstacle" and kinds[b] != "obstacle":
+                if ja == jb or model.parents[ja] == jb or model.parents[jb] == ja:
+                    continue
+            keep.append((a, b))
+        gmodel.removeAllCollisionPairs()
+        for a, b in keep:
+            gmodel.addCollisionPair(pin.CollisionPair(a, b))
+        if not keep:
+            raise _err(src, "the scene has no collision pairs to check")
+
+        self.model = model
+        self.geom_model = gmodel
+        self.data = model.createData()
+        self.geom_data = gmodel.createData()
+        self.dim = model.nq
+        self.joint_names = [model.names[j] for j in range(1, model.njoints)]
+        self.pairs = np.array(keep, dtype=np.int64)
+        self.counters = OracleCounters()
+        self._geometry_kinds = kinds
+        self._urdf_text = urdf_text
+        self._hash_parts = hash_parts
+
+        lo = np.array(model.lowerPositionLimit, dtype=float)
+        hi = np.array(model.upperPositionLimit, dtype=float)
+        for jname, (blo, bhi) in dict(spec.get("bounds", {})).items():
+            if jname not in self.joint_names:
+                raise _err(src, f"bounds for unknown joint {jname!r}; joints: {self.joint_names}")
+            i = self.joint_names.index(jname)
+            lo[i], hi[i] = float(blo), float(bhi)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)):
+            raise _err(src, f"joint bounds must be finite and increasing: {lo}, {hi}")
+        self._lower, self._upper = lo, hi
+        self._lower.flags.writeable = False
+        self._upper.flags.writeable = False
+
+        self._geometry = [self._geometry_info(gid) for gid in range(gmodel.ngeoms)]
+        self._compute_reaches(float(spec.get("reach_pad", 0.005)))
+        self._prepare_culling()
+
+        named = {}
+        for cname, values in dict(spec.get("named_configurations", {})).items():
+            if isinstance(values, Mapping):  # {base, bend}: first joint, bend spread over the rest
+                try:
+                    base_angle, bend = float(values["base"]), float(values["bend"])
+                except (KeyError, TypeError, ValueError):
+                    raise _err(src, f"named configuration {cname!r}: table form needs base and bend") from None
+                values = [base_angle] + [bend / max(self.dim - 1, 1)] * (self.dim - 1)
+            q = _vec(src, values, self.dim, f"named configuration {cname!r}")
+            named[cname] = q
+        self._named = named
+        bad = [n for n, q in named.items() if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9)]
+        if bad:
+            raise _err(src, f"named configurations outside the joint bounds: {bad}")
+
+    def _make_shape(self, spec: Mapping[str, Any], src: str, where: str, base: Path):
+        import coal
+
+        shape = spec.get("shape")
+        if shape not in _SHAPES:
+            raise _err(src, f"{where}: shape must be one of {_SHAPES}, got {shape!r}")
+        try:
+            if shape == "box":
+                size = _vec(src, spec.get("size"), 3, f"{where}: size")
+                if np.any(size <= 0):
+                    raise _err(src, f"{where}: box sizes must be > 0")
+                return coal.Box(*size)
+            if shape == "sphere":
+                return coal.Sphere(self._positive(src, where, spec, "radius"))
+            if shape == "cylinder":
+                return coal.Cylinder(
+                    self._positive(src, where, spec, "radius"), self._positive(src, where, spec, "length")
+                )
+            if shape == "capsule":
+                return coal.Capsule(
+                    self._positive(src, where, spec, "radius"), self._positive(src, where, spec, "length")
+                )
+        except KeyError:
+            raise _err(src, f"{where}: missing size parameters") from None
+        path = _resolve_path(str(spec.get("path", "")), base)
+        if not path.is_file():
+            raise FileNotFoundError(f"{src}: {where}: mesh not found: {path}")
+        scale = _vec(src, spec.get("scale", [1, 1, 1]), 3, f"{where}: scale")
+        loader = coal.MeshLoader()
+        mesh = loader.load(str(path), scale)
+        mesh.buildConvexHull(True, "Qt")
+        self._hash_mesh = getattr(self, "_hash_mesh", []) + [path.read_bytes()]
+        return mesh.convex
+
+    @staticmethod
+    def _positive(src: str, where: str, spec: Mapping[str, Any], key: str) -> float:
+        if key not in spec:
+            raise _err(src, f"{where}: missing {key!r}")
+        v = float(spec[key])
+        if not v > 0 or not math.isfinite(v):
+            raise _err(src, f"{where}: {key} must be > 0")
+        return v
+
+    def _geometry_info(self, gid: int) -> GeometryInfo:
+        import coal
+
+        go = self.geom_model.geometryObjects[gid]
+        g = go.geometry
+        pad = 0.0
+        if isinstance(g, coal.Box):
+            h = np.asarray(g.halfSide, dtype=float)
+            pts = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+        elif isinstance(g, coal.Sphere):
+            pts, pad = np.zeros((1, 3)), float(g.radius)
+        elif isinstance(g, (coal.Cylinder, coal.Capsule)):
+            pts = np.array([[0, 0, -g.halfLength], [0, 0, g.halfLength]], dtype=float)
+            pad = float(g.radius)
+        elif isinstance(g, coal.ConvexBase):
+            pts = np.asarray(g.points(), dtype=float).reshape(-1, 3)
+        else:
+            raise ValueError(f"unsupported collision geometry {type(g).__name__} ({go.name})")
+        M = go.placement
+        pts = pts @ np.asarray(M.rotation).T + np.asarray(M.translation)
+        center = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        radius = float(np.max(np.linalg.norm(pts - center, axis=1)) + pad)
+        return GeometryInfo(go.name, self._geometry_kinds[gid], int(go.parentJoint), center, radius, pts, pad)
+
+    def _compute_reaches(self, reach_pad: float) -> None:
+        """Per-geometry, per-joint reach bounds r (m per rad, or 1 for prismatic joints)."""
+        import pinocchio as pin
+
+        model = self.model
+        nj = model.njoints
+        data = model.createData()
+        q0 = 0.5 * (self._lower + self._upper)
+        pin.computeJointJacobians(model, data, q0)
+        axes, prismatic = np.zeros((nj, 3)), np.zeros(nj, dtype=bool)
+        for j in range(1, nj):
+            col = np.asarray(pin.getJointJacobian(model, data, j, pin.LOCAL))[:, model.joints[j].idx_v]
+            lin, ang = col[:3], col[3:]
+            if np.linalg.norm(ang) > 1e-9:
+                axes[j] = ang / np.linalg.norm(ang)
+            else:
+                axes[j] = lin / np.linalg.norm(lin)
+                prismatic[j] = True
+        # |o_j - o_parent(j)| bound: fixed offset plus prismatic travel
+        hop = np.zeros(nj)
+        for j in range(1, nj):
+            hop[j] = np.linalg.norm(np.asarray(model.jointPlacements[j].translation))
+            if prismatic[j]:
+                iq = model.joints[j].idx_q
+                hop[j] += max(abs(self._lower[iq]), abs(self._upper[iq]))
+        self._prismatic = prismatic
+        R = np.zeros((len(self._geometry), self.dim))
+        for gid, info in enumerate(self._geometry):
+            j = info.joint
+            if j == 0:
+                continue
+            far = float(np.max(np.linalg.norm(info.points, axis=1))) + info.pad
+            p = info.points
+            axis_dist = float(np.max(np.linalg.norm(p - np.outer(p @ axes[j], axes[j]), axis=1))) + info.pad
+            chain, k = 0.0, j
+            while k != 0:
+                iq = model.joints[k].idx_q
+                if prismatic[k]:
+                    R[gid, iq] = 1.0
+                else:
+                    R[gid, iq] = (axis_dist if k == j else chain + far) + reach_pad
+                chain += hop[k]
+                k = model.parents[k]
+        self.geometry_reaches = R
+        self.joint_reaches = R.max(axis=0)
+        # a pair's distance moves only with joints that move one body and not the other
+        a, b = self.pairs[:, 0], self.pairs[:, 1]
+        moves_a, moves_b = R[a] > 0, R[b] > 0
+        self.pair_reaches = np.where(moves_a & ~moves_b, R[a], 0.0) + np.where(moves_b & ~moves_a, R[b], 0.0)
+        self.lipschitz = float(np.sqrt(np.sum(self.joint_reaches**2)))
+
+    def _prepare_culling(self) -> None:
+        ginfo = self._geometry
+        moving = [g for g, info in enumerate(ginfo) if info.joint != 0]
+        slot = np.full(len(ginfo), -1, dtype=np.int64)
+        slot[moving] = np.arange(len(moving))
+        joints = sorted({ginfo[g].joint for g in moving})
+        jslot = {j: n for n, j in enumerate(joints)}
+        self._cull_joints = joints
+        self._gj = np.array([jslot[ginfo[g].joint] for g in moving], dtype=np.int64)
+        self._gc = np.array([ginfo[g].center for g in moving]).reshape(-1, 3)
+        radius = np.array([info.radius for info in ginfo])
+        a, b = self.pairs[:, 0], self.pairs[:, 1]
+        # order each pair so that side a moves; a static side b is bounded by its world AABB
+        swap = slot[a] < 0
+        a, b = np.where(swap, b, a), np.where(swap, a, b)
+        static_b = slot[b] < 0
+        self._mm = np.flatnonzero(~static_b)
+        self._ms = np.flatnonzero(static_b)
+        n_moving = len(moving)
+        statics = sorted({int(g) for g in b[self._ms]})
+        sslot = {g: n for n, g in enumerate(statics)}
+        # flat indices into the (moving x moving) and (moving x static) bound matrices
+        self._mm_flat = slot[a[self._mm]] * n_moving + slot[b[self._mm]]
+        self._mm_r = radius[a[self._mm]] + radius[b[self._mm]]
+        self._ms_flat = slot[a[self._ms]] * max(len(statics), 1) + np.array(
+            [sslot[int(g)] for g in b[self._ms]], dtype=np.int64
+        )
+        self._ms_r = radius[a[self._ms]]
+        self._st_lo = np.array([ginfo[g].points.min(axis=0) - ginfo[g].pad for g in statics]).reshape(-1, 3)
+        self._st_hi = np.array([ginfo[g].points.max(axis=0) + ginfo[g].pad for g in statics]).reshape(-1, 3)
+
+    def _sphere_bounds(self, q: np.ndarray) -> np.ndarray:
+        """Lower bounds (m) of each pair's distance from bounding spheres and static AABBs.
+
+        Valid only where positive: a non-positive bound says nothing about penetration depth.
+        """
+        import pinocchio as pin
+
+        pin.forwardKinematics(self.model, self.data, q)
+        oMi = self.data.oMi
+        H = np.array([oMi[j].homogeneous for j in self._cull_joints])
+        C = np.einsum("nij,nj->ni", H[self._gj, :3, :3], self._gc) + H[self._gj, :3, 3]
+        lb = np.empty(self.num_pairs)
+        diff = C[:, None, :] - C[None, :, :]
+        lb[self._mm] = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff)).ravel()[self._mm_flat] - self._mm_r
+        if len(self._ms):
+            gap = np.maximum(self._st_lo[None] - C[:, None], 0.0) + np.maximum(C[:, None] - self._st_hi[None], 0.0)
+            lb[self._ms] = np.sqrt(np.einsum("ijk,ijk->ij", gap, gap)).ravel()[self._ms_flat] - self._ms_r
+        return lb
+
+    # -- properties -----------------------------------------------------------------------------
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint bounds ``(lower, upper)`` (rad or m)."""
+        return self._lower, self._upper
+
+    @property
+    def named_configurations(self) -> dict[str, np.ndarray]:
+        """Named configurations (copies)."""
+        return {k: v.copy() for k, v in self._named.items()}
+
+    def named(self, name: str) -> np.ndarray:
+        """One named configuration; ``ValueError`` listing the known names if unknown."""
+        if name not in self._named:
+            raise ValueError(f"unknown named configuration {name!r}; known: {sorted(self._named)}")
+        return self._named[name].copy()
+
+    @property
+    def num_pairs(self) -> int:
+        """Number of filtered collision pairs."""
+        return len(self.pairs)
+
+    @property
+    def geometries(self) -> list[GeometryInfo]:
+        """Collision geometries with their bounding spheres."""
+        return list(self._geometry)
+
+    @property
+    def geometry_hash(self) -> str:
+        """SHA-256 of everything that decides collisions (robots, obstacles, pairs, bounds)."""
+        if not hasattr(self, "_hash"):
+            h = hashlib.sha256()
+            for part in self._hash_parts:
+                h.update(part.encode())
+            for raw in getattr(self, "_hash_mesh", []):
+                h.update(raw)
+            geo = {k: self._spec.get(k) for k in ("robot", "obstacle", "attached", "bounds")}
+            h.update(json.dumps(geo, sort_keys=True, default=str).encode())
+            h.update(self.pairs.tobytes())
+            self._hash = h.hexdigest()
+        return self._hash
+
+    def __repr__(self) -> str:
+        return f"Scene({self.name!r}, dim={self.dim}, pairs={self.num_pairs}, L={self.lipschitz:.3f})"
+
+    def __reduce__(self):
+        if self.source is None:
+            return (Scene, (self._spec,), None)
+        return (load_scene, (str(self.source),), None, None, None) if not self._overrides else (
+            _load_with_overrides,
+            (str(self.source), tuple(sorted(self._overrides.items()))),
+        )
+
+    def summary(self) -> str:
+        """A few human-readable lines about the scene."""
+        kinds = [info.kind for info in self._geometry]
+        return "\n".join(
+            [
+                f"scene {self.name}: {self.description}".rstrip(": "),
+                f"  dof {self.dim}: {', '.join(self.joint_names)}",
+                f"  geometries: {kinds.count('robot')} robot, {kinds.count('attached')} attached, "
+                f"{kinds.count('obstacle')} obstacles; {self.num_pairs} collision pairs",
+                f"  Lipschitz bound L = {self.lipschitz:.3f} (joint reaches "
+                + ", ".join(f"{r:.2f}" for r in self.joint_reaches)
+                + ")",
+                f"  named configurations: {', '.join(self._named) or 'none'}",
+                f"  loaded in {self.load_time:.2f} s",
+            ]
+        )
+
+    # -- input checks ---------------------------------------------------------------------------
+
+    def check_configuration(self, q: Any, *, bounds: bool = True) -> np.ndarray:
+        """Return ``q`` as a float array of shape (dim,), or raise ``ValueError`` naming the problem."""
+        arr = np.asarray(q, dtype=float)
+        if arr.shape != (self.dim,):
+            raise ValueError(f"configuration must have shape ({self.dim},), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"configuration has NaN or inf: {arr}")
+        if bounds:
+            tol = 1e-9
+            out = np.flatnonzero((arr < self._lower - tol) | (arr > self._upper + tol))
+            if out.size:
+                i = int(out[0])
+                raise ValueError(
+                    f"joint {self.joint_names[i]} = {arr[i]:.6g} outside its bounds "
+                    f"[{self._lower[i]:.6g}, {self._upper[i]:.6g}]"
+                )
+        return arr
+
+    def check_batch(self, Q: Any, *, bounds: bool = True) -> np.ndarray:
+        """Return ``Q`` as a float array of shape (n, dim), or raise ``ValueError``."""
+        arr = np.asarray(Q, dtype=float)
+        if arr.ndim != 2 or arr.shape[1] != self.dim:
+            raise ValueError(f"configurations must have shape (n, {self.dim}), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("configurations contain NaN or inf")
+        if bounds and arr.size:
+            tol = 1e-9
+            if np.any(arr < self._lower - tol) or np.any(arr > self._upper + tol):
+                raise ValueError("configurations outside the joint bounds")
+        return arr
+
+    # -- the oracle -----------------------------------------------------------------------------
+
+    def is_valid(self, q: Any, *, check: bool = True) -> bool:
+        """True when ``q`` is inside the bounds and collision-free."""
+        import pinocchio as pin
+
+        if check:
+            q = self.check_configuration(q, bounds=False)
+            if np.any(q < self._lower) or np.any(q > self._upper):
+                return False
+        self.counters.valid_checks += 1
+        return not pin.computeCollisions(self.model, self.data, self.geom_model, self.geom_data, q, True)
+
+    def is_valid_batch(self, Q: Any, *, check: bool = True) -> np.ndarray:
+        """Validity of each row of ``Q`` (n, dim) → bool array (n,)."""
+        import pinocchio as pin
+
+        if check:
+            Q = self.check_batch(Q, bounds=False)
+        inside = np.all((Q >= self._lower) & (Q <= self._upper), axis=1)
+        out = np.zeros(len(Q), dtype=bool)
+        model, data, gm, gd = self.model, self.data, self.geom_model, self.geom_data
+        for i in np.flatnonzero(inside):
+            out[i] = not pin.computeCollisions(model, data, gm, gd, Q[i], True)
+        self.counters.valid_checks += int(inside.sum())
+        return out
+
+    def pair_distances(self, q: Any, *, check: bool = True) -> np.ndarray:
+        """Signed distance of every collision pair (m; negative = penetration), in ``pairs`` order."""
+        import pinocchio as pin
+
+        if check:
+            q = self.check_configuration(q, bounds=False)
+        pin.computeDistances(self.model, self.data, self.geom_model, self.geom_data, q)
+        self.counters.clearance_queries += 1
+        self.counters.pair_distances += self.num_pairs
+        d = np.fromiter((r.min_distance for r in self.geom_data.distanceResults), float, self.num_pairs)
+        return d - DISTANCE_MARGIN
+
+    def clearance_exact(self, q: Any, *, check: bool = True) -> float:
+        """Smallest signed distance over all pairs, every pair computed (the naive reference)."""
+        return float(self.pair_distances(q, check=check).min())
+
+    def _min_ratio(self, q: np.ndarray, weights: np.ndarray | None) -> tuple[float, int]:
+        """min over pairs of d_p / w_p with exact distances only where a pair can be the minimum.
+
+        Returns the minimum and the index of the pair attaining it. Pairs are visited in order of
+        their lower bound; the loop stops once the next lower bound exceeds the running minimum.
+        """
+        import pinocchio as pin
+
+        lb = self._sphere_bounds(q)
+        # a non-positive bound says nothing about how deep a pair penetrates: compute those always
+        keys = lb if weights is None else lb / weights
+        keys = np.where(lb > 0, keys, -np.inf)
+        order = np.argsort(keys)
+        pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
+        gm, gd = self.geom_model, self.geom_data
+        best, best_k, n = math.inf, -1, 0
+        for k in order:
+            if keys[k] >= best:
+                break
+            d = pin.computeDistance(gm, gd, int(k)).min_distance - DISTANCE_MARGIN
+            n += 1
+            val = d if weights is None or d <= 0 else d / weights[k]
+            if val < best:
+                best, best_k = val, int(k)
+        self.counters.clearance_queries += 1
+        self.counters.pair_distances += n
+        return best, best_k
+
+    def clearance(self, q: Any, *, check: bool = True) -> float:
+        """Clearance φ(q) (m): smallest signed distance over all filtered pairs; ≤ 0 in collision.
+
+        Exact: pairs are culled only when their bounding-volume lower bound exceeds the current
+        minimum, so the value equals :meth:`clearance_exact` up to the solver's tolerance.
+        """
+        if check:
+            q = self.check_configuration(q, bounds=False)
+        return self._min_ratio(q, None)[0]
+
+    def clearance_batch(self, Q: Any, *, check: bool = True) -> np.ndarray:
+        """Clearance of each row of ``Q`` (n, dim) → (n,) metres."""
+        if check:
+            Q = self.check_batch(Q, bounds=False)
+        return np.array([self._min_ratio(q, None)[0] for q in Q])
+
+    def directional_stride(self, q: Any, direction: Any, *, check: bool = True) -> float:
+        """Length (configuration units) along unit ``direction`` from ``q`` proven collision-free.
+
+        min over pairs of d_p(q) / (Σ_i r_i^p |u_i|), where r^p are the pair's reaches; ≤ 0 in
+        collision. Never shorter than ``clearance(q) / lipschitz``.
+        """
+        if check:
+            q = self.check_configuration(q, bounds=False)
+        u = np.abs(np.asarray(direction, dtype=float))
+        w = self.pair_reaches @ u
+        w = np.maximum(w, 1e-12)
+        return self._min_ratio(q, w)[0]
+
+
+def _load_with_overrides(path: str, items: tuple[tuple[str, Any], ...]) -> Scene:
+    return load_scene(path, **dict(items))
+
+
+def estimate_lipschitz(
+    scene: Scene, n: int = 2000, *, rng: np.random.Generator | None = None, step: float = 1e-3
+) -> float:
+    """Worst measured directional rate |φ(q + h u) − φ(q)| / h over ``n`` random probes (m/rad).
+
+    Probes are uniform in the bounds with random unit directions; ``step`` is h (rad or m).
+    """
+    rng = np.random.default_rng(0) if rng is None else rng
+    lo, hi = scene.bounds
+    worst = 0.0
+    for _ in range(n):
+        q = rng.uniform(lo, hi)
+        u = rng.normal(size=scene.dim)
+        u /= np.linalg.norm(u)
+        q2 = np.clip(q + step * u, lo, hi)
+        h = np.linalg.norm(q2 - q)
+        if h < 0.5 * step:
+            continue
+        d1, d2 = scene.clearance_exact(q, check=False), scene.clearance_exact(q2, check=False)
+        if d1 > 0 and d2 > 0:
+            worst = max(worst, abs(d2 - d1) / h)
+    return worst
