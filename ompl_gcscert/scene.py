@@ -28,6 +28,10 @@ SCENES_ENV = "GCSCERT_SCENES"
 #: Subtracted from every computed distance (m) so that GJK's tolerance never makes a reported
 #: clearance larger than the true one.
 DISTANCE_MARGIN = 1e-5
+#: GJK stopping tolerance (m); coal's default 1e-6 lets two runs on one pair differ by ~2 µm.
+GJK_TOLERANCE = 1e-8
+#: Below this many pairs, computing all of them in C++ beats culling them from Python.
+ALL_PAIRS_BELOW = 100
 _SHAPES = ("box", "cylinder", "sphere", "capsule", "mesh")
 
 
@@ -338,6 +342,12 @@ class Scene:
         self.geom_model = gmodel
         self.data = model.createData()
         self.geom_data = gmodel.createData()
+        for req in self.geom_data.distanceRequests:
+            req.gjk_tolerance = GJK_TOLERANCE
+        # boolean checks through coal's dynamic AABB tree: same pairs, ~10x fewer narrow phases
+        self._broadphase = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(
+            model, gmodel, self.geom_data
+        )
         self.dim = model.nq
         self.joint_names = [model.names[j] for j in range(1, model.njoints)]
         self.pairs = np.array(keep, dtype=np.int64)
@@ -661,7 +671,7 @@ class Scene:
             if np.any(q < self._lower) or np.any(q > self._upper):
                 return False
         self.counters.valid_checks += 1
-        return not pin.computeCollisions(self.model, self.data, self.geom_model, self.geom_data, q, True)
+        return not pin.computeCollisions(self.model, self.data, self._broadphase, q, True)
 
     def is_valid_batch(self, Q: Any, *, check: bool = True) -> np.ndarray:
         """Validity of each row of ``Q`` (n, dim) → bool array (n,)."""
@@ -671,9 +681,9 @@ class Scene:
             Q = self.check_batch(Q, bounds=False)
         inside = np.all((Q >= self._lower) & (Q <= self._upper), axis=1)
         out = np.zeros(len(Q), dtype=bool)
-        model, data, gm, gd = self.model, self.data, self.geom_model, self.geom_data
+        model, data, bp = self.model, self.data, self._broadphase
         for i in np.flatnonzero(inside):
-            out[i] = not pin.computeCollisions(model, data, gm, gd, Q[i], True)
+            out[i] = not pin.computeCollisions(model, data, bp, Q[i], True)
         self.counters.valid_checks += int(inside.sum())
         return out
 
@@ -682,7 +692,7 @@ class Scene:
         import pinocchio as pin
 
         if check:
-            q = self.check_configuration(q, bounds=False)
+            q = self.check_configuration(q, bounds=True)
         pin.computeDistances(self.model, self.data, self.geom_model, self.geom_data, q)
         self.counters.clearance_queries += 1
         self.counters.pair_distances += self.num_pairs
@@ -701,6 +711,11 @@ class Scene:
         """
         import pinocchio as pin
 
+        if self.num_pairs < ALL_PAIRS_BELOW:
+            d = self.pair_distances(q, check=False)
+            val = d if weights is None else np.where(d > 0, d / weights, d)
+            k = int(np.argmin(val))
+            return float(val[k]), k
         lb = self._sphere_bounds(q)
         # a non-positive bound says nothing about how deep a pair penetrates: compute those always
         keys = lb if weights is None else lb / weights
@@ -728,13 +743,13 @@ class Scene:
         minimum, so the value equals :meth:`clearance_exact` up to the solver's tolerance.
         """
         if check:
-            q = self.check_configuration(q, bounds=False)
+            q = self.check_configuration(q, bounds=True)
         return self._min_ratio(q, None)[0]
 
     def clearance_batch(self, Q: Any, *, check: bool = True) -> np.ndarray:
         """Clearance of each row of ``Q`` (n, dim) → (n,) metres."""
         if check:
-            Q = self.check_batch(Q, bounds=False)
+            Q = self.check_batch(Q, bounds=True)
         return np.array([self._min_ratio(q, None)[0] for q in Q])
 
     def directional_stride(self, q: Any, direction: Any, *, check: bool = True) -> float:
@@ -744,7 +759,7 @@ class Scene:
         collision. Never shorter than ``clearance(q) / lipschitz``.
         """
         if check:
-            q = self.check_configuration(q, bounds=False)
+            q = self.check_configuration(q, bounds=True)
         u = np.abs(np.asarray(direction, dtype=float))
         w = self.pair_reaches @ u
         w = np.maximum(w, 1e-12)
