@@ -1,0 +1,52 @@
+"""The command line: help for every subcommand, one-line errors with status 2 for user mistakes."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from ompl_gcscert.cli import COMMANDS, _load_commands
+
+_load_commands()
+
+
+def _run(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    code = "from ompl_gcscert.cli import run; run()"
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_top_level_help_lists_commands():
+    res = _run("--help")
+    assert res.returncode == 0
+    for name in COMMANDS:
+        assert name in res.stdout
+
+
+@pytest.mark.parametrize("name", sorted(COMMANDS))
+def test_every_subcommand_has_help(name):
+    res = _run(name, "--help")
+    assert res.returncode == 0, res.stderr
+    assert "usage: gcscert " + name in res.stdout
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (("scene", "no_such_scene"), "unknown scene"),
+        (("scene", "klink:k=99"), "outside"),
+    ],
+)
+def test_user_errors_are_one_line_with_status_2(args, fragment):
+    res = _run(*args)
+    assert res.returncode == 2
+    assert "Traceback" not in res.stderr
+    assert fragment in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_scene_command_prints_summary_and_timing():
+    res = _run("scene", "floorplan2d", "--timing", "20")
+    assert res.returncode == 0, res.stderr
+    assert "dof 2" in res.stdout and "oracle: boolean" in res.stdout
