@@ -1,0 +1,560 @@
+"""Region libraries: convex regions of a scene's C-space, their interface graph, files and audit.
+
+A :class:`RegionLibrary` holds H-polytopes ``{q : A q <= b}`` (rad / m), per-region metadata
+(seed, generator status), the scene's name and geometry hash, and the interface graph: every pair
+of regions whose intersection is a volume overlap (dimension d) or a shared face (d − 1). Contacts
+of lower dimension are rejected (the paper's traversability rule, Eq. 3): a path through an edge
+or a corner claims a passage with zero clearance in the world.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .polytope import HPolytope, stack_polytopes
+
+log = logging.getLogger("ompl_gcscert")
+
+FORMAT = "ompl_gcscert.region_library"
+FORMAT_VERSION = 1
+#: An intersection whose inscribed radius exceeds this (rad / m) is a volume overlap.
+OVERLAP_RADIUS = 1e-6
+#: Bounding boxes closer than this (rad / m) are tested for intersection.
+BOX_SLACK = 1e-7
+
+
+@dataclass(frozen=True, eq=False)
+class Interface:
+    """The intersection of regions ``u < v``: a volume overlap (dim d) or a shared face (d − 1).
+
+    ``center`` and ``radius`` are the relative Chebyshev centre and in-hull radius (rad / m).
+    """
+
+    u: int
+    v: int
+    polytope: HPolytope = field(repr=False)
+    dim: int
+    kind: str  # "overlap" | "face"
+    center: np.ndarray = field(repr=False)
+    radius: float
+
+    @property
+    def regions(self) -> tuple[int, int]:
+        """The two regions ``(u, v)``."""
+        return (self.u, self.v)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A rejected lower-dimensional contact between two regions (dim ≤ d − 2)."""
+
+    u: int
+    v: int
+    dim: int
+
+
+def _classify(P: HPolytope, d: int) -> tuple[str, int, np.ndarray | None, float]:
+    """('overlap'|'face'|'contact'|'empty', intrinsic dim, centre, radius) of an intersection."""
+    if P.is_empty():
+        return "empty", -1, None, -np.inf
+    center, radius = P.chebyshev()
+    if center is None:
+        return "empty", -1, None, -np.inf
+    if radius > OVERLAP_RADIUS:
+        return "overlap", d, np.array(center), float(radius)
+    hull = P.affine_hull()
+    if hull.is_empty:
+        return "empty", -1, None, -np.inf
+    if hull.dim == d - 1:
+        c, r = P.relative_chebyshev()
+        return "face", d - 1, np.array(c), float(r)
+    if hull.dim == d:  # full-dimensional but thinner than OVERLAP_RADIUS: still a volume
+        return "overlap", d, np.array(center), float(radius)
+    return "contact", hull.dim, None, 0.0
+
+
+def _pair_job(args: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]) -> tuple:
+    Au, bu, Av, bv, d = args
+    return _classify(HPolytope(np.vstack([Au, Av]), np.concatenate([bu, bv])), d)
+
+
+#: Coordinates beyond this magnitude (rad / m) count as unbounded in bounding boxes.
+_BOX_CAP = 1e6
+
+
+def _bbox_job(args: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Outer bounding box of ``{A x <= b}``: all 2d LPs as one block-diagonal LP (clarabel).
+
+    The copies of x are independent, so minimizing the sum of ``x_j`` (low copies) minus ``x_j``
+    (high copies) minimizes each; one interior-point solve replaces 2d simplex calls. The result
+    is padded by the solver tolerance so that the box stays an outer bound.
+    """
+    import clarabel
+    import scipy.sparse as sp
+
+    A, b = args
+    m, d = A.shape
+    Ab = np.vstack([A, np.eye(d), -np.eye(d)])
+    bb = np.concatenate([b, np.full(2 * d, _BOX_CAP)])
+    n = 2 * d
+    big = sp.block_diag([sp.csc_matrix(Ab)] * n, format="csc")
+    c = np.zeros(n * d)
+    for j in range(d):
+        c[j * d + j] = 1.0  # copy j: minimize x_j
+        c[(d + j) * d + j] = -1.0  # copy d + j: maximize x_j
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.direct_solve_method = "qdldl"
+    solver = clarabel.DefaultSolver(sp.csc_matrix((n * d, n * d)), c, big, np.tile(bb, n), [clarabel.NonnegativeConeT(n * len(bb))], settings)
+    sol = solver.solve()
+    if str(sol.status) not in ("Solved", "AlmostSolved"):
+        if str(sol.status) == "PrimalInfeasible":
+            return np.full(d, np.inf), np.full(d, -np.inf)
+        lo_, hi_ = HPolytope(A, b).bounding_box()  # fall back to the simplex LPs
+        return np.array(lo_), np.array(hi_)
+    x = np.asarray(sol.x).reshape(n, d)
+    pad = 1e-6 * (1.0 + np.abs(x).max())
+    lo = np.array([x[j, j] for j in range(d)]) - pad
+    hi = np.array([x[d + j, j] for j in range(d)]) + pad
+    lo[lo <= -_BOX_CAP * 0.999] = -np.inf
+    hi[hi >= _BOX_CAP * 0.999] = np.inf
+    return lo, hi
+
+
+#: Job counts above which interface-graph work fans out over local processes by default.
+PARALLEL_ABOVE = 200
+
+
+def _fan_out(fn: Callable, jobs: list, executor: Any, progress: Callable[[int, int], None] | None) -> list:
+    """``[fn(j) for j in jobs]``, over ``executor`` ("auto": local processes for many jobs)."""
+    own = None
+    if executor == "auto":
+        executor = None
+        if len(jobs) > PARALLEL_ABOVE and (os.cpu_count() or 1) > 1:
+            from concurrent.futures import ProcessPoolExecutor
+
+            executor = own = ProcessPoolExecutor(max_workers=os.cpu_count())
+    try:
+        if executor is None:
+            out = []
+            for k, job in enumerate(jobs):
+                out.append(fn(job))
+                if progress is not None and (k % 100 == 0 or k == len(jobs) - 1):
+                    progress(k + 1, len(jobs))
+            return out
+        chunk = max(1, len(jobs) // (8 * (os.cpu_count() or 1)))
+        out = list(executor.map(fn, jobs, chunksize=chunk))
+        if progress is not None:
+            progress(len(jobs), len(jobs))
+        return out
+    finally:
+        if own is not None:
+            own.shutdown()
+
+
+class RegionLibrary:
+    """Convex regions of one scene with their interface graph (see module docstring)."""
+
+    def __init__(
+        self,
+        regions: Sequence[HPolytope],
+        *,
+        meta: dict[str, Any] | None = None,
+        region_meta: Sequence[dict[str, Any]] | None = None,
+        interfaces: Sequence[Interface] | None = None,
+        contacts: Sequence[Contact] | None = None,
+        executor: Any = "auto",
+        progress: Callable[[int, int], None] | None = None,
+    ) -> None:
+        regions = list(regions)
+        if not regions:
+            raise ValueError("a region library needs at least one region")
+        d = regions[0].dim
+        for i, P in enumerate(regions):
+            if not isinstance(P, HPolytope):
+                raise TypeError(f"region {i} is a {type(P).__name__}, not an HPolytope")
+            if P.dim != d:
+                raise ValueError(f"region {i} has dimension {P.dim}, region 0 has {d}")
+        self.regions: list[HPolytope] = regions
+        self.dim = d
+        self.meta: dict[str, Any] = dict(meta or {})
+        self.meta.setdefault("dim", d)
+        rm = [dict(m) for m in (region_meta or [{} for _ in regions])]
+        if len(rm) != len(regions):
+            raise ValueError(f"{len(rm)} region metadata entries for {len(regions)} regions")
+        self.region_meta = rm
+        self._stack = stack_polytopes(regions)
+        if interfaces is None:
+            interfaces, contacts = self._build_interfaces(executor, progress)
+        self.interfaces: list[Interface] = list(interfaces)
+        self.contacts: list[Contact] = list(contacts or [])
+        self._adj: list[list[int]] = [[] for _ in regions]
+        for k, F in enumerate(self.interfaces):
+            self._adj[F.u].append(k)
+            self._adj[F.v].append(k)
+        self._components = self._label_components()
+
+    # -- interface graph ----------------------------------------------------------------------
+
+    def _candidate_pairs(self, executor: Any, progress: Callable[[int, int], None] | None) -> list[tuple[int, int]]:
+        """Pairs whose bounding boxes (2d LPs per region) touch: the only ones that can meet."""
+        boxes = _fan_out(_bbox_job, [(P.A, P.b) for P in self.regions], executor, progress)
+        lo = np.array([b[0] for b in boxes])
+        hi = np.array([b[1] for b in boxes])
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        pairs = []
+        for u in range(len(self.regions) - 1):
+            vs = u + 1 + np.flatnonzero(
+                np.all(lo[u + 1 :] <= hi[u] + BOX_SLACK, axis=1) & np.all(lo[u] <= hi[u + 1 :] + BOX_SLACK, axis=1)
+            )
+            if vs.size == 0:
+                continue
+            # a facet of u whose half-space misses v's box separates them (and vice versa)
+            A, b = self.regions[u].A, self.regions[u].b
+            low = mid[vs] @ A.T - half[vs] @ np.abs(A).T  # min of a_i.x over each box of v
+            sep = np.any(low > b + BOX_SLACK, axis=1)
+            for k, v in enumerate(vs):
+                if sep[k]:
+                    continue
+                Av, bv = self.regions[v].A, self.regions[v].b
+                if np.any(Av @ mid[u] - np.abs(Av) @ half[u] > bv + BOX_SLACK):
+                    continue
+                pairs.append((u, int(v)))
+        return pairs
+
+    def _build_interfaces(self, executor: Any, progress: Callable[[int, int], None] | None):
+        t0 = time.perf_counter()
+        pairs = self._candidate_pairs(executor, progress)
+        jobs = [(self.regions[u].A, self.regions[u].b, self.regions[v].A, self.regions[v].b, self.dim) for u, v in pairs]
+        results = _fan_out(_pair_job, jobs, executor, progress)
+        interfaces, contacts = [], []
+        for (u, v), (kind, dim, c, r) in zip(pairs, results):
+            if kind in ("overlap", "face"):
+                P = self.regions[u].intersect(self.regions[v])
+                c.setflags(write=False)
+                interfaces.append(Interface(u, v, P, dim, kind, c, r))
+            elif kind == "contact":
+                contacts.append(Contact(u, v, dim))
+        n_all = len(self.regions) * (len(self.regions) - 1) // 2
+        log.info(
+            "interface graph: %d regions, %d of %d pairs pass the box filter, %d interfaces "
+            "(%d faces), %d lower-dimensional contacts rejected, %.2f s",
+            len(self.regions), len(pairs), n_all, len(interfaces),
+            sum(F.kind == "face" for F in interfaces), len(contacts), time.perf_counter() - t0,
+        )
+        return interfaces, contacts
+
+    def _label_components(self) -> np.ndarray:
+        n = len(self.regions)
+        parent = list(range(n))
+
+        def find(x: int) -> int:
+            while parent[x] != x:
+                parent[x] = parent[parent[x]]
+                x = parent[x]
+            return x
+
+        for F in self.interfaces:
+            ru, rv = find(F.u), find(F.v)
+            if ru != rv:
+                parent[ru] = rv
+        roots = [find(i) for i in range(n)]
+        _, labels = np.unique(roots, return_inverse=True)
+        return labels
+
+    # -- queries --------------------------------------------------------------------------------
+
+    @property
+    def num_regions(self) -> int:
+        """Number of regions."""
+        return len(self.regions)
+
+    def __len__(self) -> int:
+        return len(self.regions)
+
+    def __repr__(self) -> str:
+        faces = sum(F.kind == "face" for F in self.interfaces)
+        return (
+            f"RegionLibrary({self.meta.get('scene', '?')!r}, dim={self.dim}, regions={len(self.regions)}, "
+            f"interfaces={len(self.interfaces)} ({faces} faces))"
+        )
+
+    def memberships(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """Which regions contain ``q`` (bool per region); one matmul over the stacked rows."""
+        return self._stack.memberships(np.asarray(q, dtype=float), tol)
+
+    def memberships_batch(self, Q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """Region memberships of the rows of ``Q``: bool array (n, regions)."""
+        return self._stack.memberships_batch(np.asarray(Q, dtype=float), tol)
+
+    def regions_containing(self, q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+        """Indices of the regions that contain ``q``."""
+        return np.flatnonzero(self.memberships(q, tol))
+
+    def neighbors(self, u: int) -> list[int]:
+        """Regions sharing an interface with region ``u``."""
+        return [self.interfaces[k].v if self.interfaces[k].u == u else self.interfaces[k].u for k in self._adj[u]]
+
+    def interfaces_of(self, u: int) -> list[Interface]:
+        """Interfaces touching region ``u``."""
+        return [self.interfaces[k] for k in self._adj[u]]
+
+    @property
+    def components(self) -> np.ndarray:
+        """Connected-component label of each region in the interface graph."""
+        return self._components.copy()
+
+    def connects(self, qa: np.ndarray, qb: np.ndarray) -> bool:
+        """True when both configurations lie in regions joined by a chain of interfaces."""
+        ra, rb = self.regions_containing(qa), self.regions_containing(qb)
+        if ra.size == 0 or rb.size == 0:
+            return False
+        return bool(np.intersect1d(self._components[ra], self._components[rb]).size)
+
+    def to_arrays(self) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """The regions as lists of ``A`` and ``b`` arrays (Drake's HPolyhedron form)."""
+        return [P.A.copy() for P in self.regions], [P.b.copy() for P in self.regions]
+
+    # -- construction from arrays ----------------------------------------------------------------
+
+    @classmethod
+    def from_arrays(
+        cls,
+        As: Sequence[np.ndarray],
+        bs: Sequence[np.ndarray],
+        *,
+        scene: Any = None,
+        meta: dict[str, Any] | None = None,
+        region_meta: Sequence[dict[str, Any]] | None = None,
+        executor: Any = "auto",
+    ) -> RegionLibrary:
+        """Regions from ``(A, b)`` pairs, validated against ``scene`` (dimension, joint bounds).
+
+        With a scene each region is intersected with the joint-limit box (planning outside it is
+        meaningless) and an empty result is an error naming the region.
+        """
+        As, bs = list(As), list(bs)
+        if len(As) != len(bs):
+            raise ValueError(f"{len(As)} A matrices but {len(bs)} b vectors")
+        if not As:
+            raise ValueError("no regions given")
+        regions = []
+        box = None
+        if scene is not None:
+            lo, hi = scene.bounds
+            box = HPolytope.from_box(lo, hi)
+        for i, (A, b) in enumerate(zip(As, bs)):
+            A = np.asarray(A, dtype=float)
+            b = np.asarray(b, dtype=float).reshape(-1)
+            if A.ndim != 2 or A.shape[0] != b.shape[0]:
+                raise ValueError(f"region {i}: A {A.shape} and b {b.shape} do not match")
+            if scene is not None and A.shape[1] != scene.dim:
+                raise ValueError(f"region {i}: dimension {A.shape[1]}, scene {scene.name!r} has {scene.dim}")
+            if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
+                raise ValueError(f"region {i}: A and b must be finite")
+            try:
+                P = HPolytope(A, b)
+            except ValueError as exc:
+                raise ValueError(f"region {i}: {exc}") from None
+            if box is not None and not _inside_box(P, scene.bounds):
+                clipped = P.intersect(box)
+                if clipped.is_empty():
+                    raise ValueError(f"region {i} lies outside the scene's joint bounds")
+                P = clipped.reduce()
+            if P.is_empty():
+                raise ValueError(f"region {i} is empty")
+            regions.append(P)
+        meta = dict(meta or {})
+        if scene is not None:
+            meta.setdefault("scene", scene.name)
+            meta.setdefault("scene_hash", scene.geometry_hash)
+        return cls(regions, meta=meta, region_meta=region_meta, executor=executor)
+
+    # -- files ----------------------------------------------------------------------------------
+
+    def header(self) -> dict[str, Any]:
+        """The JSON header: format, scene, counts, generator settings and seeds."""
+        h = {
+            "format": FORMAT,
+            "version": FORMAT_VERSION,
+            "dim": self.dim,
+            "regions": len(self.regions),
+            "interfaces": len(self.interfaces),
+            "faces": sum(F.kind == "face" for F in self.interfaces),
+            "contacts_rejected": len(self.contacts),
+        }
+        h.update({k: v for k, v in self.meta.items() if k not in h})
+        h["region_meta"] = self.region_meta
+        return h
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write ``path`` (.npz: arrays + header) and ``path`` with suffix .json (the header)."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        header = self.header()
+        text = json.dumps(header, indent=1, sort_keys=True, default=_json_default)
+        F = self.interfaces
+        arrays = {
+            "A": self._stack.A_all,
+            "b": self._stack.b_all,
+            "offsets": self._stack.offsets,
+            "rows": np.array([P.num_rows for P in self.regions], dtype=np.int64),
+            "if_uv": np.array([[f.u, f.v] for f in F], dtype=np.int64).reshape(-1, 2),
+            "if_dim": np.array([f.dim for f in F], dtype=np.int64),
+            "if_center": np.array([f.center for f in F], dtype=float).reshape(-1, self.dim),
+            "if_radius": np.array([f.radius for f in F], dtype=float),
+            "contacts": np.array([[c.u, c.v, c.dim] for c in self.contacts], dtype=np.int64).reshape(-1, 3),
+            "header": np.frombuffer(text.encode(), dtype=np.uint8),
+        }
+        arrays["checksum"] = np.frombuffer(_checksum(arrays).encode(), dtype=np.uint8)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+        os.replace(tmp, path)
+        json_path = path.with_suffix(".json")
+        tmpj = json_path.with_name(json_path.name + ".tmp")
+        tmpj.write_text(text + "\n")
+        os.replace(tmpj, json_path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, scene: Any = None) -> RegionLibrary:
+        """Read a library; with ``scene``, check it was built for that scene's geometry.
+
+        Raises ``FileNotFoundError`` or ``ValueError`` explaining any mismatch (format, version,
+        checksum, dimensions, finiteness, scene hash).
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"region library not found: {path}")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                arrays = {k: z[k] for k in z.files}
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"{path}: not a region library .npz ({exc})") from None
+        need = {"A", "b", "offsets", "rows", "if_uv", "if_dim", "if_center", "if_radius", "contacts", "header", "checksum"}
+        missing = need - set(arrays)
+        if missing:
+            raise ValueError(f"{path}: not a region library (missing {sorted(missing)})")
+        stored = bytes(arrays.pop("checksum")).decode()
+        if stored != _checksum(arrays):
+            raise ValueError(f"{path}: checksum mismatch: the file is corrupt or was edited")
+        header = json.loads(bytes(arrays["header"]).decode())
+        if header.get("format") != FORMAT:
+            raise ValueError(f"{path}: format {header.get('format')!r} is not {FORMAT!r}")
+        if header.get("version") != FORMAT_VERSION:
+            raise ValueError(f"{path}: format version {header.get('version')} (this build reads {FORMAT_VERSION})")
+        A, b, off, rows = arrays["A"], arrays["b"], arrays["offsets"], arrays["rows"]
+        d = int(header["dim"])
+        if A.ndim != 2 or A.shape[1] != d or b.shape != (A.shape[0],):
+            raise ValueError(f"{path}: row arrays have shapes {A.shape}, {b.shape}; header says dim {d}")
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
+            raise ValueError(f"{path}: non-finite entries in the region rows")
+        if len(off) != header["regions"] or len(rows) != len(off):
+            raise ValueError(f"{path}: {len(off)} regions stored, header says {header['regions']}")
+        if scene is not None:
+            if scene.dim != d:
+                raise ValueError(f"{path}: library has dimension {d}, scene {scene.name!r} has {scene.dim}")
+            want = header.get("scene_hash")
+            if want != scene.geometry_hash:
+                raise ValueError(
+                    f"{path}: built for scene {header.get('scene')!r} with geometry hash {str(want)[:12]}…, "
+                    f"but scene {scene.name!r} has {scene.geometry_hash[:12]}…: the obstacles, robot or "
+                    "bounds differ; rebuild the library (gcscert build-library) or load the right scene"
+                )
+        regions = [HPolytope(A[o : o + r], b[o : o + r]) if r else HPolytope(np.zeros((0, d)), np.zeros(0)) for o, r in zip(off, rows)]
+        interfaces = []
+        for (u, v), dim, c, r in zip(arrays["if_uv"], arrays["if_dim"], arrays["if_center"], arrays["if_radius"]):
+            u, v = int(u), int(v)
+            if not (0 <= u < v < len(regions)):
+                raise ValueError(f"{path}: interface ({u}, {v}) names regions that do not exist")
+            c = np.array(c)
+            c.setflags(write=False)
+            interfaces.append(
+                Interface(u, v, regions[u].intersect(regions[v]), int(dim), "overlap" if dim == d else "face", c, float(r))
+            )
+        contacts = [Contact(int(u), int(v), int(k)) for u, v, k in arrays["contacts"]]
+        region_meta = header.pop("region_meta", None)
+        meta = {k: v for k, v in header.items() if k not in ("format", "version", "regions", "interfaces", "faces", "contacts_rejected")}
+        lib = cls(regions, meta=meta, region_meta=region_meta, interfaces=interfaces, contacts=contacts)
+        lib.path = path
+        return lib
+
+
+def _inside_box(P: HPolytope, bounds: tuple[np.ndarray, np.ndarray]) -> bool:
+    lo, hi = P.bounding_box()
+    return bool(np.all(lo >= bounds[0] - 1e-9) and np.all(hi <= bounds[1] + 1e-9))
+
+
+def _checksum(arrays: dict[str, np.ndarray]) -> str:
+    h = hashlib.sha256()
+    for k in sorted(arrays):
+        if k == "checksum":
+            continue
+        a = np.ascontiguousarray(arrays[k])
+        h.update(k.encode())
+        h.update(str(a.dtype).encode())
+        h.update(str(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.floating,)):
+        return float(o)
+    if hasattr(o, "__dataclass_fields__"):
+        return asdict(o)
+    raise TypeError(f"cannot store {type(o).__name__} in a library header")
+
+
+# ----------------------------------------------------------------------------------------------
+# plain (A, b) files for interop with Drake's IRIS tools
+
+
+def read_ab_file(path: str | os.PathLike) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Read a plain .npz of regions: keys ``A_0, b_0, A_1, b_1, ...`` (or stacked ``A``, ``b``)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"file not found: {path}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            files = set(z.files)
+            if {"A", "b"} <= files and z["A"].ndim == 3:
+                return list(z["A"]), list(z["b"])
+            idx = sorted(int(k[2:]) for k in files if k.startswith("A_") and k[2:].isdigit())
+            if not idx:
+                raise ValueError(f"{path}: expected keys A_0, b_0, A_1, b_1, ... (or stacked A, b)")
+            missing = [i for i in idx if f"b_{i}" not in files]
+            if missing:
+                raise ValueError(f"{path}: A_{missing[0]} has no b_{missing[0]}")
+            return [z[f"A_{i}"] for i in idx], [z[f"b_{i}"] for i in idx]
+    except (OSError, EOFError) as exc:
+        raise ValueError(f"{path}: not a readable .npz ({exc})") from None
+
+
+def write_ab_file(path: str | os.PathLike, As: Sequence[np.ndarray], bs: Sequence[np.ndarray]) -> Path:
+    """Write regions as a plain .npz with keys ``A_i``, ``b_i``."""
+    path = Path(path)
+    arrays = {}
+    for i, (A, b) in enumerate(zip(As, bs)):
+        arrays[f"A_{i}"] = np.asarray(A, dtype=float)
+        arrays[f"b_{i}"] = np.asarray(b, dtype=float)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(path, **arrays)
+    return path
