@@ -1,0 +1,204 @@
+"""Region libraries: interface graph, traversability rule, files, validation, interop and audit."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ompl_gcscert.audit import audit_library
+from ompl_gcscert.library import RegionLibrary, _bbox_job, read_ab_file, write_ab_file
+from ompl_gcscert.polytope import HPolytope
+from ompl_gcscert.scene import load_scene
+
+B = HPolytope.from_box
+
+# free boxes of floorplan2d (walls inflated by the disc radius 0.2 as squares: a superset of the
+# true C-obstacles, so these regions are collision-free)
+FLOOR_FREE = [
+    ([0.2, 0.2], [4.7, 4.7]),  # 0 south-west room
+    ([4.0, 2.2], [6.0, 2.9]),  # 1 door through x = 5
+    ([5.3, 0.2], [6.8, 4.7]),  # 2 south-east room, west of the pillar
+    ([5.3, 3.2], [9.8, 4.7]),  # 3 south-east room, north of the pillar
+    ([8.2, 0.2], [9.8, 4.7]),  # 4 east of the pillar
+    ([5.3, 0.2], [9.8, 1.8]),  # 5 south of the pillar
+]
+#: A region grown into the wall at y = 5 (the disc hits mid_h_west above y = 4.7)
+FLOOR_BAD = ([0.3, 0.3], [3.0, 5.2])
+
+
+def _floor_library(scene, with_bad: bool = False) -> RegionLibrary:
+    boxes = FLOOR_FREE + ([FLOOR_BAD] if with_bad else [])
+    As, bs = zip(*[(B(lo, hi).A, B(lo, hi).b) for lo, hi in boxes])
+    return RegionLibrary.from_arrays(As, bs, scene=scene, executor=None)
+
+
+@pytest.fixture(scope="module")
+def floor():
+    return load_scene("floorplan2d")
+
+
+def test_interfaces_are_classified_by_dimension():
+    regs = [B([0, 0], [1, 1]), B([1, 0], [2, 1]), B([0, 1], [1, 2]), B([1.5, 0.5], [2.5, 1.5]), B([5, 5], [6, 6])]
+    lib = RegionLibrary(regs, executor=None)
+    kinds = {(F.u, F.v): (F.kind, F.dim) for F in lib.interfaces}
+    assert kinds == {(0, 1): ("face", 1), (0, 2): ("face", 1), (1, 3): ("overlap", 2)}
+    # (1, 2) meet at the corner (1, 1): a contact of dimension 0, rejected by the traversability rule
+    assert [(c.u, c.v, c.dim) for c in lib.contacts] == [(1, 2, 0)]
+    F01 = next(F for F in lib.interfaces if (F.u, F.v) == (0, 1))
+    np.testing.assert_allclose(F01.center, [1.0, 0.5], atol=1e-7)
+    assert F01.radius == pytest.approx(0.5, abs=1e-7)
+    F13 = next(F for F in lib.interfaces if (F.u, F.v) == (1, 3))
+    np.testing.assert_allclose(F13.center, [1.75, 0.75], atol=1e-7)
+    assert F13.radius == pytest.approx(0.25, abs=1e-7)
+    assert list(lib.components) == [0, 0, 0, 0, 1]
+    assert sorted(lib.neighbors(0)) == [1, 2]
+
+
+def test_edge_contact_in_3d_is_rejected():
+    regs = [B([0, 0, 0], [1, 1, 1]), B([1, 1, 0], [2, 2, 1]), B([1, 0, 0], [2, 1, 1])]
+    lib = RegionLibrary(regs, executor=None)
+    assert {(c.u, c.v, c.dim) for c in lib.contacts} == {(0, 1, 1)}
+    assert {(F.u, F.v, F.kind) for F in lib.interfaces} == {(0, 2, "face"), (1, 2, "face")}
+    assert not lib.connects([0.5, 0.5, 0.5], [5, 5, 5])
+    assert lib.connects([0.5, 0.5, 0.5], [1.5, 1.5, 0.5])  # through region 2
+
+
+def test_graph_matches_brute_force_on_random_boxes():
+    rng = np.random.default_rng(3)
+    d = 3
+    regs = []
+    for _ in range(25):
+        lo = rng.integers(0, 4, d).astype(float)
+        regs.append(B(lo, lo + rng.integers(1, 3, d)))
+    lib = RegionLibrary(regs, executor=None)
+    got = {(F.u, F.v): F.dim for F in lib.interfaces}
+    want = {}
+    for u in range(len(regs)):
+        for v in range(u + 1, len(regs)):
+            lo = np.maximum(regs[u].bounding_box()[0], regs[v].bounding_box()[0])
+            hi = np.minimum(regs[u].bounding_box()[1], regs[v].bounding_box()[1])
+            if np.all(hi >= lo - 1e-12):
+                dim = int(np.sum(hi - lo > 1e-9))
+                if dim >= d - 1:
+                    want[(u, v)] = dim
+    assert got == want
+
+
+def test_block_lp_bounding_box_is_an_outer_bound():
+    rng = np.random.default_rng(4)
+    for _ in range(8):
+        d = 6
+        c = rng.uniform(-1, 1, d)
+        A = rng.normal(size=(20, d))
+        A /= np.linalg.norm(A, axis=1, keepdims=True)
+        b = A @ c + rng.uniform(0.1, 0.5, 20)
+        P = HPolytope(np.vstack([A, np.eye(d), -np.eye(d)]), np.concatenate([b, np.ones(d) * 3, np.ones(d) * 3]))
+        lo, hi = _bbox_job((P.A, P.b))
+        elo, ehi = P.bounding_box()
+        assert np.all(lo <= elo) and np.all(hi >= ehi)
+        np.testing.assert_allclose(lo, elo, atol=1e-4)
+        np.testing.assert_allclose(hi, ehi, atol=1e-4)
+
+
+def test_membership_matches_per_region_checks(floor):
+    lib = _floor_library(floor)
+    Q = np.random.default_rng(5).uniform(0, 10, (500, 2))
+    M = lib.memberships_batch(Q)
+    want = np.array([[P.contains(q) for P in lib.regions] for q in Q])
+    assert np.array_equal(M, want)
+    assert np.array_equal(lib.memberships(Q[0]), want[0])
+
+
+def test_floorplan_library_connects_rooms(floor):
+    lib = _floor_library(floor)
+    assert lib.connects(floor.named("start"), floor.named("room_se"))
+    assert not lib.connects(floor.named("start"), floor.named("goal"))  # north rooms not covered
+    assert len(lib.interfaces) >= 6 and not lib.contacts
+
+
+def test_save_load_round_trip(tmp_path, floor):
+    lib = _floor_library(floor)
+    path = lib.save(tmp_path / "lib.npz")
+    assert path.with_suffix(".json").is_file()
+    header = json.loads(path.with_suffix(".json").read_text())
+    assert header["scene"] == "floorplan2d" and header["regions"] == len(lib.regions)
+    back = RegionLibrary.load(path, floor)
+    assert len(back.regions) == len(lib.regions)
+    for P, Q in zip(lib.regions, back.regions):
+        assert np.array_equal(P.A, Q.A) and np.array_equal(P.b, Q.b)
+    assert [(F.u, F.v, F.kind) for F in back.interfaces] == [(F.u, F.v, F.kind) for F in lib.interfaces]
+    for F, G in zip(lib.interfaces, back.interfaces):
+        np.testing.assert_array_equal(F.center, G.center)
+
+
+def test_load_rejects_other_scene_and_corruption(tmp_path, floor):
+    path = _floor_library(floor).save(tmp_path / "lib.npz")
+    with pytest.raises(ValueError, match="geometry hash"):
+        RegionLibrary.load(path, load_scene("klink", k=2))
+    with pytest.raises(ValueError, match="dimension"):
+        RegionLibrary.load(path, load_scene("klink", k=3))
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["b"] = arrays["b"] + 0.01
+    bad = tmp_path / "edited.npz"
+    np.savez(bad, **arrays)
+    with pytest.raises(ValueError, match="checksum"):
+        RegionLibrary.load(bad)
+    with pytest.raises(FileNotFoundError):
+        RegionLibrary.load(tmp_path / "missing.npz")
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a region library"):
+        RegionLibrary.load(junk)
+
+
+def test_from_arrays_validates_against_the_scene(floor):
+    box = B([1, 1], [2, 2])
+    with pytest.raises(ValueError, match="dimension 3"):
+        RegionLibrary.from_arrays([np.eye(3)], [np.ones(3)], scene=floor)
+    with pytest.raises(ValueError, match="finite"):
+        RegionLibrary.from_arrays([box.A], [np.r_[box.b[:-1], np.nan]], scene=floor)
+    far = B([20, 20], [21, 21])
+    with pytest.raises(ValueError, match="outside the scene's joint bounds"):
+        RegionLibrary.from_arrays([box.A, far.A], [box.b, far.b], scene=floor)
+    with pytest.raises(ValueError, match="do not match"):
+        RegionLibrary.from_arrays([box.A], [box.b[:2]], scene=floor)
+    # a region sticking out of the bounds is clipped to them
+    big = B([-5, -5], [3, 3])
+    lib = RegionLibrary.from_arrays([big.A], [big.b], scene=floor, executor=None)
+    lo, hi = lib.regions[0].bounding_box()
+    np.testing.assert_allclose(lo, [0, 0], atol=1e-7)
+    np.testing.assert_allclose(hi, [3, 3], atol=1e-7)
+
+
+def test_ab_file_round_trip(tmp_path, floor):
+    lib = _floor_library(floor)
+    As, bs = lib.to_arrays()
+    path = write_ab_file(tmp_path / "ab.npz", As, bs)
+    As2, bs2 = read_ab_file(path)
+    assert len(As2) == len(As)
+    assert all(np.array_equal(a, b) for a, b in zip(As, As2))
+    lib2 = RegionLibrary.from_arrays(As2, bs2, scene=floor, executor=None)
+    assert len(lib2.interfaces) == len(lib.interfaces)
+    np.savez(tmp_path / "wrong.npz", X=np.zeros(3))
+    with pytest.raises(ValueError, match="A_0"):
+        read_ab_file(tmp_path / "wrong.npz")
+
+
+def test_audit_finds_the_region_grown_into_a_wall(floor):
+    clean = audit_library(_floor_library(floor), floor, samples=600, rng=1)
+    assert clean.interface_colliding == 0 and clean.volume_colliding == 0
+    assert clean.interface_samples == 600 and clean.volume_samples == 600
+    lib = _floor_library(floor, with_bad=True)
+    bad = len(lib.regions) - 1
+    rep = audit_library(lib, floor, samples=2000, rng=1)
+    assert rep.per_region_volume[bad].colliding > 0
+    assert all(r.colliding == 0 for r in rep.per_region_volume[:bad])
+    # only interfaces of the bad region can be contaminated
+    assert all(r.colliding == 0 for r in rep.per_interface if bad not in r.regions)
+    assert 0 < rep.volume_contamination < 0.2
+    assert "in collision" in rep.table()
+    again = audit_library(lib, floor, samples=2000, rng=1)
+    assert again.to_json() == rep.to_json()  # seeded: reproducible
