@@ -63,8 +63,36 @@ class Contact:
     dim: int
 
 
+def _chebyshev_ipm(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, float]:
+    """Chebyshev centre and signed radius of ``{A x <= b}`` (unit rows) by one clarabel LP.
+
+    An interior-point method ends in the middle of the optimal face, so ties (a box that is longer
+    than wide) resolve to a central point. ``(None, nan)`` when the solver fails.
+    """
+    import clarabel
+    import scipy.sparse as sp
+
+    m, d = A.shape
+    # variables (x, r): maximize r  s.t.  A x + r <= b,  r <= cap
+    G = sp.vstack([sp.hstack([sp.csc_matrix(A), sp.csc_matrix(np.ones((m, 1)))]), sp.csc_matrix(([1.0], ([0], [d])), shape=(1, d + 1))], format="csc")
+    h = np.concatenate([b, [1e3]])
+    c = np.zeros(d + 1)
+    c[-1] = -1.0
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    settings.direct_solve_method = "qdldl"
+    sol = clarabel.DefaultSolver(sp.csc_matrix((d + 1, d + 1)), c, G, h, [clarabel.NonnegativeConeT(m + 1)], settings).solve()
+    if str(sol.status) not in ("Solved", "AlmostSolved"):
+        return None, float("nan")
+    x = np.asarray(sol.x)
+    return x[:d], float(x[d])
+
+
 def _classify(P: HPolytope, d: int) -> tuple[str, int, np.ndarray | None, float]:
     """('overlap'|'face'|'contact'|'empty', intrinsic dim, centre, radius) of an intersection."""
+    center, radius = _chebyshev_ipm(P.A, P.b)
+    if center is not None and radius > 10 * OVERLAP_RADIUS:
+        return "overlap", d, center, radius  # clearly a volume: one LP decides it
     if P.is_empty():
         return "empty", -1, None, -np.inf
     center, radius = P.chebyshev()
