@@ -201,6 +201,7 @@ class RegionLibrary:
         region_meta: Sequence[dict[str, Any]] | None = None,
         interfaces: Sequence[Interface] | None = None,
         contacts: Sequence[Contact] | None = None,
+        boxes: tuple[np.ndarray, np.ndarray] | None = None,
         executor: Any = "auto",
         progress: Callable[[int, int], None] | None = None,
     ) -> None:
@@ -222,6 +223,9 @@ class RegionLibrary:
             raise ValueError(f"{len(rm)} region metadata entries for {len(regions)} regions")
         self.region_meta = rm
         self._stack = stack_polytopes(regions)
+        self._boxes: tuple[np.ndarray, np.ndarray] | None = None
+        if boxes is not None:
+            self._boxes = (np.asarray(boxes[0], dtype=float).reshape(-1, d), np.asarray(boxes[1], dtype=float).reshape(-1, d))
         if interfaces is None:
             interfaces, contacts = self._build_interfaces(executor, progress)
         self.interfaces: list[Interface] = list(interfaces)
@@ -236,9 +240,7 @@ class RegionLibrary:
 
     def _candidate_pairs(self, executor: Any, progress: Callable[[int, int], None] | None) -> list[tuple[int, int]]:
         """Pairs whose bounding boxes (2d LPs per region) touch: the only ones that can meet."""
-        boxes = _fan_out(_bbox_job, [(P.A, P.b) for P in self.regions], executor, progress)
-        lo = np.array([b[0] for b in boxes])
-        hi = np.array([b[1] for b in boxes])
+        lo, hi = self.region_boxes(executor, progress)
         mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         pairs = []
         for u in range(len(self.regions) - 1):
@@ -259,6 +261,17 @@ class RegionLibrary:
                     continue
                 pairs.append((u, int(v)))
         return pairs
+
+    def region_boxes(self, executor: Any = "auto", progress: Callable[[int, int], None] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Outer bounding boxes ``(lo, hi)`` of the regions, (regions, dim) each; cached."""
+        if getattr(self, "_boxes", None) is None:
+            boxes = _fan_out(_bbox_job, [(P.A, P.b) for P in self.regions], executor, progress)
+            lo = np.array([b[0] for b in boxes]).reshape(-1, self.dim)
+            hi = np.array([b[1] for b in boxes]).reshape(-1, self.dim)
+            lo.setflags(write=False)
+            hi.setflags(write=False)
+            self._boxes = (lo, hi)
+        return self._boxes
 
     def _build_interfaces(self, executor: Any, progress: Callable[[int, int], None] | None):
         t0 = time.perf_counter()
@@ -445,6 +458,8 @@ class RegionLibrary:
             "contacts": np.array([[c.u, c.v, c.dim] for c in self.contacts], dtype=np.int64).reshape(-1, 3),
             "header": np.frombuffer(text.encode(), dtype=np.uint8),
         }
+        lo, hi = self.region_boxes()
+        arrays["box_lo"], arrays["box_hi"] = lo, hi
         arrays["checksum"] = np.frombuffer(_checksum(arrays).encode(), dtype=np.uint8)
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".tmp")
@@ -516,7 +531,12 @@ class RegionLibrary:
         contacts = [Contact(int(u), int(v), int(k)) for u, v, k in arrays["contacts"]]
         region_meta = header.pop("region_meta", None)
         meta = {k: v for k, v in header.items() if k not in ("format", "version", "regions", "interfaces", "faces", "contacts_rejected")}
-        lib = cls(regions, meta=meta, region_meta=region_meta, interfaces=interfaces, contacts=contacts)
+        boxes = None
+        if "box_lo" in arrays and "box_hi" in arrays:
+            boxes = (arrays["box_lo"], arrays["box_hi"])
+            if boxes[0].shape != (len(regions), d) or boxes[1].shape != (len(regions), d):
+                raise ValueError(f"{path}: region boxes have shape {boxes[0].shape}, expected {(len(regions), d)}")
+        lib = cls(regions, meta=meta, region_meta=region_meta, interfaces=interfaces, contacts=contacts, boxes=boxes)
         lib.path = path
         return lib
 

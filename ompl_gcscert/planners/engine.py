@@ -1,0 +1,505 @@
+"""The certified interface-sampling planner (Algorithm 1 of the paper), free of OMPL.
+
+One :class:`CertifiedEngine` per (library, scene, parameters). Interface samples, their validity,
+the roadmap nodes, certified edges, repairs and blacklisted edges persist across queries (they do
+not depend on the query), so later queries skip certificates already proven.
+
+A query (:meth:`CertifiedEngine.solve`) runs rounds: sample the alive interfaces (budget
+``m0 · 2^r``), search the roadmap (A*, nodes joined when they share a region), certify the one
+candidate with the clearance certificate, repair dirty segments by in-region via points or
+blacklist the edge and search again, let only certified costs prune interfaces (the informed
+ellipse), and finally polish the best path on its corridor (SOCP) and certify the polish again.
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..certificate import certify_segment
+from ..convex import corridor_polish, informed_bound
+from ..library import RegionLibrary
+from .params import PlannerParams, SolveReport, SolveStatus
+
+log = logging.getLogger("ompl_gcscert")
+
+START, GOAL = -1, -2  # node ids of the query's endpoints
+
+
+@dataclass
+class _Edge:
+    """What is known about a roadmap edge: certified (with its via points) or blacklisted."""
+
+    certified: bool
+    via: tuple[np.ndarray, ...] = ()
+    cost: float = math.inf
+
+
+@dataclass
+class _QueryStats:
+    queries0: int = 0
+    repairs: int = 0
+    blacklisted: int = 0
+    searches: int = 0
+    cached_hits: int = 0
+    anytime: list[tuple[float, float]] = field(default_factory=list)
+
+
+class CertifiedEngine:
+    """Roadmap, caches and the per-query algorithm of the certified planner."""
+
+    def __init__(self, library: RegionLibrary, scene: Any, params: PlannerParams | None = None) -> None:
+        if library.dim != scene.dim:
+            raise ValueError(f"library has dimension {library.dim}, scene {scene.name!r} has {scene.dim}")
+        want = library.meta.get("scene_hash")
+        if want is not None and want != scene.geometry_hash:
+            raise ValueError(
+                f"library was built for scene {library.meta.get('scene')!r} (geometry hash {str(want)[:12]}…), "
+                f"not for {scene.name!r} ({scene.geometry_hash[:12]}…)"
+            )
+        self.library = library
+        self.scene = scene
+        self.params = params or PlannerParams()
+        self.L = self.params.L or scene.lipschitz
+        n_if = len(library.interfaces)
+        # node table: interface samples, appended as budgets grow (ids are stable)
+        self._X: list[np.ndarray] = []
+        self._regions: list[tuple[int, ...]] = []
+        self._node_of: dict[bytes, int] = {}
+        self._samples: list[list[int]] = [[] for _ in range(n_if)]  # accepted node ids per interface
+        self._drawn = np.zeros(n_if, dtype=np.int64)  # samples drawn per interface
+        self._rng = [np.random.default_rng([self.params.seed, k]) for k in range(n_if)]
+        self._edges: dict[tuple[int, int], _Edge] = {}
+        self._if_box = self._interface_boxes()
+        self._ell: dict[int, float] = {}
+        self._ell_query: tuple[bytes, bytes] | None = None
+
+    # -- sampling -------------------------------------------------------------------------------
+
+    def _interface_boxes(self) -> tuple[np.ndarray, np.ndarray]:
+        """Outer boxes of the interfaces: intersections of the two regions' boxes (cheap, sound)."""
+        lib = self.library
+        boxes = lib.region_boxes()
+        lo = np.array([np.maximum(boxes[0][F.u], boxes[0][F.v]) for F in lib.interfaces]).reshape(-1, lib.dim)
+        hi = np.array([np.minimum(boxes[1][F.u], boxes[1][F.v]) for F in lib.interfaces]).reshape(-1, lib.dim)
+        return lo, hi
+
+    def _draw(self, k: int, n: int) -> np.ndarray:
+        """``n`` more samples on interface ``k`` by the configured sampler."""
+        F = self.library.interfaces[k]
+        mode, p = self.params.sampler, self.params
+        rng = self._rng[k]
+        if mode == "center":
+            if self._drawn[k] == 0:
+                first = np.array(F.center, dtype=float)[None]
+                rest = F.polytope.sample("area", n - 1, rng) if n > 1 else np.zeros((0, self.scene.dim))
+                return np.vstack([first, rest])
+            return F.polytope.sample("area", n, rng)
+        return F.polytope.sample(mode, n, rng, lam=p.lam)
+
+    def ensure_samples(self, alive: np.ndarray, budget: int) -> None:
+        """Draw samples until every alive interface has ``budget``; keep those the oracle accepts."""
+        scene = self.scene
+        lo, hi = scene.bounds
+        for k in np.flatnonzero(alive):
+            need = budget - int(self._drawn[k])
+            if need <= 0:
+                continue
+            Q = np.clip(self._draw(int(k), need), lo, hi)
+            self._drawn[k] += need
+            ok = scene.is_valid_batch(Q, check=False)
+            F = self.library.interfaces[k]
+            for q in Q[ok]:
+                key = np.round(q, 12).tobytes()
+                nid = self._node_of.get(key)
+                if nid is None:
+                    nid = len(self._X)
+                    self._node_of[key] = nid
+                    self._X.append(q)
+                    self._regions.append((F.u, F.v))
+                else:  # a duplicate crossing: it belongs to every region that produced it
+                    self._regions[nid] = tuple(sorted(set(self._regions[nid]) | {F.u, F.v}))
+                self._samples[k].append(nid)
+
+    def prepare(self) -> None:
+        """Setup-time work: round-one samples of every interface and their validity checks."""
+        self.ensure_samples(np.ones(len(self.library.interfaces), dtype=bool), self.params.m0)
+
+    # -- certificates --------------------------------------------------------------------------
+
+    def _certify(self, a: np.ndarray, b: np.ndarray):
+        p = self.params
+        return certify_segment(self.scene, a, b, L=self.L, phi_min=p.phi_min, mode=p.certificate, check=False)
+
+    def _repair(self, a: np.ndarray, b: np.ndarray, region: int, fail_q: np.ndarray, rng: np.random.Generator):
+        """Via point z in ``region`` near the failure with both halves certified, or None."""
+        p = self.params
+        P = self.library.regions[region]
+        center = np.asarray(P.chebyshev()[0] if P.chebyshev()[0] is not None else fail_q)
+        lo, hi = self.scene.bounds
+        radius = max(p.repair_radius * float(np.linalg.norm(b - a)), 1e-3)
+        per_round = [p.repair_trials // p.repair_rounds + (1 if r < p.repair_trials % p.repair_rounds else 0) for r in range(p.repair_rounds)]
+        for r, trials in enumerate(per_round):
+            rad = radius * 2**r
+            for _ in range(trials):
+                u = rng.normal(size=self.scene.dim)
+                z = fail_q + rad * u / np.linalg.norm(u)
+                z = _pull_inside(P.A, P.b, center, z)
+                z = np.clip(z, lo, hi)
+                if not self.scene.is_valid(z, check=False):
+                    continue
+                if self._certify(a, z).certified and self._certify(z, b).certified:
+                    return z
+        return None
+
+    def _verify_edge(self, i: int, j: int, a: np.ndarray, b: np.ndarray, region: int, stats: _QueryStats):
+        """Certified waypoints strictly between a and b ([] if straight), or None (blacklisted)."""
+        key = (min(i, j), max(i, j))
+        cacheable = i >= 0 and j >= 0
+        known = self._edges.get(key) if cacheable else None
+        if known is not None:
+            stats.cached_hits += 1
+            if not known.certified:
+                return None
+            via = list(known.via)
+            return via if i < j else via[::-1]
+        cert = self._certify(a, b)
+        via: list[np.ndarray] | None = []
+        if not cert.certified:
+            rng = np.random.default_rng([self.params.seed, 7919, i & 0xFFFFFFFF, j & 0xFFFFFFFF])
+            z = None
+            if cert.failure_q is not None and self.params.repair_trials > 0:
+                z = self._repair(a, b, region, np.asarray(cert.failure_q), rng)
+            if z is None:
+                via = None
+                stats.blacklisted += 1
+            else:
+                via = [z]
+                stats.repairs += 1
+        if cacheable:
+            stored = () if via is None else tuple(via if i < j else via[::-1])
+            cost = math.inf if via is None else _length([a, *via, b])
+            self._edges[key] = _Edge(via is not None, stored, cost)
+        return via
+
+    # -- search ---------------------------------------------------------------------------------
+
+    def _search(self, nodes: np.ndarray, X: np.ndarray, regions: list[tuple[int, ...]], q_g_idx: int,
+                blocked: set[tuple[int, int]], ids: np.ndarray, cost_cap: float):
+        """A* from local node 0 to ``q_g_idx``; nodes sharing a region are joined (Euclidean cost).
+
+        Returns the local node path and the region of each edge, or None.
+        """
+        by_region: dict[int, list[int]] = {}
+        for n, regs in enumerate(regions):
+            for r in regs:
+                by_region.setdefault(r, []).append(n)
+        members = {r: np.array(v, dtype=np.int64) for r, v in by_region.items()}
+        goal = X[q_g_idx]
+        h = np.linalg.norm(X - goal, axis=1)
+        N = len(X)
+        g = np.full(N, math.inf)
+        parent = np.full(N, -1, dtype=np.int64)
+        via_region: list[Any] = [None] * N
+        closed = np.zeros(N, dtype=bool)
+        g[0] = 0.0
+        heap = [(h[0], 0)]
+        # edges with a known non-straight cost: blacklisted (inf) or repaired (length with via points)
+        local = {int(n): t for t, n in enumerate(ids)}
+        special: dict[int, list[tuple[int, float]]] = {}
+        for (a, b), cst in [*((k, math.inf) for k in blocked), *((k, e.cost) for k, e in self._edges.items() if e.certified and e.via)]:
+            la, lb_ = local.get(a), local.get(b)
+            if la is not None and lb_ is not None:
+                special.setdefault(la, []).append((lb_, cst))
+                special.setdefault(lb_, []).append((la, cst))
+        while heap:
+            f, i = heapq.heappop(heap)
+            if closed[i]:
+                continue
+            if f > cost_cap:
+                return None
+            closed[i] = True
+            if i == q_g_idx:
+                break
+            xi = X[i]
+            for r in regions[i]:
+                cand = members[r]
+                d = np.linalg.norm(X[cand] - xi, axis=1)
+                for j, cst in special.get(i, ()):
+                    pos = int(np.searchsorted(cand, j))
+                    if pos < len(cand) and cand[pos] == j:
+                        d[pos] = cst
+                new = g[i] + d
+                better = (new < g[cand]) & ~closed[cand]
+                if not better.any():
+                    continue
+                for c, nc in zip(cand[better].tolist(), new[better].tolist()):
+                    g[c] = nc
+                    parent[c] = i
+                    via_region[c] = r
+                    heapq.heappush(heap, (nc + h[c], c))
+        if not closed[q_g_idx]:
+            return None
+        path, regs = [q_g_idx], []
+        while path[-1] != 0:
+            regs.append(via_region[path[-1]])
+            path.append(int(parent[path[-1]]))
+        return path[::-1], regs[::-1]
+
+    # -- one query ------------------------------------------------------------------------------
+
+    def solve(
+        self,
+        q_start: np.ndarray,
+        q_goal: np.ndarray,
+        *,
+        ptc: Callable[[], bool] | None = None,
+        lower_bound: float | None = None,
+    ) -> SolveReport:
+        """Plan ``q_start → q_goal`` (rad / m); never returns an uncertified path."""
+        t0 = time.perf_counter()
+        ptc = ptc or (lambda: False)
+        scene, lib, p = self.scene, self.library, self.params
+        stats = _QueryStats(queries0=scene.counters.clearance_queries)
+        qs = scene.check_configuration(q_start)
+        qg = scene.check_configuration(q_goal)
+        lb = float(np.linalg.norm(qg - qs)) if lower_bound is None else float(lower_bound)
+
+        def report(status: SolveStatus, reason: str, path=None, cost=math.inf, raw=math.inf, pol=math.inf, t_first=math.inf, rounds=0, seq=()):
+            gamma = cost / lb - 1.0 if path is not None and lb > 0 else (0.0 if path is not None else math.inf)
+            rep = SolveReport(
+                status, path, cost, raw, pol, lb, gamma, t_first, time.perf_counter() - t0,
+                scene.counters.clearance_queries - stats.queries0, stats.repairs,
+                sum(1 for e in self._edges.values() if not e.certified), rounds, stats.searches,
+                stats.cached_hits, reason, list(stats.anytime), tuple(seq),
+            )
+            log.info("CertifiedGCS: %s (%s) cost %.4f in %.3f s", status.value, reason, cost, rep.solve_time)
+            return rep
+
+        if not scene.is_valid(qs, check=False):
+            return report(SolveStatus.INVALID_START, "start configuration is in collision or out of bounds")
+        if not scene.is_valid(qg, check=False):
+            return report(SolveStatus.INVALID_GOAL, "goal configuration is in collision or out of bounds")
+        log.info("CertifiedGCS: query |q_g - q_s| = %.4f on %d regions, %d interfaces", lb, len(lib.regions), len(lib.interfaces))
+
+        reg_s = tuple(int(r) for r in lib.regions_containing(qs))
+        reg_g = tuple(int(r) for r in lib.regions_containing(qg))
+        if np.array_equal(qs, qg):
+            return report(SolveStatus.CERTIFIED, "start equals goal", np.vstack([qs, qg]), 0.0, 0.0, t_first=0.0)
+
+        alive = np.ones(len(lib.interfaces), dtype=bool)
+        blocked_query: set[tuple[int, int]] = set()  # failed edges touching this query's endpoints
+        best_cost, best_path, best_seq, t_first = math.inf, None, (), math.inf
+        rounds_run = 0
+        reason = "no path through the region graph"
+        for rnd in range(p.rounds):
+            if ptc():
+                reason = "time limit"
+                break
+            rounds_run = rnd + 1
+            budget = p.m0 * 2**rnd
+            self.ensure_samples(alive, budget)
+            # roadmap of this round: endpoints + accepted samples of alive interfaces inside the ellipse
+            ids = sorted({n for k in np.flatnonzero(alive) for n in self._samples[k]})
+            ids = np.array(ids, dtype=np.int64)
+            X_nodes = np.array([self._X[n] for n in ids]).reshape(-1, scene.dim)
+            if math.isfinite(best_cost) and len(ids):
+                keep = np.linalg.norm(X_nodes - qs, axis=1) + np.linalg.norm(X_nodes - qg, axis=1) <= best_cost + 1e-12
+                ids, X_nodes = ids[keep], X_nodes[keep]
+            regions = [self._regions[n] for n in ids]
+            links = self._endpoint_links(qs, reg_s, X_nodes, regions, START, ids, stats)
+            linkg = self._endpoint_links(qg, reg_g, X_nodes, regions, GOAL, ids, stats)
+            if links is None or linkg is None:
+                which = "start" if links is None else "goal"
+                reason = f"{which} lies outside every region and no certified segment reaches the roadmap"
+                if not (reg_s and reg_g):
+                    break
+            all_ids = np.concatenate([[START], ids, [GOAL]])
+            X = np.vstack([qs, X_nodes, qg])
+            regs = [reg_s or ("s",), *regions, reg_g or ("g",)]
+            regs = self._attach_links(regs, links, linkg, len(all_ids))
+            blocked = {k for k, e in self._edges.items() if not e.certified} | blocked_query
+            certified_path = None
+            while not ptc():
+                stats.searches += 1
+                found = self._search(np.arange(len(X)), X, regs, len(X) - 1, blocked, all_ids, best_cost)
+                if found is None:
+                    break
+                nodes, edge_regions = found
+                W, ok, seq = [X[nodes[0]]], True, []
+                for e, (a_loc, b_loc) in enumerate(zip(nodes[:-1], nodes[1:])):
+                    i, j = int(all_ids[a_loc]), int(all_ids[b_loc])
+                    region = edge_regions[e]
+                    via = [] if self._is_link(region) else self._verify_edge(i, j, X[a_loc], X[b_loc], region, stats)
+                    if via is None:
+                        blocked.add((min(i, j), max(i, j)))
+                        if i < 0 or j < 0:
+                            blocked_query.add((min(i, j), max(i, j)))
+                        ok = False
+                        break
+                    W.extend(via)
+                    W.append(X[b_loc])
+                    seq.append(region)
+                if ok:
+                    certified_path = (np.array(W), seq)
+                    break
+            if certified_path is not None:
+                W, seq = certified_path
+                cost = _length(W)
+                if cost < best_cost - 1e-12:
+                    best_cost, best_path, best_seq = cost, W, seq
+                    now = time.perf_counter() - t0
+                    t_first = min(t_first, now)
+                    stats.anytime.append((now, cost))
+                if p.stop_at_first:
+                    break
+            if best_path is None:
+                if ptc():
+                    reason = "time limit"
+                    break
+                if not certified_path and len(blocked) == 0 and rnd == 0 and not self._connected(reg_s, reg_g):
+                    reason = "start and goal lie in different components of the region graph"
+                    break
+                continue
+            if p.informed != "off":
+                alive &= self._informed_alive(qs, qg, best_cost)
+
+        if best_path is None:
+            status = SolveStatus.TIMEOUT if reason == "time limit" else SolveStatus.REFUSED
+            if reason == "no path through the region graph" and stats.blacklisted:
+                reason = f"every roadmap path failed certification ({stats.blacklisted} edges blacklisted)"
+            return report(status, reason, rounds=rounds_run)
+
+        raw_cost, pol_cost = best_cost, math.inf
+        final, final_seq = best_path, best_seq
+        if p.polish and not ptc():
+            polished = self._polish(best_path, best_seq, stats)
+            if polished is not None:
+                W2, c2 = polished
+                pol_cost = c2
+                if c2 < best_cost - 1e-12:
+                    final, best_cost = W2, c2
+                    stats.anytime.append((time.perf_counter() - t0, c2))
+        region_seq = [r for r in final_seq if isinstance(r, int)]
+        return report(SolveStatus.CERTIFIED, "certified", final, best_cost, raw_cost, pol_cost, t_first, rounds_run, _dedupe(region_seq))
+
+    # -- endpoints outside every region ---------------------------------------------------------
+
+    @staticmethod
+    def _is_link(region: Any) -> bool:
+        return isinstance(region, str)
+
+    def _endpoint_links(self, q, reg, X_nodes, regions, which, ids, stats):
+        """Certified straight links from an endpoint outside every region to its nearest nodes."""
+        if reg:
+            return []
+        if not len(X_nodes):
+            return None
+        d = np.linalg.norm(X_nodes - q, axis=1)
+        links = []
+        for n in np.argsort(d)[: self.params.connect_k]:
+            if self._certify(q, X_nodes[n]).certified:
+                links.append(int(n))
+        return links or None
+
+    @staticmethod
+    def _attach_links(regs, links, linkg, n_total):
+        """Give linked nodes the endpoint's pseudo-region so the search can use the links."""
+        regs = list(regs)
+        for links_, tag, end in ((links, "s", 0), (linkg, "g", n_total - 1)):
+            if links_:
+                for n in links_:
+                    regs[n + 1] = tuple(regs[n + 1]) + (tag,)
+                regs[end] = (tag,)
+        return regs
+
+    def _connected(self, reg_s, reg_g) -> bool:
+        comp = self.library.components
+        return bool(set(comp[list(reg_s)]) & set(comp[list(reg_g)])) if reg_s and reg_g else True
+
+    # -- informed pruning ---------------------------------------------------------------------
+
+    def _informed_alive(self, qs: np.ndarray, qg: np.ndarray, c: float) -> np.ndarray:
+        """Interfaces that may lie on a path cheaper than ``c``: ℓ(F) ≤ c (lossless)."""
+        lo, hi = self._if_box
+        ds = np.linalg.norm(np.maximum(lo - qs, 0) + np.maximum(qs - hi, 0), axis=1)
+        dg = np.linalg.norm(np.maximum(lo - qg, 0) + np.maximum(qg - hi, 0), axis=1)
+        alive = ds + dg <= c + 1e-9  # dist to an outer box bounds dist to F from below
+        if self.params.informed == "exact":
+            key = (qs.tobytes(), qg.tobytes())
+            if self._ell_query != key:
+                self._ell, self._ell_query = {}, key
+            for k in np.flatnonzero(alive):
+                if k not in self._ell:
+                    self._ell[k] = informed_bound(self.library.interfaces[k].polytope, qs, qg)
+                alive[k] = self._ell[k] <= c + 1e-9
+        return alive
+
+    # -- polish -------------------------------------------------------------------------------
+
+    def _polish(self, W: np.ndarray, seq: list, stats: _QueryStats):
+        """Corridor SOCP on the region sequence of ``W``, then certify (with repair) again."""
+        corridor = _dedupe([r for r in seq if isinstance(r, int)])
+        if not corridor:
+            return None
+        # endpoints connected by links (outside every region) keep their link segments
+        head = 1 if seq and isinstance(seq[0], str) else 0
+        tail = 1 if seq and isinstance(seq[-1], str) else 0
+        a, b = W[head], W[len(W) - 1 - tail]
+        regions = [self.library.regions[r] for r in corridor]
+        res = corridor_polish(regions, a, b)
+        if res.status != "optimal":
+            return None
+        P = res.waypoints
+        out = [W[0]] if head else []
+        out.append(P[0])
+        for s in range(len(P) - 1):
+            x, y = P[s], P[s + 1]
+            cert = self._certify(x, y)
+            if not cert.certified:
+                if cert.failure_q is None:
+                    return None
+                rng = np.random.default_rng([self.params.seed, 104729, s])
+                z = self._repair(x, y, corridor[s], np.asarray(cert.failure_q), rng)
+                if z is None:
+                    return None
+                stats.repairs += 1
+                out.append(z)
+            out.append(y)
+        if tail:
+            out.append(W[-1])
+        out = np.array(out)
+        return out, _length(out)
+
+
+def _pull_inside(A: np.ndarray, b: np.ndarray, center: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``z`` if inside ``{A x <= b}``, else the point where the segment centre → z leaves it."""
+    slack = b - A @ z
+    if np.all(slack >= 0):
+        return z
+    d = z - center
+    Ad = A @ d
+    room = b - A @ center
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(Ad > 1e-15, room / Ad, np.inf)
+    return center + max(0.0, min(1.0, float(t.min())) * (1 - 1e-9)) * d
+
+
+def _length(W) -> float:
+    W = np.asarray(W, dtype=float)
+    return float(np.sum(np.linalg.norm(np.diff(W, axis=0), axis=1))) if len(W) > 1 else 0.0
+
+
+def _dedupe(seq: list) -> list:
+    out = []
+    for r in seq:
+        if not out or out[-1] != r:
+            out.append(r)
+    return out

@@ -1,0 +1,188 @@
+"""Parameters and results of the certified interface-sampling planner."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+SAMPLERS = ("center", "area", "contour", "contour_in")
+INFORMED = ("exact", "box", "off")
+
+
+@dataclass(frozen=True)
+class PlannerParams:
+    """Settings of :class:`CertifiedGCS`; defaults are the paper's benchmark configuration.
+
+    Attributes
+    ----------
+    sampler : str
+        Interface sampler: ``center`` (Chebyshev centre first, then uniform), ``area`` (uniform),
+        ``contour`` (relative boundary), ``contour_in`` (boundary pulled inward by ``lam``).
+    m0 : int
+        Crossings per interface in round one; every later round doubles it on the survivors.
+    rounds : int
+        Number of sampling rounds (the paper: eight doubling rounds).
+    phi_min : float
+        Certificate stall floor φ_min (m).
+    L : float or None
+        Lipschitz constant of clearance (m per rad); ``None`` uses the scene's sound bound.
+    certificate : str
+        ``directional`` (per-pair strides) or ``global`` (φ / L, the paper's).
+    repair_trials : int
+        Via-point trials per dirty segment, spread over ``repair_rounds`` rounds of growing radius.
+    repair_rounds : int
+        Rounds of repair; the search radius doubles each round.
+    repair_radius : float
+        First repair radius as a fraction of the segment length (the floor is 1e-3 rad).
+    informed : str
+        Interface pruning against the incumbent cost: ``exact`` (box bound, then the SOCP ℓ(F)
+        on survivors), ``box`` (only the cheap box bound, provably ≤ ℓ(F)), ``off``.
+    polish : bool
+        Run the corridor SOCP on the best certified path and re-certify it.
+    stop_at_first : bool
+        Return the first certified path (skip further rounds; the polish still runs).
+    connect_k : int
+        Nearest roadmap nodes tried when the start or goal lies outside every region.
+    lam : float
+        Inward pull of the ``contour_in`` sampler (fraction of the way to the centre).
+    seed : int
+        Seed of every random choice (interface samples, repair via points).
+    """
+
+    sampler: str = "center"
+    m0: int = 1
+    rounds: int = 8
+    phi_min: float = 2e-3
+    L: float | None = None
+    certificate: str = "directional"
+    repair_trials: int = 15
+    repair_rounds: int = 4
+    repair_radius: float = 0.05
+    informed: str = "exact"
+    polish: bool = True
+    stop_at_first: bool = False
+    connect_k: int = 5
+    lam: float = 0.1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.sampler not in SAMPLERS:
+            raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
+        if self.informed not in INFORMED:
+            raise ValueError(f"informed must be one of {INFORMED}, got {self.informed!r}")
+        if self.certificate not in ("directional", "global"):
+            raise ValueError(f"certificate must be 'directional' or 'global', got {self.certificate!r}")
+        for name in ("m0", "rounds", "repair_rounds", "connect_k"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1")
+        if self.repair_trials < 0:
+            raise ValueError("repair_trials must be >= 0")
+        if not self.phi_min > 0:
+            raise ValueError("phi_min must be > 0")
+        if self.L is not None and not self.L > 0:
+            raise ValueError("L must be > 0")
+        if not 0 < self.lam <= 1:
+            raise ValueError("lam must be in (0, 1]")
+        if not self.repair_radius > 0:
+            raise ValueError("repair_radius must be > 0")
+
+    @classmethod
+    def from_strings(cls, items: dict[str, str]) -> PlannerParams:
+        """Build from ``name -> text`` pairs (the CLI's ``--param name=value``)."""
+        kinds = {f.name: f.type for f in fields(cls)}
+        out: dict[str, Any] = {}
+        for k, v in items.items():
+            if k not in kinds:
+                raise ValueError(f"unknown planner parameter {k!r}; known: {', '.join(sorted(kinds))}")
+            t = str(kinds[k])
+            try:
+                if "bool" in t:
+                    if v.lower() not in ("1", "0", "true", "false", "yes", "no", "on", "off"):
+                        raise ValueError
+                    out[k] = v.lower() in ("1", "true", "yes", "on")
+                elif "int" in t:
+                    out[k] = int(v)
+                elif "float" in t:
+                    out[k] = None if v.lower() == "none" else float(v)
+                else:
+                    out[k] = v
+            except ValueError:
+                raise ValueError(f"planner parameter {k}={v!r} is not a valid {t}") from None
+        return cls(**out)
+
+    def as_properties(self) -> dict[str, str]:
+        """``"param <name> <TYPE>" -> value`` for OMPL benchmark logs."""
+        out = {}
+        for k, v in asdict(self).items():
+            kind = "BOOLEAN" if isinstance(v, bool) else "INTEGER" if isinstance(v, int) else "REAL" if isinstance(v, float) else "STRING"
+            if v is None:
+                kind, v = "STRING", "auto"
+            out[f"param {k} {kind}"] = str(int(v) if isinstance(v, bool) else v)
+        return out
+
+
+class SolveStatus(enum.Enum):
+    """How a query ended."""
+
+    CERTIFIED = "certified"
+    REFUSED = "refused"  # no certified path found: an explicit refusal
+    TIMEOUT = "timeout"  # the termination condition fired before any certified path
+    INVALID_START = "invalid start"
+    INVALID_GOAL = "invalid goal"
+    INVALID_INPUT = "invalid input"
+
+
+@dataclass(frozen=True, eq=False)
+class SolveReport:
+    """The facts of one certified-planner query (lengths in rad / m, times in seconds)."""
+
+    status: SolveStatus
+    path: np.ndarray | None  # (n, dim) certified waypoints, or None
+    cost: float  # length of the delivered path (inf if none)
+    raw_cost: float  # best certified cost before the polish
+    polished_cost: float  # certified cost of the polished path (inf if not kept / not run)
+    lower_bound: float  # LB ≤ m(U): |q_s − q_g| unless a tighter one was given
+    gamma: float  # cost certificate len / LB − 1
+    time_to_first: float  # seconds to the first certified path (inf if none)
+    solve_time: float
+    clearance_queries: int
+    repairs: int
+    blacklisted_edges: int
+    rounds: int
+    searches: int
+    certified_segments_cached: int
+    reason: str
+    anytime: list[tuple[float, float]] = field(default_factory=list)
+    region_sequence: tuple[int, ...] = ()
+
+    @property
+    def certified(self) -> bool:
+        """Whether a certified path is delivered."""
+        return self.status is SolveStatus.CERTIFIED
+
+    def as_properties(self) -> dict[str, str]:
+        """Per-run facts as OMPL benchmark properties (``"name TYPE" -> str``)."""
+
+        def real(x: float) -> str:
+            return "inf" if x == float("inf") else repr(float(x))
+
+        return {
+            "certified BOOLEAN": "1" if self.certified else "0",
+            "outcome STRING": self.status.value,
+            "time to first certified REAL": real(self.time_to_first),
+            "raw cost REAL": real(self.raw_cost),
+            "polished cost REAL": real(self.polished_cost),
+            "claimed cost REAL": real(self.cost),
+            "gamma REAL": real(self.gamma),
+            "lower bound REAL": real(self.lower_bound),
+            "clearance queries INTEGER": str(self.clearance_queries),
+            "repairs INTEGER": str(self.repairs),
+            "blacklisted edges INTEGER": str(self.blacklisted_edges),
+            "rounds INTEGER": str(self.rounds),
+            "searches INTEGER": str(self.searches),
+            "cached certificates INTEGER": str(self.certified_segments_cached),
+            "reason STRING": self.reason.replace(";", ",")[:200],
+        }
