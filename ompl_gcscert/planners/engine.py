@@ -373,8 +373,16 @@ class CertifiedEngine:
 
         if best_path is None:
             status = SolveStatus.TIMEOUT if reason == "time limit" else SolveStatus.REFUSED
-            if reason == "no path through the region graph" and stats.blacklisted:
-                reason = f"every roadmap path failed certification ({stats.blacklisted} edges blacklisted)"
+            if reason == "no path through the region graph":
+                drawn = int(self._drawn.sum())
+                accepted = sum(len(v) for v in self._samples)
+                if stats.blacklisted:
+                    reason = f"every roadmap path failed certification ({stats.blacklisted} edges blacklisted)"
+                elif drawn > accepted:
+                    reason = (
+                        "no roadmap path: no collision-free crossing joins start and goal "
+                        f"({drawn - accepted} of {drawn} interface samples rejected by the oracle)"
+                    )
             return report(status, reason, rounds=rounds_run)
 
         raw_cost, pol_cost = best_cost, math.inf
