@@ -63,6 +63,23 @@ __all__ = [
 ]
 
 PROPERTY_TYPES = frozenset({"INTEGER", "REAL", "BOOLEAN", "ENUM", "STRING"})
+_TYPE_WORD = re.compile(r"^[A-Z][A-Z0-9_]*$")
+
+
+def _known_type(type_: str) -> bool:
+    """OMPL's five types, or another SQL type word (BIT* logs ``best cost DOUBLE``)."""
+    return type_ in PROPERTY_TYPES or bool(_TYPE_WORD.match(type_))
+
+
+def _parse_type(type_: str) -> str:
+    """The type whose parsing rules apply: one of OMPL's five, by SQLite's affinity rules."""
+    if type_ in PROPERTY_TYPES:
+        return type_
+    if "INT" in type_:
+        return "INTEGER"
+    if any(w in type_ for w in ("CHAR", "CLOB", "TEXT")):
+        return "STRING"
+    return "REAL"  # REAL, FLOAT, DOUBLE and numeric affinities
 """Property types OMPL's Benchmark writes; they become the declared SQL column types."""
 
 Value: TypeAlias = int | float | bool | str | None
@@ -212,6 +229,7 @@ def _parse_value(text: str, type_: str) -> Value:
     """Text of one field -> typed value; ``ValueError`` (message only) when it does not fit."""
     if text == "":
         return None
+    type_ = _parse_type(type_)
     if type_ == "STRING":
         return text
     t = text.strip()
@@ -259,13 +277,14 @@ def _coerce(value: object, prop: Property) -> Value:
         return None
     if isinstance(value, str):
         return _parse_value(value, prop.type)
-    if prop.type == "STRING":
+    kind = _parse_type(prop.type)
+    if kind == "STRING":
         return str(value)
-    if prop.type == "REAL" and isinstance(value, numbers.Real):
+    if kind == "REAL" and isinstance(value, numbers.Real):
         return float(value)
-    if prop.type == "BOOLEAN" and isinstance(value, numbers.Integral) and int(value) in (0, 1):
+    if kind == "BOOLEAN" and isinstance(value, numbers.Integral) and int(value) in (0, 1):
         return bool(value)
-    if prop.type in ("INTEGER", "ENUM") and isinstance(value, numbers.Integral):
+    if kind in ("INTEGER", "ENUM") and isinstance(value, numbers.Integral):
         return int(value)
     raise ValueError(f"{value!r} does not fit column {prop}")
 
@@ -361,7 +380,7 @@ class _Reader:
         if len(words) < 2:
             raise self.error(f"expected {expected} ('<name> <TYPE>'), got {line!r}")
         type_ = words[-1]
-        if type_ not in PROPERTY_TYPES:
+        if not _known_type(type_):
             raise self.error(
                 f"unknown property type {type_!r} in {line!r} "
                 f"(expected one of {', '.join(sorted(PROPERTY_TYPES))})"
@@ -476,7 +495,7 @@ def _parse_header(r: _Reader) -> Experiment:
         else:
             raise r.error(f"expected '<name> <TYPE> = <value>', got {line!r}")
         words = left.split()
-        if len(words) < 2 or words[-1] not in PROPERTY_TYPES:
+        if len(words) < 2 or not _known_type(words[-1]):
             raise r.error(f"expected '<name> <TYPE> = <value>' with a known TYPE, got {line!r}")
         type_ = words[-1]
         try:
@@ -799,7 +818,7 @@ def logs_to_sqlite(
 
 def _progress_property(spec: str) -> Property:
     words = spec.split()
-    if len(words) < 2 or words[-1] not in PROPERTY_TYPES:
+    if len(words) < 2 or not _known_type(words[-1]):
         raise ValueError(
             f"progress column {spec!r} must be '<name> <TYPE>' with TYPE one of "
             f"{', '.join(sorted(PROPERTY_TYPES))}"

@@ -466,7 +466,7 @@ def test_insert_progress(real_log: Path, tmp_path: Path) -> None:
         ((db, 1, "geometric_RRTConnect", 0, [(math.nan, 1.0)]), {}),
         ((db, 1, "geometric_RRTConnect", 0, [(0.1, "x")]), {}),
         ((db, 1, "geometric_RRTConnect", 0, [(1.0,)]), {"columns": ("best cost REAL",)}),
-        ((db, 1, "geometric_RRTConnect", 0, [(1.0, 2)]), {"columns": ("time REAL", "n BLOB")}),
+        ((db, 1, "geometric_RRTConnect", 0, [(1.0, 2)]), {"columns": ("time REAL", "n blob?")}),
         ((tmp_path / "missing.db", 1, "geometric_RRTConnect", 0, curve), {}),
     ]:
         with pytest.raises(ValueError):
@@ -503,7 +503,7 @@ _MALFORMED = {
     "bad BOOLEAN": _replace("2.5; 1; 0.02; 7; ", "2.5; yes; 0.02; 7; "),
     "bad INTEGER": _replace("0.25; 1; 6; all good here; 120; 1; ",
                             "0.25; 1; 6; all good here; many; 1; "),  # fmt: skip
-    "unknown type": _replace("extra metric REAL", "extra metric BLOB"),
+    "unknown type": _replace("extra metric REAL", "extra metric real-valued"),
     "no experiment": _replace("Experiment my benchmark", "Benchmark my benchmark"),
     "bad seed": _replace("42 is the random seed", "x42 is the random seed"),
     "bad progress": _replace("0.1,nan,;", "0.1,nan;"),
@@ -538,3 +538,18 @@ def test_malformed_log_leaves_database(synthetic_log: Path, tmp_path: Path) -> N
             logs_to_sqlite([synthetic_log, bad], db, append=append)
         assert _dump(db) == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.log", "keep.db", "synthetic.log"]
+
+
+def test_other_sql_type_words_pass_through_like_omplscript(tmp_path: Path) -> None:
+    """BIT* logs a progress property 'best cost DOUBLE'; OMPL's script passes such types to SQLite."""
+    text, _ = _replace("extra metric REAL", "extra metric DOUBLE")
+    path = tmp_path / "double.log"
+    path.write_text(text)
+    log = read_log(path)
+    prop = next(p for pl in log.planners for p in pl.run_properties if p.name == "extra metric")
+    assert prop.type == "DOUBLE"
+    db = tmp_path / "double.db"
+    logs_to_sqlite([path], db)
+    with sqlite3.connect(db) as con:
+        types = {r[1]: r[2] for r in con.execute("PRAGMA table_info(runs)")}
+    assert types["extra_metric"] == "DOUBLE"

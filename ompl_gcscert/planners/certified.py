@@ -159,7 +159,7 @@ class CertifiedGCS(ob.Planner):
 
     # -- reporting ------------------------------------------------------------------------------
 
-    def properties(self) -> dict[str, str]:
+    def run_properties(self) -> dict[str, str]:
         """Parameters and the last solve's facts as ``"name TYPE" -> str`` (benchmark columns)."""
         out = dict(self.params.as_properties())
         out["setup time REAL"] = repr(float(self.setup_time))
@@ -170,7 +170,7 @@ class CertifiedGCS(ob.Planner):
     def getPlannerData(self, data: Any) -> None:  # noqa: N802 - OMPL's name
         """Export the roadmap nodes and write parameters and solve facts into ``data.properties``."""
         ob.Planner.getPlannerData(self, data)
-        for k, v in self.properties().items():
+        for k, v in self.run_properties().items():
             data.properties[k] = v
         eng = self.engine
         if eng is None:

@@ -1,0 +1,561 @@
+"""Head-to-head benchmarks inside OMPL's own harness, judged by one independent verifier.
+
+A benchmark is a set of *jobs*, one per (query, planner arm). Each job runs ``ot.Benchmark`` on
+one ``SimpleSetup`` with the scene's coal checker in a fresh process (``python -m
+ompl_gcscert.bench --job SPEC``) that ends with ``os._exit``: BIT*/AIT* crash at interpreter exit
+and a crashing planner must cost one failed job, never the benchmark. Jobs fan out over any
+``concurrent.futures.Executor`` (default: local processes, one per core).
+
+Every run is judged after it ends (Benchmark's post-run event) by :func:`verify_path` on the path
+a user gets: the raw output for the GCS planners, OMPL's simplified path for the sampling
+planners (whose raw output is judged too). The verdict becomes run properties in the log. The
+parent converts all logs into one Planner Arena SQLite database, adds our planners' anytime
+curves to its ``progress`` table, and writes a markdown report and plots.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import os
+import subprocess
+import sys
+import time
+import traceback
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, ThreadPoolExecutor
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+log = logging.getLogger("ompl_gcscert")
+
+#: The planner arms a benchmark can run: (planner, motion validator of the setup).
+ARMS: dict[str, tuple[str, str]] = {
+    "CertifiedGCS": ("CertifiedGCS", "certificate"),
+    "GCSStar": ("GCSStar", "certificate"),
+    "GCSRelaxation": ("GCSRelaxation", "certificate"),
+    "RRTConnect": ("RRTConnect", "discrete"),
+    "RRTConnect+cert": ("RRTConnect", "certificate"),
+    "BITstar": ("BITstar", "discrete"),
+    "BITstar+cert": ("BITstar", "certificate"),
+    "AITstar": ("AITstar", "discrete"),
+    "AITstar+cert": ("AITstar", "certificate"),
+}
+GCS_PLANNERS = ("CertifiedGCS", "GCSStar", "GCSRelaxation")
+#: RRT-Connect as in the paper: 0.35 rad extension, 0.03 rad discrete edge resolution.
+RRT_RANGE = 0.35
+EDGE_RESOLUTION = 0.03
+
+
+@dataclass(frozen=True)
+class Query:
+    """A named start/goal pair (rad / m)."""
+
+    name: str
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class JobSpec:
+    """One job: a query, a planner arm, how many runs, and where to write."""
+
+    scene: str
+    library: str | None
+    query: Query
+    arm: str
+    runs: int
+    time_limit: float
+    seed: int
+    out_dir: str
+    experiment: str
+    probes: int = 2000
+    planner_params: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def stem(self) -> str:
+        """File name stem of the job's outputs."""
+        return f"{self.query.name}__{self.arm}".replace("/", "_").replace(" ", "_")
+
+
+@dataclass
+class RunRecord:
+    """The judged facts of one run (lengths rad / m, depths mm, times s)."""
+
+    query: str
+    arm: str
+    run: int
+    solved: bool = False
+    time: float = math.nan
+    length: float = math.inf
+    certified: bool = False  # the delivered path passes verify_path
+    raw_certified: bool = False
+    colliding_probes: int = 0
+    max_penetration_mm: float = 0.0
+    colliding_fraction: float = 0.0
+    longest_colliding_share: float = 0.0
+    time_to_first_certified: float = math.inf
+    claimed_cost: float = math.inf
+    refused: bool = False
+    crashed: bool = False
+    error: str = ""
+    anytime: list[tuple[float, float]] = field(default_factory=list)
+
+
+# ----------------------------------------------------------------------------------------------
+# inside a job process
+
+
+def _make_planner(name: str, si: Any, library: Any, scene: Any, params: dict[str, str]):
+    from .ompl import og
+
+    if name == "CertifiedGCS":
+        from .planners.certified import CertifiedGCS
+        from .planners.params import PlannerParams
+
+        return CertifiedGCS(si, library, scene, PlannerParams.from_strings(params))
+    if name in ("GCSStar", "GCSRelaxation"):
+        from .planners import reference
+
+        return getattr(reference, name)(si, library, scene)
+    planner = getattr(og, name)(si)
+    if name == "RRTConnect":
+        planner.setRange(RRT_RANGE)
+    return planner
+
+
+def _waypoints(path: Any, dim: int) -> np.ndarray:
+    return np.array([[path.getState(i)[j] for j in range(dim)] for i in range(path.getStateCount())])
+
+
+def run_job(spec: JobSpec) -> list[RunRecord]:
+    """Run one job in this process: ``ot.Benchmark`` with a judging post-run event."""
+    from .certificate import verify_path
+    from .library import RegionLibrary
+    from .ompl import ob, og, ot, ou
+    from .scene import load_scene
+    from .validators import make_setup
+
+    planner_name, validator = ARMS[spec.arm]
+    scene = load_scene(spec.scene)
+    library = RegionLibrary.load(spec.library, scene) if spec.library else None
+    ou.RNG.setSeed(spec.seed)
+    ou.setLogLevel(ou.LOG_WARN)
+    ss = make_setup(scene, validator=validator, resolution=EDGE_RESOLUTION)
+    si = ss.getSpaceInformation()
+    space = ss.getStateSpace()
+    start, goal = ob.State(space), ob.State(space)
+    for i in range(scene.dim):
+        start[i], goal[i] = float(spec.query.start[i]), float(spec.query.goal[i])
+    ss.setStartAndGoalStates(start, goal)
+    planner = _make_planner(planner_name, si, library, scene, spec.planner_params)
+    is_gcs = planner_name in GCS_PLANNERS
+    bench = ot.Benchmark(ss, spec.experiment)
+    bench.addPlanner(planner)
+    for key, val in (("scene", spec.scene), ("query", spec.query.name), ("arm", spec.arm), ("validator", validator)):
+        bench.addExperimentParameter(key, "STRING", val)
+    records: list[RunRecord] = []
+    mv = ss.gcscert.motion_validator
+
+    def pre(p: Any) -> None:
+        if mv is not None:
+            mv.reset_counters()
+
+    def post(p: Any, run: Any) -> None:
+        rec = RunRecord(spec.query.name, spec.arm, len(records))
+        try:
+            pdef = planner.getProblemDefinition()
+            rec.time = float(run["time REAL"]) if "time REAL" in run else math.nan
+            rec.solved = bool(pdef.hasExactSolution())
+            if rec.solved:
+                path = pdef.getSolutionPath()
+                raw = _waypoints(path, scene.dim)
+                v_raw = verify_path(scene, raw, spec.probes)
+                rec.raw_certified = v_raw.certified
+                verdict = v_raw
+                if not is_gcs:  # what a SimpleSetup user gets: OMPL's simplified path
+                    simp = og.PathGeometric(path)
+                    og.PathSimplifier(si).simplify(simp, 1.0)
+                    verdict = verify_path(scene, _waypoints(simp, scene.dim), spec.probes)
+                rec.length = verdict.length
+                rec.certified = verdict.certified
+                rec.colliding_probes = verdict.colliding_probes
+                rec.max_penetration_mm = verdict.max_penetration_mm
+                rec.colliding_fraction = verdict.colliding_fraction
+                rec.longest_colliding_share = verdict.longest_colliding_share
+                if not is_gcs and rec.certified:
+                    rec.time_to_first_certified = rec.time
+            facts = planner.run_properties() if hasattr(planner, "run_properties") else {}
+            for k, val in facts.items():
+                run[k] = val
+            if "time to first certified REAL" in facts:
+                rec.time_to_first_certified = float(facts["time to first certified REAL"])
+            if "claimed cost REAL" in facts:
+                rec.claimed_cost = float(facts["claimed cost REAL"])
+            rec.refused = not rec.solved
+            rec.anytime = [tuple(x) for x in getattr(planner, "anytime", [])]
+            run["certified BOOLEAN"] = "1" if rec.certified else "0"
+            run["raw certified BOOLEAN"] = "1" if rec.raw_certified else "0"
+            run["colliding probes INTEGER"] = str(rec.colliding_probes)
+            run["max penetration mm REAL"] = repr(rec.max_penetration_mm)
+            run["colliding fraction REAL"] = repr(rec.colliding_fraction)
+            run["longest colliding share REAL"] = repr(rec.longest_colliding_share)
+            if mv is not None:
+                n = mv.valid_motions + mv.invalid_motions
+                run["valid segment fraction REAL"] = repr(mv.valid_motions / n if n else 0.0)
+                run["certificate clearance queries INTEGER"] = str(mv.clearance_queries)
+        except Exception as exc:  # noqa: BLE001 - an event that throws would abort the benchmark
+            rec.error = f"judge failed: {exc}"
+            log.error("judge failed:\n%s", traceback.format_exc())
+        records.append(rec)
+
+    bench.setPreRunEvent(ot.PreSetupEvent(pre))
+    bench.setPostRunEvent(ot.PostSetupEvent(post))
+    req = ot.Benchmark.Request(spec.time_limit, 4096.0, spec.runs)
+    req.displayProgress = False
+    req.saveConsoleOutput = False
+    req.simplify = False
+    bench.benchmark(req)
+    out = Path(spec.out_dir)
+    bench.saveResultsToFile(str(out / "logs" / f"{spec.stem}.log"))
+    while len(records) < spec.runs:  # runs that crashed inside C++ never reached the event
+        records.append(RunRecord(spec.query.name, spec.arm, len(records), crashed=True, error="no post-run event"))
+    return records
+
+
+def _job_main(spec_path: str) -> None:
+    """Entry of a job process: run, write the records as JSON, leave with os._exit."""
+    from .ompl import hard_exit
+
+    rc = 0
+    try:
+        spec = _spec_from_json(json.loads(Path(spec_path).read_text()))
+        records = run_job(spec)
+        out = Path(spec.out_dir) / "jobs" / f"{spec.stem}.json"
+        out.write_text(json.dumps([asdict(r) for r in records], default=_json_float))
+    except Exception:  # noqa: BLE001
+        traceback.print_exc()
+        rc = 1
+    hard_exit(rc)
+
+
+def _json_float(o: Any) -> Any:
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    raise TypeError(type(o).__name__)
+
+
+def _spec_from_json(d: dict[str, Any]) -> JobSpec:
+    q = d.pop("query")
+    return JobSpec(query=Query(q["name"], tuple(q["start"]), tuple(q["goal"])), **d)
+
+
+# ----------------------------------------------------------------------------------------------
+# in the parent
+
+
+def _launch(spec: JobSpec, timeout: float) -> list[RunRecord]:
+    """Run ``spec`` in a fresh process; a crash or a hang becomes failed run records."""
+    out = Path(spec.out_dir)
+    spec_path = out / "jobs" / f"{spec.stem}.spec.json"
+    spec_path.write_text(json.dumps(asdict(spec)))
+    result = out / "jobs" / f"{spec.stem}.json"
+    result.unlink(missing_ok=True)
+    err = ""
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "ompl_gcscert.bench", "--job", str(spec_path)],
+            capture_output=True, text=True, timeout=timeout,
+        )
+        if proc.returncode != 0:
+            err = f"job exited with status {proc.returncode}: {proc.stderr.strip().splitlines()[-1:] or ''}"
+    except subprocess.TimeoutExpired:
+        err = f"job exceeded {timeout:.0f} s"
+    if result.is_file() and not err:
+        return [_record_from_json(r) for r in json.loads(result.read_text())]
+    return [RunRecord(spec.query.name, spec.arm, i, crashed=True, error=err or "no result") for i in range(spec.runs)]
+
+
+def _record_from_json(d: dict[str, Any]) -> RunRecord:
+    d["anytime"] = [tuple(x) for x in d.get("anytime", [])]
+    return RunRecord(**d)
+
+
+@dataclass
+class BenchmarkResult:
+    """All judged runs of a benchmark and where its files are."""
+
+    records: list[RunRecord]
+    out_dir: Path
+    db: Path | None = None
+    report: Path | None = None
+    plots: list[Path] = field(default_factory=list)
+    wall_time: float = 0.0
+
+
+def run_benchmark(
+    scene: str,
+    library: str | None,
+    queries: Sequence[Query],
+    arms: Sequence[str],
+    *,
+    runs: int = 1,
+    time_limit: float = 10.0,
+    seed: int = 1,
+    out_dir: str | os.PathLike = "results/benchmark",
+    experiment: str = "gcscert",
+    executor: Executor | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    planner_params: dict[str, str] | None = None,
+    probes: int = 2000,
+) -> BenchmarkResult:
+    """Run every (query, arm) job, merge logs into SQLite, write report and plots."""
+    unknown = [a for a in arms if a not in ARMS]
+    if unknown:
+        raise ValueError(f"unknown planner arm(s) {unknown}; known: {', '.join(ARMS)}")
+    if any(a in GCS_PLANNERS for a in arms) and not library:
+        raise ValueError("the GCS planners need a region library")
+    if runs < 1 or time_limit <= 0:
+        raise ValueError("runs must be >= 1 and the time limit > 0")
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    for sub in ("logs", "jobs"):
+        (out / sub).mkdir(parents=True, exist_ok=True)
+    specs = [
+        JobSpec(scene, str(library) if library else None, q, arm, runs, time_limit, seed, str(out), experiment, probes,
+                dict(planner_params or {}) if ARMS[arm][0] == "CertifiedGCS" else {})
+        for q in queries for arm in arms
+    ]
+    timeout = 120.0 + runs * (time_limit * 3 + 60.0)
+    own = executor is None
+    executor = executor or ThreadPoolExecutor(max_workers=os.cpu_count() or 1)
+    try:
+        futures = [executor.submit(_launch, s, timeout) for s in specs]
+        records: list[RunRecord] = []
+        for n, f in enumerate(futures):
+            records.extend(f.result())
+            if progress:
+                progress(n + 1, len(futures))
+    finally:
+        if own:
+            executor.shutdown()
+    result = BenchmarkResult(records, out)
+    result.db = _write_db(out, specs, records)
+    result.report = write_report(records, out / "report.md", title=f"{experiment}: {scene}")
+    result.plots = write_plots(records, out)
+    (out / "runs.json").write_text(json.dumps([asdict(r) for r in records], default=_json_float, indent=0))
+    result.wall_time = time.perf_counter() - t0
+    return result
+
+
+def _write_db(out: Path, specs: Sequence[JobSpec], records: Sequence[RunRecord]) -> Path | None:
+    from .arena import insert_progress, logs_to_sqlite
+
+    logs = [out / "logs" / f"{s.stem}.log" for s in specs if (out / "logs" / f"{s.stem}.log").is_file()]
+    if not logs:
+        return None
+    db = out / "benchmark.db"
+    logs_to_sqlite(logs, db)
+    for spec in specs:
+        for rec in records:
+            if rec.query == spec.query.name and rec.arm == spec.arm and rec.anytime:
+                try:
+                    insert_progress(db, _experiment_id(db, spec), "geometric_" + ARMS[spec.arm][0], rec.run, rec.anytime)
+                except ValueError as exc:
+                    log.warning("progress of %s run %d not stored: %s", spec.stem, rec.run, exc)
+    return db
+
+
+def _experiment_id(db: Path, spec: JobSpec) -> int | None:
+    """The experiment row of a job: logs are converted in job order, one experiment per log."""
+    import sqlite3
+
+    with sqlite3.connect(db) as con:
+        cols = [r[1] for r in con.execute("PRAGMA table_info(experiments)")]
+        if "query" in cols and "arm" in cols:
+            row = con.execute("SELECT id FROM experiments WHERE query = ? AND arm = ?", (spec.query.name, spec.arm)).fetchone()
+            if row:
+                return int(row[0])
+    return None
+
+
+# ----------------------------------------------------------------------------------------------
+# summaries, report, plots
+
+
+def _median(xs: Sequence[float]) -> float:
+    xs = [x for x in xs if math.isfinite(x)]
+    return float(np.median(xs)) if xs else math.inf
+
+
+@dataclass(frozen=True)
+class ArmSummary:
+    """Aggregate of one planner arm over all its runs."""
+
+    arm: str
+    runs: int
+    solved: int
+    certified: int
+    invalid: int  # solved, but the delivered path fails verification
+    colliding: int  # invalid with probe-confirmed collisions (the rest fail on razor-thin margins)
+    refused: int
+    crashed: int
+    time_median: float
+    t_first_certified_median: float
+    cost_median: float
+
+
+def summarize(records: Sequence[RunRecord]) -> list[ArmSummary]:
+    """One :class:`ArmSummary` per arm, in first-seen order."""
+    arms = list(dict.fromkeys(r.arm for r in records))
+    out = []
+    for arm in arms:
+        rs = [r for r in records if r.arm == arm]
+        out.append(ArmSummary(
+            arm, len(rs), sum(r.solved for r in rs), sum(r.certified for r in rs),
+            sum(r.solved and not r.certified for r in rs), sum(r.solved and r.colliding_probes > 0 for r in rs),
+            sum(r.refused and not r.crashed for r in rs),
+            sum(r.crashed for r in rs), _median([r.time for r in rs]),
+            _median(first_certified_times(rs)), _median([r.length for r in rs if r.certified]),
+        ))
+    return out
+
+
+def first_certified_times(records: Sequence[RunRecord]) -> list[float]:
+    """Per query: time to the first certified answer.
+
+    GCS planners report it per run; for sampling planners it is the restart time: the summed run
+    times (in seed order) until the first run whose delivered path certifies (inf if none does).
+    """
+    out = []
+    for q in dict.fromkeys(r.query for r in records):
+        rs = sorted((r for r in records if r.query == q), key=lambda r: r.run)
+        if rs and rs[0].arm.split("+")[0] in GCS_PLANNERS:
+            out.extend(r.time_to_first_certified for r in rs)
+            continue
+        total = 0.0
+        found = math.inf
+        for r in rs:
+            total += r.time if math.isfinite(r.time) else 0.0
+            if r.certified:
+                found = total
+                break
+        out.append(found)
+    return out
+
+
+def _fmt(x: float, spec: str = ".3f") -> str:
+    return "—" if not math.isfinite(x) else format(x, spec)
+
+
+def summary_table(records: Sequence[RunRecord]) -> str:
+    """A markdown table of :func:`summarize`."""
+    lines = [
+        "| planner | runs | solved | certified | invalid (colliding) | refused | crashed | median time (s) | first certified (s) | median certified cost |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for s in summarize(records):
+        lines.append(
+            f"| {s.arm} | {s.runs} | {s.solved} | {s.certified} | {s.invalid} ({s.colliding}) | {s.refused} | {s.crashed} | "
+            f"{_fmt(s.time_median)} | {_fmt(s.t_first_certified_median)} | {_fmt(s.cost_median, '.4f')} |"
+        )
+    return "\n".join(lines)
+
+
+def query_table(records: Sequence[RunRecord]) -> str:
+    """Per query and arm: certified/solved runs, deepest penetration, delivered cost."""
+    lines = ["| query | planner | certified / solved | max penetration (mm) | median cost |", "| --- | --- | ---: | ---: | ---: |"]
+    for q in dict.fromkeys(r.query for r in records):
+        for arm in dict.fromkeys(r.arm for r in records):
+            rs = [r for r in records if r.query == q and r.arm == arm]
+            if not rs:
+                continue
+            depth = max((r.max_penetration_mm for r in rs), default=0.0)
+            lines.append(f"| {q} | {arm} | {sum(r.certified for r in rs)} / {sum(r.solved for r in rs)} | {depth:.1f} | {_fmt(_median([r.length for r in rs if r.solved]), '.4f')} |")
+    return "\n".join(lines)
+
+
+def write_report(records: Sequence[RunRecord], path: Path, *, title: str = "benchmark") -> Path:
+    """Markdown report: the summary, then per-query rows."""
+    text = [f"# {title}", "", "Every delivered path judged by `verify_path` (2000 boolean probes + the continuous certificate).",
+            "*invalid* = reported solved but the delivered path fails verification; in brackets those with",
+            "probe-confirmed collisions (the others pass every probe but come closer than the certificate's floor).", "",
+            summary_table(records), "", "## Per query", "", query_table(records), ""]
+    errors = [r for r in records if r.error]
+    if errors:
+        text += ["## Failed runs", ""] + [f"- {r.query} / {r.arm} run {r.run}: {r.error}" for r in errors] + [""]
+    path.write_text("\n".join(text))
+    return path
+
+
+def write_plots(records: Sequence[RunRecord], out: Path) -> list[Path]:
+    """Solve time, certified share and certified cost per arm, as PNGs next to the log."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sums = summarize(records)
+    if not sums:
+        return []
+    names = [s.arm for s in sums]
+    paths = []
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    times = [[r.time for r in records if r.arm == a and math.isfinite(r.time)] or [0.0] for a in names]
+    axes[0].boxplot(times, tick_labels=names)
+    axes[0].set_ylabel("solve time (s)")
+    axes[0].set_yscale("log")
+    share = np.array([s.certified / s.runs for s in sums])
+    coll = np.array([s.colliding / s.runs for s in sums])
+    thin = np.array([(s.invalid - s.colliding) / s.runs for s in sums])
+    axes[1].bar(names, share, color="tab:green", label="certified")
+    axes[1].bar(names, coll, bottom=share, color="tab:red", label="collides")
+    axes[1].bar(names, thin, bottom=share + coll, color="tab:orange", label="uncertified, probes clean")
+    axes[1].set_ylabel("share of runs")
+    axes[1].set_ylim(0, 1)
+    axes[1].legend(loc="upper right", fontsize=8)
+    costs = [[r.length for r in records if r.arm == a and r.certified] or [math.nan] for a in names]
+    axes[2].boxplot(costs, tick_labels=names)
+    axes[2].set_ylabel("certified path length")
+    for ax in axes:
+        ax.tick_params(axis="x", rotation=35, labelsize=8)
+    fig.tight_layout()
+    p = out / "benchmark.png"
+    fig.savefig(p, dpi=100)
+    plt.close(fig)
+    paths.append(p)
+    return paths
+
+
+# ----------------------------------------------------------------------------------------------
+# queries
+
+
+def grasp_queries(scene: Any, library: Any = None, *, prefix: str = "grasp", limit: int | None = None) -> list[Query]:
+    """All pairs of named configurations starting with ``prefix`` (that the library connects)."""
+    named = {k: v for k, v in scene.named_configurations.items() if k.startswith(prefix)}
+    names = sorted(named)
+    out = []
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            if library is not None and not library.connects(named[a], named[b]):
+                continue
+            out.append(Query(f"{a}-{b}", tuple(map(float, named[a])), tuple(map(float, named[b]))))
+    return out[:limit] if limit else out
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """``python -m ompl_gcscert.bench --job SPEC`` (the job process)."""
+    ap = argparse.ArgumentParser(prog="python -m ompl_gcscert.bench")
+    ap.add_argument("--job", required=True, help="job specification (JSON)")
+    args = ap.parse_args(argv)
+    _job_main(args.job)
+
+
+if __name__ == "__main__":
+    main()
