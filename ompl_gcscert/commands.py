@@ -134,6 +134,187 @@ command("export", "export a library's regions as plain (A, b) arrays")(cmd_expor
 
 
 # ----------------------------------------------------------------------------------------------
+# plan
+
+
+def parse_configuration(scene, text: str):
+    """A named configuration of ``scene`` or comma-separated joint values."""
+    import numpy as np
+
+    if text in scene.named_configurations:
+        return scene.named(text)
+    try:
+        q = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise UserError(
+            f"{text!r} is neither a named configuration of {scene.name} ({', '.join(sorted(scene.named_configurations))}) "
+            "nor comma-separated numbers"
+        ) from None
+    return scene.check_configuration(q)
+
+
+def _params(items) -> dict[str, str]:
+    out = {}
+    for item in items or []:
+        key, eq, val = item.partition("=")
+        if not eq:
+            raise UserError(f"--param {item!r} must be name=value")
+        out[key.strip()] = val.strip()
+    return out
+
+
+def _configure_plan(p: argparse.ArgumentParser) -> None:
+    from .bench import ARMS
+
+    p.add_argument("scene", help="scene name or TOML path")
+    p.add_argument("start", help="named configuration or comma-separated joint values")
+    p.add_argument("goal", help="named configuration or comma-separated joint values")
+    p.add_argument("--library", help="region library: path or SCENE/NAME (default: the scene's default library)")
+    p.add_argument("--planner", default="CertifiedGCS", choices=sorted(ARMS), help="planner arm (default CertifiedGCS)")
+    p.add_argument("--time", type=float, default=10.0, help="time limit in seconds (default 10)")
+    p.add_argument("--param", action="append", metavar="NAME=VALUE", help="CertifiedGCS parameter (repeatable)")
+    p.add_argument("--seed", type=int, default=1, help="OMPL random seed (sampling planners)")
+    p.add_argument("--out", type=Path, help="write the waypoints and the verdict as JSON here")
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """Plan one query with any planner arm and judge the answer with verify_path."""
+    from .bench import ARMS, GCS_PLANNERS, _make_planner, _waypoints
+    from .certificate import verify_path
+    from .ompl import ob, ou
+    from .scene import load_scene
+    from .validators import make_setup
+
+    scene = load_scene(args.scene)
+    qs, qg = parse_configuration(scene, args.start), parse_configuration(scene, args.goal)
+    if args.time <= 0:
+        raise UserError("--time must be > 0")
+    name, validator = ARMS[args.planner]
+    lib = None
+    if name in GCS_PLANNERS:
+        lib, _ = load_library_and_scene(args.library or scene.name.split(":")[0], scene.source and str(scene.source))
+    ou.RNG.setSeed(args.seed)
+    ou.setLogLevel(ou.LOG_INFO if args.verbose else ou.LOG_WARN)
+    ss = make_setup(scene, validator=validator)
+    planner = _make_planner(name, ss.getSpaceInformation(), lib, scene, _params(args.param))
+    ss.setPlanner(planner)
+    a, b = ob.State(ss.getStateSpace()), ob.State(ss.getStateSpace())
+    for i in range(scene.dim):
+        a[i], b[i] = float(qs[i]), float(qg[i])
+    ss.setStartAndGoalStates(a, b)
+    status = ss.solve(args.time)
+    print(f"{args.planner}: {status}")
+    report = getattr(planner, "last_report", None)
+    if report is not None:
+        print(f"  {report.status.value}: {report.reason}; cost {report.cost:.4f} (raw {report.raw_cost:.4f}), "
+              f"gamma {report.gamma:.3f}, first certified after {report.time_to_first:.3f} s, "
+              f"{report.clearance_queries} clearance queries, {report.repairs} repairs")
+    if not ss.haveExactSolutionPath():
+        print("  no path")
+        return 1
+    W = _waypoints(ss.getSolutionPath(), scene.dim)
+    verdict = verify_path(scene, W)
+    print(f"  judge: {verdict.summary()}")
+    if args.out:
+        import json
+
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps({"scene": scene.name, "planner": args.planner, "waypoints": W.tolist(),
+                                        "certified": verdict.certified, "length": verdict.length,
+                                        "max_penetration_mm": verdict.max_penetration_mm}, indent=1))
+        print(f"  written to {args.out}")
+    return 0
+
+
+cmd_plan.configure = _configure_plan
+command("plan", "plan one query with a planner arm and verify the answer")(cmd_plan)
+
+
+# ----------------------------------------------------------------------------------------------
+# benchmark
+
+
+def _configure_benchmark(p: argparse.ArgumentParser) -> None:
+    from .bench import ARMS
+
+    p.add_argument("scene", help="scene name or TOML path")
+    p.add_argument("--library", help="region library: path or SCENE/NAME (default: the scene's default library)")
+    p.add_argument("--queries", default="grasp", help="'grasp' (pairs of grasp_* configurations the library connects), "
+                   "'named' (all named pairs) or A:B,C:D of named configurations (default grasp)")
+    p.add_argument("--limit", type=int, default=None, help="use at most this many queries")
+    p.add_argument("--planners", default="CertifiedGCS,GCSStar,RRTConnect,RRTConnect+cert",
+                   help=f"comma-separated arms from: {', '.join(ARMS)}")
+    p.add_argument("--runs", type=int, default=1, help="runs per query and planner (default 1)")
+    p.add_argument("--time", type=float, default=10.0, help="time limit per run in seconds (default 10)")
+    p.add_argument("--jobs", type=int, default=None, help="parallel jobs (default: one per core)")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--param", action="append", metavar="NAME=VALUE", help="CertifiedGCS parameter (repeatable)")
+    p.add_argument("--out", type=Path, default=Path("results/benchmark"), help="output folder (default results/benchmark)")
+
+
+def _queries(scene, lib, spec: str, limit):
+    from .bench import Query, grasp_queries
+
+    if spec == "grasp":
+        qs = grasp_queries(scene, lib)
+    elif spec == "named":
+        qs = grasp_queries(scene, lib, prefix="")
+    else:
+        qs = []
+        for item in spec.split(","):
+            a, sep, b = item.partition(":")
+            if not sep:
+                raise UserError(f"query {item!r} must be NAME_A:NAME_B")
+            qa, qb = parse_configuration(scene, a), parse_configuration(scene, b)
+            qs.append(Query(f"{a}-{b}", tuple(map(float, qa)), tuple(map(float, qb))))
+    if not qs:
+        raise UserError(f"no queries: {spec!r} gives none on {scene.name}" + (" that the library connects" if lib else ""))
+    return qs[:limit] if limit else qs
+
+
+def run_benchmark_command(args: argparse.Namespace, *, title: str = "benchmark") -> int:
+    """Shared by ``benchmark`` and ``demo``: run, print the table, say where the files are."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from .bench import ARMS, GCS_PLANNERS, run_benchmark, summary_table
+    from .progress import Progress
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)
+    arms = [a.strip() for a in args.planners.split(",") if a.strip()]
+    bad = [a for a in arms if a not in ARMS]
+    if bad:
+        raise UserError(f"unknown planner arm(s) {bad}; known: {', '.join(ARMS)}")
+    lib, lib_path = None, None
+    if any(ARMS[a][0] in GCS_PLANNERS for a in arms) or args.queries == "grasp":
+        lib, _ = load_library_and_scene(args.library or scene.name.split(":")[0], str(scene.source))
+        lib_path = str(lib.path)
+    queries = _queries(scene, lib, args.queries, args.limit)
+    jobs = len(queries) * len(arms)
+    print(f"{title}: {scene.name}, {len(queries)} queries x {len(arms)} planners x {args.runs} runs, "
+          f"{args.time:g} s limit -> {args.out}")
+    ex = ThreadPoolExecutor(max_workers=args.jobs) if args.jobs else None
+    res = run_benchmark(str(scene.source), lib_path, queries, arms, runs=args.runs, time_limit=args.time, seed=args.seed,
+                        out_dir=args.out, experiment=title, executor=ex, progress=Progress(jobs, "jobs"),
+                        planner_params=_params(args.param))
+    print(summary_table(res.records))
+    print(f"\nlogs: {args.out / 'logs'}\ndatabase (Planner Arena): {res.db}\nreport: {res.report}\nplots: "
+          + ", ".join(map(str, res.plots)) + f"\n({res.wall_time:.0f} s)")
+    return 0
+
+
+def cmd_benchmark(args: argparse.Namespace) -> int:
+    """Run planners head to head in OMPL's Benchmark and judge every answer."""
+    if args.runs < 1 or args.time <= 0:
+        raise UserError("--runs must be >= 1 and --time > 0")
+    return run_benchmark_command(args)
+
+
+cmd_benchmark.configure = _configure_benchmark
+command("benchmark", "run planners head to head in OMPL's Benchmark, judge every answer")(cmd_benchmark)
+
+
+# ----------------------------------------------------------------------------------------------
 # library generation (ompl_gcscert.build)
 
 try:
