@@ -1,0 +1,51 @@
+"""The paper's experiments on our scenes, each writing JSON + markdown under results/.
+
+Run one:  .venv/bin/python benchmarks/experiments.py contamination
+          .venv/bin/python benchmarks/experiments.py answers --scene bimanual_shelf
+          .venv/bin/python benchmarks/experiments.py head-to-head --scene bimanual_shelf --seeds 0 1 2
+          .venv/bin/python benchmarks/experiments.py sampling --scene panda_shelf --runs 5 --time 10
+          .venv/bin/python benchmarks/experiments.py remedies --scene panda_shelf
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from ompl_gcscert import experiments as E
+from ompl_gcscert.progress import Progress
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("experiment", choices=["contamination", "answers", "head-to-head", "sampling", "remedies"])
+    ap.add_argument("--scene", default=None)
+    ap.add_argument("--library", default=None)
+    ap.add_argument("--out", type=Path, default=None)
+    ap.add_argument("--samples", type=int, default=2000)
+    ap.add_argument("--seeds", type=int, nargs="*", default=[0, 1, 2])
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--time", type=float, default=None)
+    ap.add_argument("--limit", type=int, default=None, help="at most this many queries")
+    ap.add_argument("--no-answers", action="store_true", help="contamination: skip the k-link reference answers")
+    a = ap.parse_args()
+    out = a.out or Path("results") / a.experiment.replace("-", "_")
+    if a.experiment == "contamination":
+        data = E.contamination(out, samples=a.samples, answers=not a.no_answers)
+    elif a.experiment == "answers":
+        data = E.answer_failure(a.scene or "bimanual_shelf", a.library, out)
+    elif a.experiment == "head-to-head":
+        data = E.head_to_head(a.scene or "bimanual_shelf", a.library, out, seeds=a.seeds, time_limit=a.time or 60.0,
+                              limit=a.limit, progress=Progress(1, "jobs"))
+    elif a.experiment == "sampling":
+        data = E.sampling_planners(a.scene or "panda_shelf", a.library, out, runs=a.runs, time_limit=a.time or 10.0,
+                                   limit=a.limit, progress=Progress(1, "jobs"))
+    else:
+        data = E.remedies(a.scene or "panda_shelf", a.library, out, samples=a.samples)
+    print(Path(data["files"]["markdown"]).read_text())
+    print(json.dumps(data["files"]))
+
+
+if __name__ == "__main__":
+    main()

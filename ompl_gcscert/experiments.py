@@ -1,0 +1,384 @@
+"""The paper's experiments on our scenes; each writes JSON + markdown under ``results/``.
+
+1. :func:`contamination`: interface and volume statistics per shipped library, and the k-link
+   dimension series (contamination and colliding reference answers vs k).
+2. :func:`answer_failure`: GCS* answers on the task queries (pairs of grasp configurations the
+   library connects) judged by ``verify_path``: how many collide, how deep, how long.
+3. :func:`head_to_head`: CertifiedGCS against GCS* in OMPL's Benchmark on the same queries.
+4. :func:`sampling_planners`: RRT-Connect / BIT* / AIT* with both motion validators.
+5. :func:`remedies`: uniform erosion sweep and a stricter acceptance contract.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .audit import audit_library
+from .certificate import verify_path
+from .library import RegionLibrary
+from .scene import load_scene, scenes_dir
+
+SHIPPED = {"floorplan2d": "floorplan2d", "panda_shelf": "curated", "bimanual_shelf": "scaled"}
+KLINK = (2, 3, 5, 7, 10, 14)
+
+
+def library_path(scene: str, name: str) -> Path:
+    """Path of a shipped library ``scenes/<scene>/<name>.npz``."""
+    return scenes_dir() / scene / f"{name}.npz"
+
+
+def klink_library(k: int) -> tuple[Any, RegionLibrary]:
+    """The shipped k-link scene and library (``scenes/klink/k<k>.npz``)."""
+    scene = load_scene("klink", k=k)
+    return scene, RegionLibrary.load(library_path("klink", f"k{k}"), scene)
+
+
+def _write(out: Path, stem: str, data: dict[str, Any], markdown: str) -> dict[str, Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    j, m = out / f"{stem}.json", out / f"{stem}.md"
+    j.write_text(json.dumps(data, indent=1, default=_default) + "\n")
+    m.write_text(markdown.rstrip() + "\n")
+    return {"json": j, "markdown": m}
+
+
+def _default(o: Any) -> Any:
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.2f} %"
+
+
+# ----------------------------------------------------------------------------------------------
+# queries and verdicts
+
+
+def named_pairs(scene: Any, library: RegionLibrary, prefix: str = "grasp") -> list[tuple[str, str]]:
+    """Pairs of named configurations (names starting with ``prefix``) the library connects."""
+    named = {k: v for k, v in scene.named_configurations.items() if k.startswith(prefix)}
+    names = sorted(named)
+    return [(a, b) for i, a in enumerate(names) for b in names[i + 1 :] if library.connects(named[a], named[b])]
+
+
+@dataclass(frozen=True)
+class AnswerVerdict:
+    """A planner's answer to one query and what the judge says of it (mm, shares in 0..1)."""
+
+    query: str
+    solved: bool
+    claimed_cost: float
+    certified: bool
+    colliding: bool
+    max_penetration_mm: float
+    colliding_fraction: float
+    longest_colliding_share: float
+    solve_time: float
+
+
+def judge_reference(scene: Any, library: RegionLibrary, pairs: Sequence[tuple[str, str]], *, probes: int = 2000,
+                    timeout: float = 60.0) -> list[AnswerVerdict]:
+    """GCS* on each pair, its answer judged by ``verify_path``."""
+    from .planners.gcs_star import gcs_star
+
+    out = []
+    for a, b in pairs:
+        qs, qg = scene.named(a), scene.named(b)
+        t = time.perf_counter()
+        deadline = t + timeout
+        res = gcs_star(library, qs, qg, should_stop=lambda: time.perf_counter() > deadline)
+        dt = time.perf_counter() - t
+        if not res.solved:
+            out.append(AnswerVerdict(f"{a}-{b}", False, math.inf, False, False, 0.0, 0.0, 0.0, dt))
+            continue
+        v = verify_path(scene, res.waypoints, probes)
+        out.append(AnswerVerdict(f"{a}-{b}", True, res.cost, v.certified, v.colliding_probes > 0, v.max_penetration_mm,
+                                 v.colliding_fraction, v.longest_colliding_share, dt))
+    return out
+
+
+def _answer_stats(verdicts: Sequence[AnswerVerdict]) -> dict[str, Any]:
+    solved = [v for v in verdicts if v.solved]
+    coll = [v for v in solved if v.colliding]
+    depths = [v.max_penetration_mm for v in coll]
+    return {
+        "queries": len(verdicts),
+        "answered": len(solved),
+        "uncertified": sum(not v.certified for v in solved),
+        "colliding": len(coll),
+        "depth_median_mm": float(np.median(depths)) if depths else 0.0,
+        "depth_max_mm": float(max(depths)) if depths else 0.0,
+        "longest_stretch_max": float(max((v.longest_colliding_share for v in coll), default=0.0)),
+        "solve_time_median": float(np.median([v.solve_time for v in verdicts])) if verdicts else math.nan,
+    }
+
+
+# ----------------------------------------------------------------------------------------------
+# 1. contamination
+
+
+def contamination(out: Path = Path("results/contamination"), *, samples: int = 2000, klink: Sequence[int] = KLINK,
+                  answers: bool = True, seed: int = 0) -> dict[str, Any]:
+    """Interface vs volume statistics per shipped library, and the k-link dimension series."""
+    rows = []
+    for scene_name, lib_name in SHIPPED.items():
+        path = library_path(scene_name, lib_name)
+        if not path.is_file():
+            continue
+        scene = load_scene(scene_name)
+        lib = RegionLibrary.load(path, scene)
+        rep = audit_library(lib, scene, samples, rng=seed)
+        rows.append({"scene": scene_name, "library": lib_name, "dim": scene.dim, "regions": lib.num_regions,
+                     "interfaces": len(lib.interfaces), "interface_contamination": rep.interface_contamination,
+                     "interface_colliding": rep.interface_colliding, "interface_samples": rep.interface_samples,
+                     "volume_contamination": rep.volume_contamination})
+    series = []
+    for k in klink:
+        if not library_path("klink", f"k{k}").is_file():
+            continue
+        scene, lib = klink_library(k)
+        rep = audit_library(lib, scene, samples, rng=seed)
+        row = {"k": k, "regions": lib.num_regions, "interfaces": len(lib.interfaces),
+               "interface_contamination": rep.interface_contamination, "volume_contamination": rep.volume_contamination}
+        if answers:
+            stats = _answer_stats(judge_reference(scene, lib, named_pairs(scene, lib, prefix="")))
+            row.update({"answers_total": stats["answered"], "answers_colliding": stats["colliding"],
+                        "answers_uncertified": stats["uncertified"]})
+        series.append(row)
+    md = ["# Contamination", "", f"Uniform samples: {samples} on interfaces, {samples} in region volumes (seed {seed}).", "",
+          "| scene | library | DOF | regions | interfaces | interface contamination | volume contamination |",
+          "| --- | --- | ---: | ---: | ---: | ---: | ---: |"]
+    md += [f"| {r['scene']} | {r['library']} | {r['dim']} | {r['regions']} | {r['interfaces']} | {_pct(r['interface_contamination'])} "
+           f"({r['interface_colliding']}/{r['interface_samples']}) | {_pct(r['volume_contamination'])} |" for r in rows]
+    if series:
+        md += ["", "## k-link series", "", "| k | regions | interfaces | interface | volume | reference answers colliding |",
+               "| ---: | ---: | ---: | ---: | ---: | ---: |"]
+        md += [f"| {r['k']} | {r['regions']} | {r['interfaces']} | {_pct(r['interface_contamination'])} | "
+               f"{_pct(r['volume_contamination'])} | {r.get('answers_colliding', '—')} / {r.get('answers_total', '—')} |" for r in series]
+    data = {"libraries": rows, "klink": series, "samples": samples, "seed": seed}
+    data["files"] = {k: str(v) for k, v in _write(out, "contamination", data, "\n".join(md)).items()}
+    return data
+
+
+# ----------------------------------------------------------------------------------------------
+# 2. answer-level failure
+
+
+def answer_failure(scene_name: str = "bimanual_shelf", library: str | None = None,
+                   out: Path = Path("results/answers"), *, probes: int = 2000, timeout: float = 60.0) -> dict[str, Any]:
+    """GCS* answers on all task queries (grasp pairs the library connects), judged."""
+    scene = load_scene(scene_name)
+    lib = RegionLibrary.load(library_path(scene_name, library or SHIPPED[scene_name]), scene)
+    pairs = named_pairs(scene, lib)
+    verdicts = judge_reference(scene, lib, pairs, probes=probes, timeout=timeout)
+    stats = _answer_stats(verdicts)
+    md = [f"# Answer-level failure of GCS* on {scene_name}", "",
+          f"{stats['colliding']} of {stats['answered']} answered task queries collide under 2000 probes "
+          f"({stats['uncertified']} fail the certificate); penetration median {stats['depth_median_mm']:.1f} mm, "
+          f"max {stats['depth_max_mm']:.1f} mm; longest colliding stretch {_pct(stats['longest_stretch_max'])} of a path.", "",
+          "| query | claimed cost | certified | max penetration (mm) | in collision | longest stretch |",
+          "| --- | ---: | :---: | ---: | ---: | ---: |"]
+    md += [f"| {v.query} | {v.claimed_cost:.4f} | {'yes' if v.certified else 'no'} | {v.max_penetration_mm:.1f} | "
+           f"{_pct(v.colliding_fraction)} | {_pct(v.longest_colliding_share)} |" for v in verdicts if v.solved]
+    data = {"scene": scene_name, "summary": stats, "answers": [asdict(v) for v in verdicts]}
+    data["files"] = {k: str(v) for k, v in _write(out, f"answers_{scene_name}", data, "\n".join(md)).items()}
+    return data
+
+
+# ----------------------------------------------------------------------------------------------
+# 3 + 4. head to head and sampling planners (OMPL Benchmark)
+
+
+def _bench_queries(scene: Any, lib: RegionLibrary, limit: int | None):
+    from .bench import grasp_queries
+
+    qs = grasp_queries(scene, lib)
+    return qs[:limit] if limit else qs
+
+
+def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None, out: Path = Path("results/head_to_head"), *,
+                 seeds: Sequence[int] = (0, 1, 2), time_limit: float = 60.0, limit: int | None = None, executor=None,
+                 progress=None) -> dict[str, Any]:
+    """CertifiedGCS (one run per seed) against GCS* on the task queries, in OMPL's Benchmark."""
+    from .bench import run_benchmark
+
+    scene = load_scene(scene_name)
+    path = library_path(scene_name, library or SHIPPED[scene_name])
+    lib = RegionLibrary.load(path, scene)
+    queries = _bench_queries(scene, lib, limit)
+    ref = run_benchmark(scene_name, str(path), queries, ["GCSStar"], time_limit=time_limit, out_dir=out / "reference",
+                        experiment="head-to-head", executor=executor, progress=progress)
+    ours = []
+    for s in seeds:
+        res = run_benchmark(scene_name, str(path), queries, ["CertifiedGCS"], time_limit=time_limit, out_dir=out / f"certified_s{s}",
+                            experiment="head-to-head", executor=executor, progress=progress, planner_params={"seed": str(s)})
+        ours.append(res.records)
+    rows = []
+    for qi, q in enumerate(queries):
+        r = next(x for x in ref.records if x.query == q.name)
+        mine = [next(x for x in recs if x.query == q.name) for recs in ours]
+        certified = [m for m in mine if m.certified]
+        costs = [m.length for m in certified]
+        rows.append({
+            "query": q.name,
+            "reference_solved": r.solved, "reference_certified": r.certified, "reference_colliding": r.colliding_probes > 0,
+            "reference_cost": r.length if r.solved else math.inf, "reference_time": r.time,
+            "certified_runs": len(certified), "runs": len(mine), "refused_runs": sum(not m.solved for m in mine),
+            "invalid_runs": sum(m.solved and not m.certified for m in mine),
+            "cost_median": float(np.median(costs)) if costs else math.inf,
+            "cost_cv": float(np.std(costs) / np.mean(costs)) if len(costs) > 1 else 0.0,
+            "t_first_median": float(np.median([m.time_to_first_certified for m in certified])) if certified else math.inf,
+        })
+    valid = [x for x in rows if x["reference_certified"] and x["certified_runs"]]
+    rescued = [x for x in rows if not x["reference_certified"] and x["certified_runs"]]
+    summary = {
+        "queries": len(rows),
+        "reference_invalid": sum(x["reference_solved"] and not x["reference_certified"] for x in rows),
+        "reference_colliding": sum(x["reference_colliding"] for x in rows),
+        "certified_queries": sum(x["certified_runs"] > 0 for x in rows),
+        "certified_invalid_runs": sum(x["invalid_runs"] for x in rows),
+        "refused_queries": sum(x["certified_runs"] == 0 for x in rows),
+        "t_first_median": float(np.median([x["t_first_median"] for x in rows if math.isfinite(x["t_first_median"])])) if any(math.isfinite(x["t_first_median"]) for x in rows) else math.inf,
+        "reference_time_median": float(np.median([x["reference_time"] for x in rows])) if rows else math.nan,
+        "equal_cost_where_reference_valid": sum(abs(x["cost_median"] - x["reference_cost"]) <= 1e-4 * x["reference_cost"] for x in valid),
+        "reference_valid_and_certified": len(valid),
+        "rescued": len(rescued),
+        "rescue_premium_median": float(np.median([x["cost_median"] / x["reference_cost"] - 1 for x in rescued if math.isfinite(x["reference_cost"])])) if rescued else math.nan,
+        "cost_cv_median": float(np.median([x["cost_cv"] for x in rows if x["certified_runs"] > 1])) if any(x["certified_runs"] > 1 for x in rows) else 0.0,
+        "seeds": list(seeds),
+    }
+    md = [f"# Head to head on {scene_name}: CertifiedGCS vs GCS*", "",
+          f"{summary['queries']} task queries; CertifiedGCS with seeds {list(seeds)}; every delivered path judged by verify_path.", "",
+          f"- reference answers that fail the judge: **{summary['reference_invalid']}** ({summary['reference_colliding']} probe-confirmed collisions)",
+          f"- CertifiedGCS: certified answers on **{summary['certified_queries']}** queries, invalid runs **{summary['certified_invalid_runs']}**, refusals {summary['refused_queries']}",
+          f"- time to first certified (median) **{summary['t_first_median']:.3f} s**; GCS* solve time (median, unverified) {summary['reference_time_median']:.3f} s",
+          f"- equal cost (1e-4 relative) on {summary['equal_cost_where_reference_valid']} of {summary['reference_valid_and_certified']} queries whose reference answer is valid",
+          f"- rescued queries {summary['rescued']}, median cost premium {100 * summary['rescue_premium_median']:.1f} %" if rescued else "- rescued queries 0",
+          f"- certified cost variation over seeds: median coefficient of variation {100 * summary['cost_cv_median']:.3f} %", "",
+          "| query | GCS* cost | GCS* judged | certified runs | our median cost | first certified (s) |", "| --- | ---: | :---: | ---: | ---: | ---: |"]
+    md += [f"| {x['query']} | {x['reference_cost']:.4f} | {'valid' if x['reference_certified'] else ('collides' if x['reference_colliding'] else 'uncertified')} | "
+           f"{x['certified_runs']}/{x['runs']} | {x['cost_median']:.4f} | {x['t_first_median']:.3f} |" for x in rows]
+    data = {"scene": scene_name, "summary": summary, "queries": rows}
+    data["files"] = {k: str(v) for k, v in _write(out, "head_to_head", data, "\n".join(md)).items()}
+    return data
+
+
+def sampling_planners(scene_name: str = "panda_shelf", library: str | None = None, out: Path = Path("results/sampling"), *,
+                      arms: Sequence[str] = ("CertifiedGCS", "RRTConnect", "RRTConnect+cert", "BITstar", "BITstar+cert", "AITstar", "AITstar+cert"),
+                      runs: int = 5, time_limit: float = 10.0, limit: int | None = None, executor=None, progress=None) -> dict[str, Any]:
+    """Share of delivered paths that certify, time to first certified, cost ratio to ours."""
+    from .bench import first_certified_times, run_benchmark, summary_table
+
+    scene = load_scene(scene_name)
+    path = library_path(scene_name, library or SHIPPED[scene_name])
+    lib = RegionLibrary.load(path, scene)
+    queries = _bench_queries(scene, lib, limit)
+    res = run_benchmark(scene_name, str(path), queries, list(arms), runs=runs, time_limit=time_limit, out_dir=out,
+                        experiment="sampling", executor=executor, progress=progress)
+    recs = res.records
+    rows = []
+    for arm in arms:
+        rs = [r for r in recs if r.arm == arm]
+        ratios = []
+        for q in queries:
+            ours = [r.length for r in recs if r.arm == "CertifiedGCS" and r.query == q.name and r.certified]
+            theirs = [r.length for r in rs if r.query == q.name and r.certified]
+            if ours and theirs:
+                ratios.append(float(np.median(theirs)) / min(ours))
+        t = [x for x in first_certified_times(rs) if math.isfinite(x)]
+        rows.append({"arm": arm, "runs": len(rs), "solved": sum(r.solved for r in rs), "certified": sum(r.certified for r in rs),
+                     "certified_share": sum(r.certified for r in rs) / max(len(rs), 1),
+                     "queries_never_certified": sum(not any(r.certified for r in rs if r.query == q.name) for q in queries),
+                     "t_first_certified_median": float(np.median(t)) if t else math.inf,
+                     "cost_ratio_median": float(np.median(ratios)) if ratios else math.nan})
+    md = [f"# Sampling-based planners on {scene_name}", "", f"{len(queries)} queries x {runs} runs, {time_limit:g} s per run. "
+          "Delivered path = OMPL's simplified path (raw path for the GCS planners).", "",
+          "| planner | runs | certified share | queries never certified | first certified (median s) | cost / ours (median) |",
+          "| --- | ---: | ---: | ---: | ---: | ---: |"]
+    md += [f"| {r['arm']} | {r['runs']} | {_pct(r['certified_share'])} | {r['queries_never_certified']} | "
+           f"{r['t_first_certified_median']:.3f} | {r['cost_ratio_median']:.3f} |" for r in rows]
+    md += ["", "## Benchmark summary", "", summary_table(recs)]
+    data = {"scene": scene_name, "rows": rows, "db": str(res.db), "report": str(res.report)}
+    data["files"] = {k: str(v) for k, v in _write(out, "sampling", data, "\n".join(md)).items()}
+    return data
+
+
+# ----------------------------------------------------------------------------------------------
+# 5. library remedies
+
+
+def remedies(scene_name: str = "panda_shelf", library: str | None = None, out: Path = Path("results/remedies"), *,
+             margins: Sequence[float] = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.07, 0.1), samples: int = 2000,
+             strict_scene: str | None = "klink:k=7", strict_seeds: int = 60, seed: int = 0) -> dict[str, Any]:
+    """Erosion sweep (contamination vs connected task queries) and a stricter-contract rebuild."""
+    scene = load_scene(scene_name)
+    lib = RegionLibrary.load(library_path(scene_name, library or SHIPPED[scene_name]), scene)
+    pairs = [(a, b) for i, a in enumerate(sorted(k for k in scene.named_configurations if k.startswith("grasp")))
+             for b in sorted(k for k in scene.named_configurations if k.startswith("grasp"))[i + 1 :]]
+    sweep = []
+    for delta in margins:
+        regions = [P.erode(delta) for P in lib.regions]
+        keep = [i for i, P in enumerate(regions) if not P.is_empty() and P.chebyshev()[1] > 1e-9]
+        if not keep:
+            sweep.append({"margin": delta, "regions": 0, "interfaces": 0, "interface_contamination": math.nan, "connected": 0})
+            continue
+        eroded = RegionLibrary([regions[i] for i in keep], meta=dict(lib.meta))
+        rep = audit_library(eroded, scene, samples, rng=seed)
+        connected = sum(eroded.connects(scene.named(a), scene.named(b)) for a, b in pairs)
+        sweep.append({"margin": delta, "regions": len(keep), "interfaces": len(eroded.interfaces),
+                      "interface_contamination": rep.interface_contamination, "volume_contamination": rep.volume_contamination,
+                      "connected": connected, "pairs": len(pairs)})
+    strict = None
+    if strict_scene:
+        strict = _strict_contract(strict_scene, strict_seeds, samples, seed)
+    md = [f"# Library remedies on {scene_name}", "", "## Uniform erosion", "",
+          "| margin (rad) | regions | interfaces | interface contamination | connected grasp pairs |", "| ---: | ---: | ---: | ---: | ---: |"]
+    md += [f"| {r['margin']:g} | {r['regions']} | {r['interfaces']} | {_pct(r['interface_contamination'])} | {r['connected']} / {r.get('pairs', len(pairs))} |" for r in sweep]
+    if strict:
+        md += ["", f"## Stricter acceptance contract on {strict_scene}", "",
+               "| contract | regions kept | unfinished | interfaces | interface contamination | build time (s) |", "| --- | ---: | ---: | ---: | ---: | ---: |"]
+        md += [f"| {r['contract']} | {r['regions']} | {r['unfinished']} | {r['interfaces']} | {_pct(r['interface_contamination'])} | {r['build_time']:.0f} |" for r in strict]
+    data = {"scene": scene_name, "erosion": sweep, "strict": strict}
+    data["files"] = {k: str(v) for k, v in _write(out, "remedies", data, "\n".join(md)).items()}
+    return data
+
+
+def _strict_contract(scene_name: str, n_seeds: int, samples: int, seed: int) -> list[dict[str, Any]]:
+    """Default vs ε = 0.1 %, δ = 1 % with the test enforced as a gate (unfinished regions dropped)."""
+    from .iris import GeneratorParams, grow_library
+
+    scene = load_scene(scene_name)
+    lo, hi = scene.bounds
+    rng = np.random.default_rng(seed)
+    seeds = []
+    while len(seeds) < n_seeds:
+        q = rng.uniform(lo, hi)
+        if scene.is_valid(q):
+            seeds.append(q)
+    rows = []
+    for label, params in (("default (ε = 1 %, δ = 5 %)", GeneratorParams()),
+                          ("strict (ε = 0.1 %, δ = 1 %, 4x particles, 10x rounds), gate",
+                           GeneratorParams(epsilon=0.001, delta=0.01, num_particles=4000, max_iterations_separating_planes=200))):
+        t = time.perf_counter()
+        lib = grow_library(scene, np.array(seeds), params, seed=seed, progress=False)
+        dt = time.perf_counter() - t
+        unfinished = [i for i, m in enumerate(lib.region_meta) if m.get("status") != "accepted"]
+        if "gate" in label:
+            keep = [i for i in range(lib.num_regions) if i not in unfinished]
+            lib = RegionLibrary([lib.regions[i] for i in keep], meta=dict(lib.meta)) if keep else None
+        rep = audit_library(lib, scene, samples, rng=seed) if lib is not None else None
+        rows.append({"contract": label, "regions": 0 if lib is None else lib.num_regions, "unfinished": len(unfinished),
+                     "interfaces": 0 if lib is None else len(lib.interfaces),
+                     "interface_contamination": math.nan if rep is None else rep.interface_contamination, "build_time": dt})
+    return rows
