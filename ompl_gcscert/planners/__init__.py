@@ -1,0 +1,1 @@
+"""Planners over region libraries: the reference GCS planners (GCS*, GCS relaxation + rounding)."""
