@@ -1,0 +1,1016 @@
+"""An IRIS-ZO-style region generator on a scene's collision oracle, and its Executor fan-out.
+
+The grower follows Drake's ``IrisZo`` (Werner et al., *Faster Algorithms for Growing
+Collision-Free Convex Polytopes in Robot Configuration Space*, 2024): alternate a
+*separating-planes* step (sample the polytope, bisect towards the collisions found, add planes
+tangent to the current ellipsoid) with an *ellipsoid* step (the maximum-volume inscribed
+ellipsoid of the polytope). A round accepts the polytope when a batch of uniform samples is
+clean enough for the probabilistic contract "colliding fraction ≤ ε with confidence 1 − δ";
+when the round cap is reached first, the region is kept and marked *unfinished*: that is the
+shipped behaviour whose residual the paper measures.
+
+Where this implementation deviates from Drake, and why, is listed in ``docs/iris.md``. In short:
+the seed is kept strictly inside every plane by construction (Drake's containment-point rule with
+a strict margin); the volume stop is the plain relative change (no absolute threshold, no
+``1e-6`` regulariser, both of which depend on units and dimension); the bisection is lazy
+(only the candidates that can still become one of the ≤ 10 planes of a round are bisected,
+which places exactly the planes the eager version places); a failing test stops checking
+once it has both failed and collected ``num_particles`` collisions (again the same planes).
+
+Units: configurations in rad (revolute) or m (prismatic); every length parameter below is in
+those units; times in seconds.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import logging
+import math
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import Executor, Future
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .polytope import HPolytope
+
+log = logging.getLogger("ompl_gcscert")
+
+__all__ = [
+    "FastChecker",
+    "GeneratorParams",
+    "GrownRegion",
+    "RegionStatus",
+    "StopReason",
+    "grow_library",
+    "grow_region",
+    "test_samples",
+]
+
+
+# ----------------------------------------------------------------------------------------------
+# parameters
+
+
+@dataclass(frozen=True)
+class GeneratorParams:
+    """Settings of the IRIS-ZO-style grower. Defaults are Drake's ``IrisZoOptions`` defaults.
+
+    Attributes
+    ----------
+    num_particles : int
+        At most this many colliding samples per round are bisected and considered for planes
+        (Drake ``num_particles``, 1000).
+    tau : float
+        Decision threshold of the unadaptive test, in (0, 1) (Drake ``tau``, 0.5). A round passes
+        when at most ``(1 - tau) * epsilon * N`` of its ``N`` samples collide.
+    delta : float
+        Admissible probability that an accepted region's colliding fraction exceeds ``epsilon``
+        (Drake ``delta``, 0.05), spread over outer iterations and rounds.
+    epsilon : float
+        Admissible colliding fraction of a region's volume (Drake ``epsilon``, 0.01).
+    max_iterations : int
+        Outer iterations (ellipsoid steps) at most (Drake ``max_iterations``, 3).
+    max_iterations_separating_planes : int
+        Rounds of the separating-planes step per outer iteration at most (Drake, 20).
+    max_separating_planes_per_iteration : int
+        Planes added per round at most (Drake, 10).
+    bisection_steps : int
+        Halvings between the ellipsoid centre and a colliding sample (Drake ``bisection_steps``,
+        10).
+    configuration_space_margin : float
+        Distance (rad / m) each plane keeps from the collision it excludes (Drake, 0.01).
+    mixing_steps : int
+        Hit-and-run steps between consecutive samples of one chain (Drake, 50).
+    relative_termination_threshold : float
+        Stop when the ellipsoid volume grows by at most this fraction between outer iterations
+        (Drake, 1e-3); negative disables.
+    termination_threshold : float
+        Stop when the ellipsoid volume (rad^d) grows by at most this much; Drake's default is
+        0.02, which in 7 or 14 dimensions stops every region after one outer iteration, so it is
+        disabled (negative) here.
+    remove_all_collisions_possible : bool
+        Also place planes against the few collisions of a passing round (Drake, true).
+    initial_radius : float
+        Radius (rad / m) of the starting ball E at the seed.
+    sampling_chains : int
+        Parallel hit-and-run chains (Drake's one chain per thread with
+        ``sample_particles_in_parallel``); samples of one chain are ``mixing_steps`` apart.
+    check_threads : int
+        Threads of pinocchio's broadphase pool for batched checks (no effect on results).
+    """
+
+    num_particles: int = 1000
+    tau: float = 0.5
+    delta: float = 0.05
+    epsilon: float = 0.01
+    max_iterations: int = 3
+    max_iterations_separating_planes: int = 20
+    max_separating_planes_per_iteration: int = 10
+    bisection_steps: int = 10
+    configuration_space_margin: float = 0.01
+    mixing_steps: int = 50
+    relative_termination_threshold: float = 1e-3
+    termination_threshold: float = -1.0
+    remove_all_collisions_possible: bool = True
+    initial_radius: float = 0.01
+    sampling_chains: int = 256
+    check_threads: int = 1
+    failed_round_particles: int = 1000
+
+    def __post_init__(self) -> None:
+        ints = {
+            "num_particles": 1,
+            "max_iterations": 1,
+            "max_iterations_separating_planes": 1,
+            "max_separating_planes_per_iteration": 1,
+            "bisection_steps": 1,
+            "mixing_steps": 1,
+            "sampling_chains": 1,
+            "check_threads": 1,
+            "failed_round_particles": 1,
+        }
+        for name, low in ints.items():
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise ValueError(f"{name} must be an integer >= {low}, got {v!r}")
+        for name in ("tau", "delta", "epsilon"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and 0.0 < float(v) < 1.0):
+                raise ValueError(f"{name} must lie in (0, 1), got {v!r}")
+        for name in ("configuration_space_margin", "initial_radius"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be > 0 (rad / m), got {v!r}")
+        for name in ("relative_termination_threshold", "termination_threshold"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v)):
+                raise ValueError(f"{name} must be a finite number, got {v!r}")
+        if not isinstance(self.remove_all_collisions_possible, bool):
+            raise TypeError("remove_all_collisions_possible must be true or false")
+
+    def replace(self, **changes: Any) -> GeneratorParams:
+        """A copy with some fields changed (validated)."""
+        unknown = set(changes) - {f.name for f in dataclasses.fields(self)}
+        if unknown:
+            raise ValueError(
+                f"unknown generator parameter(s) {sorted(unknown)}; known: {self.names()}"
+            )
+        return dataclasses.replace(self, **changes)
+
+    @classmethod
+    def names(cls) -> list[str]:
+        """Field names."""
+        return [f.name for f in dataclasses.fields(cls)]
+
+    def with_strings(self, items: Sequence[str]) -> GeneratorParams:
+        """A copy with ``key=value`` strings applied (the command line's ``--params``)."""
+        types = {f.name: f.type for f in dataclasses.fields(self)}
+        changes: dict[str, Any] = {}
+        for item in items:
+            key, eq, raw = item.partition("=")
+            key = key.strip().replace("-", "_")
+            if not eq:
+                raise ValueError(f"generator parameter {item!r} must be key=value")
+            if key not in types:
+                raise ValueError(
+                    f"unknown generator parameter {key!r}; known: {', '.join(self.names())}"
+                )
+            kind = types[key] if isinstance(types[key], str) else types[key].__name__
+            raw = raw.strip()
+            try:
+                if kind == "bool":
+                    if raw.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                        raise ValueError
+                    changes[key] = raw.lower() in ("true", "1", "yes")
+                elif kind == "int":
+                    changes[key] = int(raw)
+                else:
+                    changes[key] = float(raw)
+            except ValueError:
+                raise ValueError(
+                    f"generator parameter {key}: cannot read {raw!r} as {kind}"
+                ) from None
+        return self.replace(**changes)
+
+    def test_delta(self, iteration: int, round_: int) -> float:
+        """δ_k of round ``round_`` (1-based) in outer iteration ``iteration`` (0-based)."""
+        if self.max_iterations == 1:
+            d_i = self.delta
+        else:
+            d_i = self.delta * 6.0 / (math.pi**2 * (iteration + 1) ** 2)
+        return d_i * 6.0 / (math.pi**2 * round_**2)
+
+
+def test_samples(epsilon: float, delta: float, tau: float) -> int:
+    """N = ⌈2 ln(1/δ) / (τ² ε)⌉: samples of the unadaptive test (Werner et al., Definition 1)."""
+    return math.ceil(2.0 * math.log(1.0 / delta) / (tau * tau * epsilon))
+
+
+test_samples.__test__ = False  # not a pytest test
+
+
+class RegionStatus(str, enum.Enum):
+    """Whether the final polytope's round passed the probabilistic test."""
+
+    ACCEPTED = "accepted"
+    UNFINISHED = "unfinished"
+
+
+class StopReason(str, enum.Enum):
+    """Why the outer loop ended."""
+
+    VOLUME = "volume"  # small relative (or absolute) volume change of the ellipsoid
+    ITERATIONS = "iterations"  # the outer iteration cap
+    CENTER_IN_COLLISION = "center_in_collision"  # the new ellipsoid centre collides
+    MVIE_FAILED = "mvie_failed"  # the ellipsoid program failed (kept the last polytope)
+
+
+@dataclass(frozen=True, eq=False)
+class GrownRegion:
+    """One grown region and how it was grown.
+
+    Attributes
+    ----------
+    polytope : HPolytope
+        The region ``{q : A q <= b}`` (rad / m); contains ``seed``.
+    seed : (d,) array
+        The seed configuration.
+    status : RegionStatus
+        ``ACCEPTED`` if the round that finished the final polytope passed its test,
+        ``UNFINISHED`` if it hit ``max_iterations_separating_planes`` first.
+    iterations : int
+        Outer iterations run.
+    rounds : int
+        Separating-planes rounds run, over all outer iterations.
+    samples : int
+        Hit-and-run samples drawn.
+    planes : int
+        Planes of the final polytope (rows beyond the joint-limit box).
+    checks : int
+        Collision checks (test samples, bisection, ellipsoid centres).
+    time : float
+        Wall time (s).
+    check_time : float
+        Part of ``time`` spent in the collision oracle (s).
+    sample_time : float
+        Part of ``time`` spent in hit-and-run sampling (s).
+    ellipsoid_time : float
+        Part of ``time`` spent in the maximum-volume ellipsoid programs (s).
+    stop : StopReason
+        Why the outer loop ended.
+    tests : tuple of bool
+        Whether each outer iteration's separating-planes step ended with a passing test.
+    last_fraction : float
+        Colliding fraction of the last test's samples.
+    name : str
+        The seed's name ("" if none).
+    """
+
+    polytope: HPolytope = field(repr=False)
+    seed: np.ndarray = field(repr=False)
+    status: RegionStatus
+    iterations: int
+    rounds: int
+    samples: int
+    planes: int
+    checks: int
+    time: float
+    check_time: float
+    sample_time: float
+    ellipsoid_time: float
+    stop: StopReason
+    tests: tuple[bool, ...]
+    last_fraction: float
+    name: str = ""
+
+    @property
+    def accepted(self) -> bool:
+        """Whether the region passed its final test."""
+        return self.status is RegionStatus.ACCEPTED
+
+    def to_meta(self) -> dict[str, Any]:
+        """JSON-friendly record (the library's per-region metadata)."""
+        return {
+            "seed": [float(x) for x in self.seed],
+            "name": self.name,
+            "status": self.status.value,
+            "iterations": self.iterations,
+            "rounds": self.rounds,
+            "samples": self.samples,
+            "planes": self.planes,
+            "checks": self.checks,
+            "time": round(self.time, 4),
+            "check_time": round(self.check_time, 4),
+            "sample_time": round(self.sample_time, 4),
+            "ellipsoid_time": round(self.ellipsoid_time, 4),
+            "stop": self.stop.value,
+            "tests": list(self.tests),
+            "last_fraction": self.last_fraction,
+        }
+
+
+# ----------------------------------------------------------------------------------------------
+# the oracle, batched
+
+
+def _limit_blas_threads() -> None:
+    """Ask the loaded OpenBLAS for one thread (worker processes share two cores); best effort."""
+    if getattr(_limit_blas_threads, "done", False):
+        return
+    _limit_blas_threads.done = True  # type: ignore[attr-defined]
+    try:
+        import ctypes
+
+        paths = set()
+        with open("/proc/self/maps") as fh:
+            for line in fh:
+                if "openblas" in line.lower() and ".so" in line:
+                    paths.add(line.split()[-1])
+        for path in sorted(paths):
+            lib = ctypes.CDLL(path)
+            for sym in (
+                "scipy_openblas_set_num_threads64_",
+                "openblas_set_num_threads64_",
+                "openblas_set_num_threads",
+            ):
+                fn = getattr(lib, sym, None)
+                if fn is not None:
+                    fn(ctypes.c_int(1))
+                    break
+    except (OSError, AttributeError):
+        pass
+
+
+class FastChecker:
+    """Boolean collision checks of configuration batches through pinocchio's broadphase pool.
+
+    Same geometry, pairs and broadphase as :meth:`Scene.is_valid_batch` (and the same answers),
+    without a Python loop per configuration. Configurations more than 1e-9 outside the joint
+    bounds count as invalid, as in the scene; smaller excursions (hit-and-run round-off) are
+    clipped. Counts checks and oracle time, and adds to ``scene.counters.valid_checks``.
+    """
+
+    def __init__(self, scene: Any, threads: int = 1) -> None:
+        import pinocchio as pin
+
+        self.scene = scene
+        self.threads = int(threads)
+        self._pin = pin
+        self._pool = pin.BroadPhaseManagerPool_DynamicAABBTreeCollisionManager(
+            scene.model, scene.geom_model, self.threads
+        )
+        self.lo, self.hi = (np.asarray(x, dtype=float) for x in scene.bounds)
+        self.checks = 0
+        self.time = 0.0
+
+    def free(self, Q: np.ndarray) -> np.ndarray:
+        """Collision-free flags of the rows of ``Q`` (n, dim)."""
+        t0 = time.perf_counter()
+        Q = np.asarray(Q, dtype=float)
+        if Q.ndim == 1:
+            Q = Q[None, :]
+        n = Q.shape[0]
+        out = np.zeros(n, dtype=bool)
+        if n:
+            inside = np.all((Q >= self.lo - 1e-9) & (Q <= self.hi + 1e-9), axis=1)
+            idx = np.flatnonzero(inside)
+            if idx.size:
+                QT = np.asfortranarray(np.clip(Q[idx], self.lo, self.hi).T)
+                hit = np.asarray(
+                    self._pin.computeCollisionsInParallel(
+                        self.threads, self._pool, QT, True, False
+                    ),
+                    dtype=bool,
+                )
+                out[idx] = ~hit
+            self.checks += n
+            self.scene.counters.valid_checks += n
+        self.time += time.perf_counter() - t0
+        return out
+
+
+_LOCAL = threading.local()  # checkers are per thread: pinocchio pools are not shared safely
+
+
+def _checker_for(scene: Any, threads: int) -> FastChecker:
+    cache = getattr(_LOCAL, "checkers", None)
+    if cache is None:
+        cache = _LOCAL.checkers = {}
+    hit = cache.get(id(scene))
+    if hit is None or hit.scene is not scene or hit.threads != threads:
+        hit = cache[id(scene)] = FastChecker(scene, threads)
+    return hit
+
+
+# ----------------------------------------------------------------------------------------------
+# hit-and-run in {x : G x <= h}
+
+
+class _HitAndRun:
+    """``K`` hit-and-run chains with isotropic directions in ``{x : G x <= h}`` (unit rows).
+
+    Each :meth:`emit` advances every chain by ``mixing`` steps and returns the ``K`` current
+    points. Positions are float64; directions, row rates and slacks are float32 (the chord of a
+    step is exact to ~1e-7 of its length; slacks are recomputed in float64 at every emission and
+    clamped positive, so points stay inside up to that round-off). The directions of up to 10
+    steps are drawn at once and mapped to row rates by one matrix product.
+    """
+
+    _BLOCK = 10
+
+    def __init__(
+        self,
+        G: np.ndarray,
+        h: np.ndarray,
+        x0: np.ndarray,
+        chains: int,
+        mixing: int,
+        rng: np.random.Generator,
+    ) -> None:
+        self.h = np.asarray(h, dtype=float)
+        self.GT = np.ascontiguousarray(np.asarray(G, dtype=float).T)
+        self.GT32 = self.GT.astype(np.float32)
+        self.K, self.mixing, self.rng = int(chains), int(mixing), rng
+        self.Y = np.tile(np.asarray(x0, dtype=float), (self.K, 1))
+        m = self.GT.shape[1]
+        self._W = np.empty((self.K, m), dtype=np.float32)
+        self._hi = np.empty(self.K, dtype=np.float32)
+        self._lo = np.empty(self.K, dtype=np.float32)
+        self.time = 0.0
+
+    def emit(self) -> np.ndarray:
+        t0 = time.perf_counter()
+        rng, K, Y, W, hi, lo = self.rng, self.K, self.Y, self._W, self._hi, self._lo
+        d, m = self.GT.shape
+        S = (self.h - Y @ self.GT).astype(np.float32)
+        np.maximum(S, 1e-30, out=S)
+        left = self.mixing
+        while left > 0:
+            nb = min(self._BLOCK, left)
+            Z = rng.standard_normal((nb * K, d), dtype=np.float32)
+            GU = (Z @ self.GT32).reshape(nb, K, m)
+            Z = Z.reshape(nb, K, d)
+            R = rng.random((nb, K), dtype=np.float32)
+            for s in range(nb):
+                g = GU[s]
+                np.divide(g, S, out=W)  # sign of g (S > 0): t_hi = 1 / max, t_lo = 1 / min
+                W.max(axis=1, out=hi)
+                W.min(axis=1, out=lo)
+                np.reciprocal(hi, out=hi)
+                np.reciprocal(lo, out=lo)
+                t = lo + (hi - lo) * R[s]
+                Y += t[:, None] * Z[s]
+                g *= t[:, None]
+                S -= g
+                np.maximum(S, 1e-30, out=S)
+            left -= nb
+        self.time += time.perf_counter() - t0
+        return Y.copy()
+
+
+# ----------------------------------------------------------------------------------------------
+# one region
+
+
+class _Grower:
+    """State of one region's growth (see :func:`grow_region`)."""
+
+    def __init__(
+        self, scene: Any, seed: np.ndarray, params: GeneratorParams, rng: np.random.Generator
+    ) -> None:
+        self.scene, self.seed, self.p, self.rng = scene, seed, params, rng
+        self.checker = _checker_for(scene, params.check_threads)
+        lo, hi = (np.asarray(x, dtype=float) for x in scene.bounds)
+        self.box = HPolytope.from_box(lo, hi)
+        self.samples = 0
+        self.sample_time = 0.0
+        self.checks0 = self.checker.checks
+        self.time0 = self.checker.time
+
+    # -- the plane against one collision ---------------------------------------------------------
+
+    def _plane(self, q: np.ndarray, c: np.ndarray, ATA: np.ndarray) -> tuple[np.ndarray, float]:
+        """Plane ``a x <= b`` excluding ``q``: tangent to E at q's level set, margin m.
+
+        If that plane would leave the seed within ``2 m`` of it (or beyond it), the margin
+        shrinks to half the seed's gap, and if the seed lies on q's side the normal becomes
+        ``q - seed`` (Drake's containment-point face): the seed keeps slack ≥ min(m, gap / 2).
+        """
+        g = ATA @ (q - c)
+        a = g / np.linalg.norm(g)
+        gap = float(a @ (q - self.seed))
+        if gap <= 0.0:
+            a = q - self.seed
+            gap = float(np.linalg.norm(a))
+            a = a / gap
+        return a, float(a @ q) - min(self.p.configuration_space_margin, 0.5 * gap)
+
+    # -- the separating-planes step ------------------------------------------------------------
+
+    def _bisect_and_place(
+        self, Pc: np.ndarray, c: np.ndarray, ATA: np.ndarray
+    ) -> tuple[list[np.ndarray], list[float]]:
+        """Planes against the colliding particles ``Pc``, exactly as the eager procedure places them.
+
+        Eager (Drake): bisect every particle ``bisection_steps`` times between c (free) and p,
+        sort the near-boundary collisions q by ellipsoid distance, and walk the list adding a
+        plane for each q no earlier plane of this round excludes, ≤ max planes. Lazy (here): q
+        is ``c + t (p - c)`` with t in an interval that halves per step; its distance is
+        ``t² e_p``. A particle is bisected further only while its lower bound can still undercut
+        the smallest upper bound, and dropped once every possible q in its interval is excluded.
+        """
+        p = self.p
+        S = p.bisection_steps
+        unit = 2.0**-S
+        D = Pc - c
+        e = np.einsum("ij,jk,ik->i", D, ATA, D)
+        n = len(Pc)
+        lo = np.zeros(n)
+        hi = np.ones(n)
+        steps = np.zeros(n, dtype=np.int64)
+        gone = np.zeros(n, dtype=bool)  # popped (used or redundant)
+        As: list[np.ndarray] = []
+        bs: list[float] = []
+        while len(As) < p.max_separating_planes_per_iteration and not gone.all():
+            done = steps == S
+            lb = np.where(done, hi, lo + unit) ** 2 * e
+            ub = hi**2 * e
+            lb[gone] = np.inf
+            ub[gone] = np.inf
+            j = int(np.argmin(lb))
+            if done[j]:
+                gone[j] = True
+                q = c + hi[j] * D[j]
+                if As and np.any(np.array(As) @ q - np.array(bs) >= 0.0):
+                    continue  # excluded by a plane of this round: redundant
+                a, b = self._plane(q, c, ATA)
+                As.append(a)
+                bs.append(b)
+                # drop undone particles whose every possible q is already excluded by this plane
+                live = ~gone & ~done
+                if live.any():
+                    ends_lo = (c + (lo[live] + unit)[:, None] * D[live]) @ a - b
+                    ends_hi = (c + hi[live][:, None] * D[live]) @ a - b
+                    idx = np.flatnonzero(live)[(ends_lo >= 0.0) & (ends_hi >= 0.0)]
+                    gone[idx] = True
+                continue
+            bound = ub.min()
+            cand = np.flatnonzero(~gone & ~done & (lb <= bound))
+            mid = 0.5 * (lo[cand] + hi[cand])
+            free = self.checker.free(c + mid[:, None] * D[cand])
+            lo[cand] = np.where(free, mid, lo[cand])
+            hi[cand] = np.where(free, hi[cand], mid)
+            steps[cand] += 1
+        return As, bs
+
+    def _separating_planes(
+        self, iteration: int, c: np.ndarray, ATA: np.ndarray
+    ) -> tuple[HPolytope, bool, int, float]:
+        """One outer iteration's rounds; returns (P, passed, rounds, last colliding fraction)."""
+        p = self.p
+        A = [self.box.A]
+        b = [self.box.b]
+        P = self.box
+        passed, fraction, rounds = False, 1.0, 0
+        for k in range(1, p.max_iterations_separating_planes + 1):
+            rounds = k
+            N = test_samples(p.epsilon, p.test_delta(iteration, k), p.tau)
+            n = max(N, p.num_particles)
+            thresh = (1.0 - p.tau) * p.epsilon * N
+            x0, r = P.chebyshev()
+            if x0 is None or not np.isfinite(r):
+                x0 = self.seed
+            har = _HitAndRun(
+                P.A,
+                P.b,
+                np.asarray(x0, dtype=float),
+                min(p.sampling_chains, n),
+                p.mixing_steps,
+                self.rng,
+            )
+            colliding: list[np.ndarray] = []
+            n_col_test = n_col = drawn = 0
+            while drawn < n:
+                X = har.emit()[: n - drawn]
+                self.samples += len(X)
+                free = self.checker.free(X)
+                idx = np.arange(drawn, drawn + len(X))
+                bad = ~free
+                n_col_test += int(np.count_nonzero(bad & (idx < N)))
+                take = X[bad][: max(0, p.num_particles - n_col)]
+                if len(take):
+                    colliding.append(take)
+                    n_col += len(take)
+                drawn += len(X)
+                if n_col_test > thresh and n_col >= min(p.num_particles, p.failed_round_particles):
+                    break  # the round has failed and has its particles for planes
+            self.sample_time += har.time
+            passed = n_col_test <= thresh
+            fraction = n_col_test / min(N, drawn)
+            if passed and not p.remove_all_collisions_possible:
+                break
+            if n_col == 0:
+                break
+            As, bs = self._bisect_and_place(np.vstack(colliding), c, ATA)
+            log.debug(
+                "iteration %d round %d: N=%d drawn=%d colliding=%d (test %d, threshold %.1f) rows=%d planes+%d",
+                iteration,
+                k,
+                N,
+                drawn,
+                n_col,
+                n_col_test,
+                thresh,
+                P.num_rows,
+                len(As),
+            )
+            if As:
+                A.append(np.array(As))
+                b.append(np.array(bs))
+                P = HPolytope(np.vstack(A), np.concatenate(b))
+            if passed:
+                break
+        return P, passed, rounds, fraction
+
+
+def grow_region(
+    scene: Any,
+    seed: Any,
+    params: GeneratorParams | None = None,
+    rng: np.random.Generator | None = None,
+    *,
+    name: str = "",
+) -> GrownRegion:
+    """Grow one convex region around ``seed`` on ``scene``'s collision oracle (IRIS-ZO style).
+
+    P starts as the joint-limit box and E as a ball of radius ``initial_radius`` at the seed.
+    Outer iteration i: reset P to the box; rounds k = 1, 2, ... draw
+    ``max(N_k, num_particles)`` hit-and-run samples in P, N_k = ⌈2 ln(1/δ_k)/(τ² ε)⌉ with
+    δ_k = δ_i 6/(π² k²), δ_i = δ 6/(π² (i+1)²); the round passes when at most (1 − τ) ε N_k of
+    the first N_k samples collide. Colliding samples are bisected towards E's centre and the
+    nearest collisions (in E's metric) get planes (≤ ``max_separating_planes_per_iteration``).
+    Then E ← the maximum-volume inscribed ellipsoid of P. Stops on a small relative volume
+    change, the iteration cap, or a colliding centre.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene; its boolean oracle decides collisions.
+    seed : (dim,) array_like
+        A collision-free configuration inside the joint bounds (rad / m).
+    params : GeneratorParams, optional
+        Settings (defaults: Drake's IrisZo defaults).
+    rng : numpy.random.Generator, optional
+        Drives every random choice (default: ``default_rng(0)``).
+    name : str
+        A label stored with the region.
+
+    Returns
+    -------
+    GrownRegion
+        The region (it contains the seed) and its record.
+
+    Raises
+    ------
+    ValueError
+        If the seed has the wrong shape, lies outside the bounds or collides.
+    """
+    t_start = time.perf_counter()
+    params = GeneratorParams() if params is None else params
+    if not isinstance(params, GeneratorParams):
+        raise TypeError(f"params must be GeneratorParams, not {type(params).__name__}")
+    rng = np.random.default_rng(0) if rng is None else rng
+    q0 = scene.check_configuration(seed, bounds=True).copy()
+    label = f" {name!r}" if name else ""
+    g = _Grower(scene, q0, params, rng)
+    if not g.checker.free(q0[None, :])[0]:
+        raise ValueError(f"seed{label} {np.array2string(q0, precision=4)} is in collision")
+    d = scene.dim
+    c = q0.copy()
+    ATA = np.eye(d) / params.initial_radius**2
+    prev_logvol = -np.inf
+    prev_vol_abs = 0.0
+    tests: list[bool] = []
+    rounds = 0
+    ell_time = 0.0
+    stop = StopReason.ITERATIONS
+    P = g.box
+    fraction = 1.0
+    for it in range(params.max_iterations):
+        P, passed, r, fraction = g._separating_planes(it, c, ATA)
+        rounds += r
+        tests.append(passed)
+        if it + 1 >= params.max_iterations:
+            stop = StopReason.ITERATIONS
+            break
+        t_e = time.perf_counter()
+        try:
+            from .convex import max_volume_inscribed_ellipsoid
+
+            C, c_new = max_volume_inscribed_ellipsoid(P.A, P.b)
+        except (ValueError, RuntimeError) as exc:
+            log.debug("grow_region%s: ellipsoid step failed (%s); keeping the polytope", label, exc)
+            ell_time += time.perf_counter() - t_e
+            stop = StopReason.MVIE_FAILED
+            break
+        ell_time += time.perf_counter() - t_e
+        sign, logvol = np.linalg.slogdet(C)
+        if sign <= 0 or not np.isfinite(logvol):
+            stop = StopReason.MVIE_FAILED
+            break
+        grew = math.expm1(logvol - prev_logvol) if np.isfinite(prev_logvol) else math.inf
+        if (
+            params.relative_termination_threshold >= 0
+            and grew <= params.relative_termination_threshold
+        ):
+            stop = StopReason.VOLUME
+            break
+        if params.termination_threshold >= 0:
+            vol = math.exp(logvol + _log_unit_ball(d))
+            if vol - prev_vol_abs <= params.termination_threshold:
+                stop = StopReason.VOLUME
+                break
+            prev_vol_abs = vol
+        if not g.checker.free(c_new[None, :])[0]:
+            stop = StopReason.CENTER_IN_COLLISION
+            break
+        prev_logvol = logvol
+        c = np.asarray(c_new, dtype=float)
+        Cinv = np.linalg.inv(C)
+        ATA = Cinv.T @ Cinv
+        ATA = 0.5 * (ATA + ATA.T)
+    if not P.contains(q0):  # cannot happen: every plane keeps the seed strictly inside
+        raise RuntimeError(f"grow_region{label}: the seed left its region (a bug; please report)")
+    return GrownRegion(
+        polytope=P,
+        seed=q0,
+        status=RegionStatus.ACCEPTED if tests[-1] else RegionStatus.UNFINISHED,
+        iterations=len(tests),
+        rounds=rounds,
+        samples=g.samples,
+        planes=P.num_rows - g.box.num_rows,
+        checks=g.checker.checks - g.checks0,
+        time=time.perf_counter() - t_start,
+        check_time=g.checker.time - g.time0,
+        sample_time=g.sample_time,
+        ellipsoid_time=ell_time,
+        stop=stop,
+        tests=tuple(tests),
+        last_fraction=float(fraction),
+        name=name,
+    )
+
+
+def _log_unit_ball(d: int) -> float:
+    return 0.5 * d * math.log(math.pi) - math.lgamma(0.5 * d + 1.0)
+
+
+# ----------------------------------------------------------------------------------------------
+# many regions
+
+
+_WORKER_SCENES: dict[tuple, Any] = {}
+
+
+def _scene_token(scene: Any) -> tuple:
+    """What a worker needs to rebuild the scene once: its pickle recipe and geometry hash."""
+    fn, args = scene.__reduce__()[:2]
+    return (fn, args, scene.geometry_hash, scene.name)
+
+
+def _scene_from_token(token: tuple) -> Any:
+    fn, args, ghash, name = token
+    key = (ghash, name)
+    scene = _WORKER_SCENES.get(key)
+    if scene is None:
+        if args and isinstance(args[0], str) and not os.path.exists(args[0]):
+            # another machine: the same scene by its shipped name
+            args = (os.path.splitext(os.path.basename(args[0]))[0],) + tuple(args[1:])
+        scene = fn(*args)
+        if scene.geometry_hash != ghash:
+            raise ValueError(
+                f"worker loaded scene {scene.name!r} with geometry hash {scene.geometry_hash[:12]}…, "
+                f"expected {ghash[:12]}…: workers need the same scene files"
+            )
+        _WORKER_SCENES[key] = scene
+    return scene
+
+
+def _grow_task(
+    token: tuple, q: np.ndarray, params: GeneratorParams, ss: np.random.SeedSequence, name: str
+) -> GrownRegion:
+    """Executor task: one region (worker side)."""
+    _limit_blas_threads()
+    scene = _scene_from_token(token)
+    return grow_region(scene, q, params, np.random.default_rng(ss), name=name)
+
+
+class _Progress:
+    """A one-line progress bar on stderr (plain lines when stderr is not a terminal)."""
+
+    def __init__(self, total: int, enabled: bool, label: str = "regions") -> None:
+        self.total, self.enabled, self.label = total, enabled, label
+        self.t0 = time.perf_counter()
+        self.done = self.unfinished = 0
+        self.tty = enabled and sys.stderr.isatty()
+        self.next_line = 0.0
+
+    def update(self, region: GrownRegion) -> None:
+        self.done += 1
+        self.unfinished += not region.accepted
+        if not self.enabled:
+            return
+        el = time.perf_counter() - self.t0
+        rate = self.done / el * 60 if el > 0 else 0.0
+        eta = (self.total - self.done) / (self.done / el) if self.done and el > 0 else 0.0
+        text = (
+            f"{self.done}/{self.total} {self.label} ({self.unfinished} unfinished) "
+            f"{rate:.1f}/min, {el:.0f} s elapsed, ETA {eta:.0f} s"
+        )
+        if self.tty:
+            width = 24
+            fill = int(width * self.done / max(self.total, 1))
+            sys.stderr.write(f"\r[{'#' * fill}{'.' * (width - fill)}] {text}\x1b[K")
+            if self.done == self.total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+        elif self.done == self.total or el >= self.next_line:
+            sys.stderr.write(text + "\n")
+            sys.stderr.flush()
+            self.next_line = el + 30.0
+
+
+def _seed_list(scene: Any, seeds: Any) -> tuple[list[np.ndarray], list[str]]:
+    if isinstance(seeds, Mapping):
+        names = [str(k) for k in seeds]
+        qs = [np.asarray(v, dtype=float) for v in seeds.values()]
+    else:
+        arr = seeds
+        if isinstance(arr, np.ndarray) and arr.ndim == 1:
+            arr = arr[None, :]
+        qs = [np.asarray(v, dtype=float) for v in arr]
+        names = [""] * len(qs)
+    if not qs:
+        raise ValueError("no seeds given")
+    out = []
+    for i, q in enumerate(qs):
+        label = names[i] or f"#{i}"
+        try:
+            q = scene.check_configuration(q, bounds=True)
+        except ValueError as exc:
+            raise ValueError(f"seed {label}: {exc}") from None
+        if not scene.is_valid(q, check=False):
+            raise ValueError(f"seed {label} {np.array2string(q, precision=4)} is in collision")
+        out.append(q.copy())
+    return out, names
+
+
+def grow_library(
+    scene: Any,
+    seeds: Any,
+    params: GeneratorParams | None = None,
+    *,
+    executor: Executor | str | None = None,
+    seed: int = 0,
+    progress: bool = True,
+    jobs: int | None = None,
+    meta: Mapping[str, Any] | None = None,
+    on_region: Callable[[int, GrownRegion], None] | None = None,
+) -> Any:
+    """Grow one region per seed and build their :class:`~ompl_gcscert.library.RegionLibrary`.
+
+    Region ``i`` draws its random numbers from child ``i`` of ``numpy.random.SeedSequence(seed)``
+    and nothing else, so the same seeds give bit-identical regions serially, over local
+    processes or over a cluster.
+
+    Parameters
+    ----------
+    scene : Scene
+        The scene (it must pickle, i.e. come from a file or a spec, to go to other processes).
+    seeds : (n, dim) array_like, sequence of configurations, or mapping name → configuration
+        Collision-free seeds inside the joint bounds (rad / m).
+    params : GeneratorParams, optional
+        Generator settings.
+    executor : concurrent.futures.Executor, "serial", "processes" or None
+        Where regions grow. ``None`` / ``"processes"``: a local process pool over ``jobs`` (default
+        all) cores, serial for one seed or one core; ``"serial"``: this process; an Executor (e.g.
+        ``dask.distributed.Client(address).get_executor()``) is used as given and not shut down.
+    seed : int
+        Root of the per-region random streams.
+    progress : bool
+        Show a progress bar on stderr.
+    jobs : int, optional
+        Worker processes of the default pool.
+    meta : mapping, optional
+        Extra library metadata.
+    on_region : callable, optional
+        Called as ``on_region(i, region)`` when region ``i`` is done (in completion order).
+
+    Returns
+    -------
+    RegionLibrary
+        Regions in seed order; ``region_meta[i]`` is :meth:`GrownRegion.to_meta`; ``meta`` carries
+        the scene, its geometry hash, the generator settings, the root seed and build figures.
+
+    Raises
+    ------
+    ValueError
+        If a seed is malformed, outside the bounds or in collision.
+    """
+    from .library import RegionLibrary
+
+    t0 = time.perf_counter()
+    params = GeneratorParams() if params is None else params
+    qs, names = _seed_list(scene, seeds)
+    children = np.random.SeedSequence(int(seed)).spawn(len(qs))
+    results: list[GrownRegion | None] = [None] * len(qs)
+    bar = _Progress(len(qs), progress)
+    own = None
+    workers = 1
+    if executor is None or executor == "processes":
+        workers = max(1, int(jobs) if jobs else (os.cpu_count() or 1))
+        workers = min(workers, len(qs))
+        if workers > 1:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+
+            own = executor = ProcessPoolExecutor(
+                max_workers=workers, mp_context=mp.get_context("spawn")
+            )
+        else:
+            executor = "serial"
+    elif executor != "serial" and not isinstance(executor, Executor):
+        raise ValueError(
+            f"executor must be an Executor, 'serial', 'processes' or None, not {executor!r}"
+        )
+    log.info(
+        "growing %d regions on %s (%s)",
+        len(qs),
+        scene.name,
+        "serial" if executor == "serial" else type(executor).__name__,
+    )
+    try:
+        if executor == "serial":
+            for i, q in enumerate(qs):
+                results[i] = grow_region(
+                    scene, q, params, np.random.default_rng(children[i]), name=names[i]
+                )
+                bar.update(results[i])
+                if on_region is not None:
+                    on_region(i, results[i])
+        else:
+            token = _scene_token(scene)
+            futures: dict[Future, int] = {
+                executor.submit(_grow_task, token, q, params, children[i], names[i]): i
+                for i, q in enumerate(qs)
+            }
+            from concurrent.futures import as_completed
+
+            for fut in as_completed(futures):
+                i = futures[fut]
+                results[i] = fut.result()
+                bar.update(results[i])
+                if on_region is not None:
+                    on_region(i, results[i])
+    finally:
+        if own is not None:
+            own.shutdown(cancel_futures=True)
+    grow_time = time.perf_counter() - t0
+    regions = [r for r in results if r is not None]
+    checks = sum(r.checks for r in regions)
+    check_time = sum(r.check_time for r in regions)
+    info = {
+        "scene": scene.name,
+        "scene_hash": scene.geometry_hash,
+        "generator": "iris_zo",
+        "generator_params": dataclasses.asdict(params),
+        "root_seed": int(seed),
+        "accepted": sum(r.accepted for r in regions),
+        "unfinished": sum(not r.accepted for r in regions),
+        "grow_time": round(grow_time, 3),
+        "region_time": round(sum(r.time for r in regions), 3),
+        "checks": checks,
+        "checks_per_second": round(checks / check_time, 1) if check_time > 0 else None,
+    }
+    info.update(dict(meta or {}))
+    t1 = time.perf_counter()
+    lib = RegionLibrary(
+        [r.polytope for r in regions], meta=info, region_meta=[r.to_meta() for r in regions]
+    )
+    lib.meta["graph_time"] = round(time.perf_counter() - t1, 3)
+    lib.meta["build_time"] = round(time.perf_counter() - t0, 3)
+    log.info(
+        "grew %d regions (%d unfinished) in %.1f s; %d interfaces",
+        len(regions),
+        info["unfinished"],
+        grow_time,
+        len(lib.interfaces),
+    )
+    return lib
