@@ -317,11 +317,7 @@ command("benchmark", "run planners head to head in OMPL's Benchmark, judge every
 # ----------------------------------------------------------------------------------------------
 # library generation (ompl_gcscert.build)
 
-try:
-    from .build import cmd_build_library, configure_build_library
-except ImportError as _exc:  # the generator is optional at import time only while it is built
-    if "ompl_gcscert.build" not in str(_exc) and "cmd_build_library" not in str(_exc):
-        raise
-else:
-    cmd_build_library.configure = configure_build_library
-    command("build-library", "grow a region library for a scene (IRIS-ZO style)")(cmd_build_library)
+from .build import cmd_build_library, configure_build_library  # noqa: E402
+
+cmd_build_library.configure = configure_build_library
+command("build-library", "grow a region library for a scene (IRIS-ZO style)")(cmd_build_library)
