@@ -1,0 +1,558 @@
+"""The continuous clearance certificate: a chain of collision-free balls that covers a segment.
+
+A clearance query at ``q`` proves a whole neighbourhood free (paper, Lemma "certificate ball"):
+
+* **global** mode: φ is L-Lipschitz, so the ball ``B(q, φ(q)/L)`` is collision-free;
+* **directional** mode (the default): along the unit direction ``u`` of the segment a point of a
+  body moves at most at ``Σ_i r_i |u_i|`` and each pair only feels the joints that move one of its
+  bodies and not the other, so each pair distance falls at most at
+  ``w_p = Σ_i r^p_i |u_i| ≤ L`` and the stride ``s(q) = min_p d_p(q) / w_p ≥ φ(q) / L`` is proven
+  free along ``u`` (in both senses: ``|u|`` is symmetric).
+
+:func:`certify_segment` chains such strides from ``a`` until they reach ``b``'s own ball;
+:func:`certify_path` does it for every segment of a polyline; :func:`verify_path` is the independent judge used on
+every planner's answer (dense boolean probes in arc length plus the certificate, with a
+penetration-depth profile of whatever collides).
+
+Stall rule (what ``phi_min`` means)
+    The paper stops a stalled advancement when φ < φ_min. Here both modes stop when the proven
+    stride falls below ``phi_min / L``: in global mode that *is* φ < φ_min; in directional mode it
+    is the same floor expressed as a length, and since the directional stride is never shorter
+    than φ/L a directional stall at ``q`` implies φ(q) < φ_min there (every directional stall is
+    a global stall at the same point). The rule bounds the work by ``length·L/phi_min + 2``
+    queries and leaves a margin along the whole certified segment: every pair needs at least
+    ``phi_min / (2L)`` more configuration-space travel along ``u`` before it could touch (global
+    mode: φ ≥ phi_min/2 everywhere on the segment). Both endpoints are queried and must pass it.
+
+Query order ("both ends")
+    Both endpoints have to be queried (the stall rule at ``b``), so ``b``'s ball is used: the
+    default ``ends="anchored"`` queries ``a``, then ``b``, then advances from ``a`` until the
+    chain overlaps ``b``'s ball strictly. ``benchmarks/bench_certificate.py`` (150 random valid
+    segments per scene, directional mode) measured mean queries per certified / failing segment:
+    anchored 8.0 / 20.6 on panda_shelf and 17.3 / 31.4 on bimanual_shelf; advancing from ``a``
+    past ``b`` and querying ``b`` last 8.9 / 27.8 and 18.2 / 30.4 (one more per certified
+    segment: the overshoot; failures at a near-contact ``b`` are found late); alternating chains
+    from both ends 8.0 / 25.6 and 17.2 / 54.6 (nothing saved on certified segments, and both
+    chains crawl toward the obstacle on failing ones). So ``failure_t`` is the first stall along
+    ``a → b``, unless ``b`` itself fails its first query (then it is 1); ``last_valid_t``
+    refers to the chain from ``a``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .scene import Scene
+
+__all__ = [
+    "PHI_MIN",
+    "PathCertificate",
+    "PathVerdict",
+    "SegmentCertificate",
+    "certify_path",
+    "certify_segment",
+    "verify_path",
+]
+
+#: Default stall floor φ_min (m), the paper's value.
+PHI_MIN = 2e-3
+Mode = Literal["directional", "global"]
+_MODES = ("directional", "global")
+Ends = Literal["anchored", "alternate", "a_only"]
+_ENDS = ("anchored", "alternate", "a_only")
+
+
+@dataclass(frozen=True, eq=False)
+class SegmentCertificate:
+    """Result of :func:`certify_segment`.
+
+    Attributes
+    ----------
+    certified : bool
+        True when the ball chain covers the whole segment and both endpoints pass the stall rule:
+        every configuration on the segment is collision-free (and inside the joint bounds).
+    queries : int
+        Clearance queries spent (global: φ; directional: per-pair strides), including the one
+        extra φ query made at a directional stall to report ``failure_clearance``.
+    min_clearance : float
+        Smallest clearance the chain measured (m). Global mode: φ at the queried points.
+        Directional mode: the distance of the pair that bound the stride at each queried point
+        (≥ φ there), and φ itself at a stall. ``nan`` when nothing was queried.
+    failure_t : float or None
+        Segment parameter in [0, 1] where a chain stalled (``None`` when certified).
+    failure_q : ndarray or None
+        Configuration at ``failure_t``.
+    failure_clearance : float or None
+        φ(failure_q) (m; ≤ 0 means in collision, ``nan`` when the endpoint is outside the bounds).
+    length : float
+        Euclidean length of the segment in configuration space (rad or m).
+    mode : str
+        ``"directional"`` or ``"global"``.
+    reason : str
+        ``"certified"``, ``"collision"`` (φ ≤ 0 at the stall), ``"stall"`` (0 < φ < φ_min, or a
+        directional stride below φ_min/L) or ``"out_of_bounds"`` (an endpoint outside the bounds).
+    last_valid_t : float
+        Parameter of the farthest configuration from ``a`` that the chain from ``a`` proved free
+        (its last queried point that passed the stall rule; 1.0 when certified, 0.0 when ``a``
+        itself failed). ``[0, last_valid_t]`` is collision-free.
+    min_stride : float
+        Shortest proven stride of the chain (configuration units).
+    """
+
+    certified: bool
+    queries: int
+    min_clearance: float
+    failure_t: float | None
+    failure_q: np.ndarray | None
+    failure_clearance: float | None
+    length: float
+    mode: str
+    reason: str = "certified"
+    last_valid_t: float = 1.0
+    min_stride: float = math.inf
+
+
+@dataclass(frozen=True, eq=False)
+class PathCertificate:
+    """Result of :func:`certify_path`.
+
+    Attributes
+    ----------
+    certified : bool
+        Every segment certified (with ``stop_at_first`` the later segments are not examined once
+        one fails).
+    segments : tuple of SegmentCertificate
+        One per examined segment, in path order.
+    queries : int
+        Total clearance queries.
+    first_failure : int or None
+        Index of the first failing segment (``None`` when certified).
+    num_segments : int
+        Segments in the path (``len(waypoints) - 1``; 0 for a single waypoint).
+    """
+
+    certified: bool
+    segments: tuple[SegmentCertificate, ...]
+    queries: int
+    first_failure: int | None
+    num_segments: int
+
+    @property
+    def min_clearance(self) -> float:
+        """Smallest ``min_clearance`` over the examined segments (m)."""
+        vals = [s.min_clearance for s in self.segments if not math.isnan(s.min_clearance)]
+        return min(vals) if vals else math.nan
+
+    @property
+    def failing_segments(self) -> tuple[int, ...]:
+        """Indices of the examined segments that did not certify."""
+        return tuple(i for i, s in enumerate(self.segments) if not s.certified)
+
+
+@dataclass(frozen=True, eq=False)
+class PathVerdict:
+    """Result of :func:`verify_path`: dense probes plus the certificate.
+
+    Arc length is measured in configuration space (rad or m); penetration depths in metres.
+
+    Attributes
+    ----------
+    certified : bool
+        The certificate passes for every segment AND no probe collides.
+    certificate : PathCertificate or None
+        The certificate over all segments (``None`` when ``certify=False``).
+    queries : int
+        Clearance queries the certificate spent (probes' depth queries not included).
+    probes : int
+        Boolean probes made (equally spaced in arc length, plus every waypoint).
+    colliding_probes : int
+        Probes that are invalid (in collision or outside the bounds).
+    out_of_bounds_probes : int
+        Probes outside the joint bounds (a subset of ``colliding_probes``).
+    max_penetration : float
+        Deepest penetration over the colliding probes (m, ≥ 0; 0 when none collides).
+    colliding_fraction : float
+        Share of the path length in collision (each probe stands for the arc between the
+        midpoints to its neighbours).
+    longest_colliding_share : float
+        Longest contiguous colliding stretch as a share of the path length.
+    collision_intervals : tuple of (float, float)
+        Colliding stretches as arc-length intervals ``(start, end)``.
+    colliding_segments : tuple of int
+        Segments holding at least one colliding probe.
+    depth_profile : ndarray, shape (k, 2)
+        ``(arc length, penetration depth m)`` at each colliding probe (depth = max(0, −φ)).
+    length : float
+        Path length.
+    """
+
+    certified: bool
+    certificate: PathCertificate | None
+    queries: int
+    probes: int
+    colliding_probes: int
+    out_of_bounds_probes: int
+    max_penetration: float
+    colliding_fraction: float
+    longest_colliding_share: float
+    collision_intervals: tuple[tuple[float, float], ...]
+    colliding_segments: tuple[int, ...]
+    depth_profile: np.ndarray
+    length: float
+
+    @property
+    def probes_clean(self) -> bool:
+        """No probe collides."""
+        return self.colliding_probes == 0
+
+    @property
+    def max_penetration_mm(self) -> float:
+        """Deepest penetration in millimetres."""
+        return 1e3 * self.max_penetration
+
+    @property
+    def depth_profile_mm(self) -> np.ndarray:
+        """``depth_profile`` with depths in millimetres."""
+        out = self.depth_profile.copy()
+        out[:, 1] *= 1e3
+        return out
+
+    def summary(self) -> str:
+        """One line for logs and reports."""
+        cert = (
+            "n/a"
+            if self.certificate is None
+            else ("pass" if self.certificate.certified else "FAIL")
+        )
+        text = (
+            f"certified={self.certified} certificate={cert} queries={self.queries} "
+            f"probes={self.probes} colliding={self.colliding_probes}"
+        )
+        if self.colliding_probes:
+            text += (
+                f" max_penetration={self.max_penetration_mm:.2f}mm "
+                f"in_collision={100 * self.colliding_fraction:.2f}% "
+                f"longest={100 * self.longest_colliding_share:.2f}% segments={list(self.colliding_segments)}"
+            )
+        return text
+
+
+# ----------------------------------------------------------------------------------------------
+# the ball chain
+
+
+def _binding_stride(scene: Scene, q: np.ndarray, w: np.ndarray) -> tuple[float, float]:
+    """Directional stride ``min_p d_p / w_p`` at ``q`` and the binding pair's distance (m).
+
+    Same computation (and counters) as ``Scene.directional_stride``, with the rates computed once
+    per segment and the binding pair reported, which the public method does not expose.
+    Uses the private ``Scene._min_ratio`` until the scene offers a public form (e.g.
+    ``directional_stride(q, u, return_pair=True)``); a test pins the two to each other.
+    """
+    s, k = scene._min_ratio(q, w)
+    if s <= 0 or k < 0:
+        return s, s
+    return s, s * float(w[k])
+
+
+def _resolve(scene: Scene, L: float | None, phi_min: float, mode: str) -> float:
+    if mode not in _MODES:
+        raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
+    if not (phi_min > 0 and math.isfinite(phi_min)):
+        raise ValueError(f"phi_min must be a positive finite number (m), got {phi_min!r}")
+    if L is None:
+        return float(scene.lipschitz)
+    L = float(L)
+    if not math.isfinite(L) or L < scene.lipschitz * (1 - 1e-12):
+        raise ValueError(
+            f"L = {L!r} is below the scene's proven Lipschitz bound {scene.lipschitz:.6g}: "
+            "the certificate would not be sound"
+        )
+    return L
+
+
+def certify_segment(
+    scene: Scene,
+    a: Any,
+    b: Any,
+    *,
+    L: float | None = None,
+    phi_min: float = PHI_MIN,
+    mode: Mode = "directional",
+    ends: Ends = "anchored",
+    check: bool = True,
+) -> SegmentCertificate:
+    """Prove the straight segment ``a → b`` collision-free, or report where the proof stalls.
+
+    Parameters
+    ----------
+    scene : Scene
+        The oracle.
+    a, b : array_like, shape (dim,)
+        Endpoints (rad or m).
+    L : float, optional
+        Lipschitz constant of φ (m per configuration unit); defaults to ``scene.lipschitz`` and
+        may only be larger (a safety pad). In directional mode the per-pair rates are scaled by
+        ``L / scene.lipschitz`` so that a padded ``L`` pads both modes alike.
+    phi_min : float
+        Stall floor (m): the chain stops when the proven stride falls below ``phi_min / L``
+        (global: φ < phi_min). See the module docstring.
+    mode : {"directional", "global"}
+        Per-pair directional strides (default) or the paper's ``φ / L``.
+    ends : {"anchored", "alternate", "a_only"}
+        Order of the queries. ``"anchored"`` (default): query ``a``, then ``b``, then advance
+        from ``a`` until the chain enters ``b``'s ball. ``"alternate"``: advance chains from both
+        ends in turn. ``"a_only"``: advance from ``a`` past ``b``, then query ``b``. All three are
+        equally sound; the options exist to reproduce the measurement in the module docstring.
+    check : bool
+        Validate the inputs (shape, finiteness; ``ValueError`` otherwise). Pass ``False`` on hot
+        paths with arrays already checked.
+
+    Returns
+    -------
+    SegmentCertificate
+    """
+    L = _resolve(scene, L, phi_min, mode)
+    if ends not in _ENDS:
+        raise ValueError(f"ends must be one of {_ENDS}, got {ends!r}")
+    if check:
+        a = scene.check_configuration(a, bounds=False)
+        b = scene.check_configuration(b, bounds=False)
+    else:
+        a = np.asarray(a, dtype=float)
+        b = np.asarray(b, dtype=float)
+    delta = b - a
+    length = float(np.linalg.norm(delta))
+
+    lo, hi = scene.bounds
+    for t_end, q_end in ((0.0, a), (1.0, b)):
+        if np.any(q_end < lo) or np.any(q_end > hi):
+            return SegmentCertificate(
+                False,
+                0,
+                math.nan,
+                t_end,
+                q_end.copy(),
+                math.nan,
+                length,
+                mode,
+                "out_of_bounds",
+                0.0,
+                0.0,
+            )
+
+    directional = mode == "directional"
+    stride_min = phi_min / L
+    if directional and length > 0:
+        w = scene.pair_reaches @ (np.abs(delta) / length)
+        w = np.maximum(w * (L / scene.lipschitz), 1e-12)
+    else:
+        w = None
+
+    queries = 0
+    min_clear = math.inf
+    min_stride = math.inf
+
+    def probe(q: np.ndarray) -> tuple[float, float, bool]:
+        """(stride, clearance-ish, passes)."""
+        nonlocal queries, min_clear, min_stride
+        queries += 1
+        if w is None:
+            phi = scene.clearance(q, check=False)
+            s = phi / L
+            ok = phi >= phi_min
+        else:
+            s, phi = _binding_stride(scene, q, w)
+            ok = s >= stride_min
+        min_clear = min(min_clear, phi)
+        min_stride = min(min_stride, s)
+        return s, phi, ok
+
+    def fail(t: float, q: np.ndarray, phi: float, t_valid: float) -> SegmentCertificate:
+        nonlocal queries, min_clear
+        if w is not None and phi > 0:  # the binding pair's distance is not φ: ask once
+            phi = scene.clearance(q, check=False)
+            queries += 1
+            min_clear = min(min_clear, phi)
+        reason = "collision" if phi <= 0 else "stall"
+        return SegmentCertificate(
+            False, queries, min_clear, t, q.copy(), phi, length, mode, reason, t_valid, min_stride
+        )
+
+    s, phi, ok = probe(a)
+    if not ok:
+        return fail(0.0, a, phi, 0.0)
+    if length == 0.0:
+        return SegmentCertificate(
+            True, queries, min_clear, None, None, None, 0.0, mode, "certified", 1.0, min_stride
+        )
+    ta, fa = 0.0, s / length  # last query from a and its frontier (exclusive)
+    tb, fb = 1.0, math.inf  # last query from b and its frontier (exclusive); b not yet queried
+    if ends != "a_only":
+        s, phi, ok = probe(b)
+        if not ok:
+            return fail(1.0, b, phi, ta)
+        fb = 1.0 - s / length
+    from_b = False
+    while not fa > fb:  # the open balls must overlap strictly
+        if from_b:
+            tb = fb
+            q = a + tb * delta
+            s, phi, ok = probe(q)
+            if not ok:
+                return fail(tb, q, phi, ta)
+            fb = tb - s / length
+        elif fa >= 1.0:  # a_only: the chain passed b, which must itself pass the stall rule
+            s, phi, ok = probe(b)
+            if not ok:
+                return fail(1.0, b, phi, ta)
+            fb = 1.0 - s / length
+        else:
+            t = fa
+            q = a + t * delta
+            s, phi, ok = probe(q)
+            if not ok:
+                return fail(t, q, phi, ta)
+            ta, fa = t, t + s / length
+        if ends == "alternate":
+            from_b = not from_b
+    return SegmentCertificate(
+        True, queries, min_clear, None, None, None, length, mode, "certified", 1.0, min_stride
+    )
+
+
+def _as_waypoints(scene: Scene, waypoints: Any) -> np.ndarray:
+    W = np.asarray(waypoints, dtype=float)
+    if W.ndim == 1 and W.size == scene.dim:
+        W = W.reshape(1, -1)
+    if W.ndim != 2 or W.shape[1] != scene.dim or len(W) == 0:
+        raise ValueError(
+            f"waypoints must have shape (n >= 1, {scene.dim}), got {np.shape(waypoints)}"
+        )
+    if not np.all(np.isfinite(W)):
+        raise ValueError("waypoints contain NaN or inf")
+    return W
+
+
+def certify_path(
+    scene: Scene, waypoints: Any, *, stop_at_first: bool = True, **kw: Any
+) -> PathCertificate:
+    """Certify every segment of the polyline ``waypoints`` (n, dim).
+
+    Keyword arguments go to :func:`certify_segment` (``L``, ``phi_min``, ``mode``, ``ends``).
+    A single waypoint is certified as a zero-length segment. With ``stop_at_first`` (default) the
+    segments after the first failure are not examined.
+    """
+    W = _as_waypoints(scene, waypoints)
+    kw.setdefault("check", False)
+    pairs = [(W[0], W[0])] if len(W) == 1 else list(itertools.pairwise(W))
+    segs: list[SegmentCertificate] = []
+    first = None
+    for i, (a, b) in enumerate(pairs):
+        c = certify_segment(scene, a, b, **kw)
+        segs.append(c)
+        if not c.certified and first is None:
+            first = i
+            if stop_at_first:
+                break
+    return PathCertificate(
+        first is None, tuple(segs), sum(c.queries for c in segs), first, len(W) - 1
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# the independent judge
+
+
+def verify_path(
+    scene: Scene,
+    waypoints: Any,
+    probes: int = 2000,
+    *,
+    certify: bool = True,
+    **kw: Any,
+) -> PathVerdict:
+    """Judge a path: ``probes`` boolean checks equally spaced in arc length, plus the certificate.
+
+    Every waypoint is probed too. Colliding probes get an exact clearance query, whose negative
+    is the penetration depth (m). Keyword arguments go to :func:`certify_segment`; the certificate
+    examines every segment (no early stop) so that the verdict names all failing ones.
+
+    Returns
+    -------
+    PathVerdict
+        ``certified`` is True only when the certificate passes and no probe collides.
+    """
+    W = _as_waypoints(scene, waypoints)
+    if probes < 2:
+        raise ValueError(f"probes must be >= 2, got {probes}")
+    seg_len = np.linalg.norm(np.diff(W, axis=0), axis=1) if len(W) > 1 else np.zeros(0)
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    total = float(cum[-1])
+
+    if total > 0:
+        s = np.union1d(np.linspace(0.0, total, probes), cum)
+        seg = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(W) - 2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            frac = np.where(seg_len[seg] > 0, (s - cum[seg]) / seg_len[seg], 0.0)
+        Q = W[seg] + np.clip(frac, 0.0, 1.0)[:, None] * (W[seg + 1] - W[seg])
+        # waypoints exactly (no rounding of the interpolation at vertices)
+        at_vertex = np.searchsorted(s, cum)
+        Q[at_vertex] = W
+    else:
+        s, seg, Q = np.zeros(len(W)), np.zeros(len(W), dtype=int), W.copy()
+
+    valid = scene.is_valid_batch(Q, check=False)
+    lo, hi = scene.bounds
+    oob = ~np.all((Q >= lo) & (Q <= hi), axis=1)
+    bad = np.flatnonzero(~valid)
+    depths = np.array([max(0.0, -scene.clearance(Q[i], check=False)) for i in bad])
+    profile = np.column_stack([s[bad], depths]) if len(bad) else np.zeros((0, 2))
+
+    intervals: list[tuple[float, float]] = []
+    if len(bad):
+        mid = 0.5 * (s[1:] + s[:-1])
+        left = np.concatenate([[s[0]], mid])
+        right = np.concatenate([mid, [s[-1]]])
+        run_start = bad[0]
+        for prev, cur in itertools.pairwise(bad):
+            if cur != prev + 1:
+                intervals.append((float(left[run_start]), float(right[prev])))
+                run_start = cur
+        intervals.append((float(left[run_start]), float(right[bad[-1]])))
+    if total > 0:
+        colliding_fraction = sum(e - b for b, e in intervals) / total
+        longest = max((e - b for b, e in intervals), default=0.0) / total
+    else:
+        colliding_fraction = longest = 1.0 if len(bad) else 0.0
+    # a probe at a vertex belongs to both adjacent segments
+    segs_hit: set[int] = set()
+    for i in bad:
+        segs_hit.add(int(seg[i]))
+        if total > 0 and seg[i] > 0 and np.isclose(s[i], cum[seg[i]]):
+            segs_hit.add(int(seg[i]) - 1)
+
+    cert = None
+    if certify:
+        cert = certify_path(scene, W, stop_at_first=False, **kw)
+    return PathVerdict(
+        certified=bool(cert is not None and cert.certified and len(bad) == 0),
+        certificate=cert,
+        queries=0 if cert is None else cert.queries,
+        probes=len(Q),
+        colliding_probes=len(bad),
+        out_of_bounds_probes=int(oob.sum()),
+        max_penetration=float(depths.max()) if len(depths) else 0.0,
+        colliding_fraction=float(colliding_fraction),
+        longest_colliding_share=float(longest),
+        collision_intervals=tuple(intervals),
+        colliding_segments=tuple(sorted(segs_hit)),
+        depth_profile=profile,
+        length=total,
+    )
