@@ -279,6 +279,13 @@ def configure_build_library(p: argparse.ArgumentParser) -> None:
         metavar="N",
         help="audit with N uniform interface samples afterwards (0: skip; default 2000)",
     )
+    p.add_argument(
+        "--reuse",
+        type=Path,
+        metavar="PATH",
+        help="an earlier build of this command: regions with the same seed, position and settings "
+        "are taken from it (appending seeds grows only the new ones)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -369,6 +376,11 @@ def cmd_build_library(args: argparse.Namespace) -> int:
     for spec, n in skipped.items():
         print(f"seeds: {spec}: {n} candidate(s) in collision, left out")
     print(f"build-library {scene.name}: {len(Q)} seeds -> {out}", flush=True)
+    reuse = None
+    if args.reuse is not None:
+        from .library import RegionLibrary
+
+        reuse = RegionLibrary.load(args.reuse, scene)
     executor, client = _executor(args)
     t0 = time.perf_counter()
     try:
@@ -381,6 +393,7 @@ def cmd_build_library(args: argparse.Namespace) -> int:
             progress=not args.quiet,
             jobs=args.jobs,
             meta={"library": name, "seed_specs": specs, "command": _command_line(args)},
+            reuse=reuse,
         )
     finally:
         if client is not None:
@@ -393,7 +406,7 @@ def cmd_build_library(args: argparse.Namespace) -> int:
     print(
         f"{lib.num_regions} regions ({lib.meta['accepted']} accepted, {lib.meta['unfinished']} unfinished), "
         f"{len(lib.interfaces)} interfaces ({faces} faces), {n_comp} component(s); "
-        f"grown in {lib.meta['grow_time']:.1f} s, graph {lib.meta['graph_time']:.1f} s"
+        f"grown in {lib.meta['grow_time']:.1f} s ({lib.meta['reused']} reused), graph {lib.meta['graph_time']:.1f} s"
     )
     if lib.meta.get("checks_per_second"):
         print(

@@ -60,7 +60,9 @@ __all__ = [
 
 @dataclass(frozen=True)
 class GeneratorParams:
-    """Settings of the IRIS-ZO-style grower. Defaults are Drake's ``IrisZoOptions`` defaults.
+    """Settings of the IRIS-ZO-style grower. Defaults are Drake's ``IrisZoOptions`` defaults,
+    except two sampling budgets chosen for speed (``mixing_steps``, ``failed_round_particles``;
+    Drake's values are 50 and ``num_particles``; see ``docs/iris.md`` for the measured effect).
 
     Attributes
     ----------
@@ -87,7 +89,8 @@ class GeneratorParams:
     configuration_space_margin : float
         Distance (rad / m) each plane keeps from the collision it excludes (Drake, 0.01).
     mixing_steps : int
-        Hit-and-run steps between consecutive samples of one chain (Drake, 50).
+        Hit-and-run steps between consecutive samples of one chain (Drake: 50; here 20, since
+        the chains continue across rounds and are past burn-in).
     relative_termination_threshold : float
         Stop when the ellipsoid volume grows by at most this fraction between outer iterations
         (Drake, 1e-3); negative disables.
@@ -100,10 +103,17 @@ class GeneratorParams:
     initial_radius : float
         Radius (rad / m) of the starting ball E at the seed.
     sampling_chains : int
-        Parallel hit-and-run chains (Drake's one chain per thread with
-        ``sample_particles_in_parallel``); samples of one chain are ``mixing_steps`` apart.
+        Parallel hit-and-run chains (Drake runs one chain per thread with
+        ``sample_particles_in_parallel``); samples of one chain are ``mixing_steps`` apart, and
+        chains continue from round to round (a chain cut off by new planes restarts at a random
+        surviving one).
     check_threads : int
         Threads of pinocchio's broadphase pool for batched checks (no effect on results).
+    failed_round_particles : int
+        A round whose test has already failed stops drawing samples once it holds this many
+        colliding particles for its planes (capped by ``num_particles``). Drake draws all N
+        samples and keeps up to ``num_particles`` (set this to ``num_particles`` for that); 300
+        keeps the plane choice close while drawing a fraction of the samples.
     """
 
     num_particles: int = 1000
@@ -115,14 +125,14 @@ class GeneratorParams:
     max_separating_planes_per_iteration: int = 10
     bisection_steps: int = 10
     configuration_space_margin: float = 0.01
-    mixing_steps: int = 50
+    mixing_steps: int = 20
     relative_termination_threshold: float = 1e-3
     termination_threshold: float = -1.0
     remove_all_collisions_possible: bool = True
     initial_radius: float = 0.01
     sampling_chains: int = 256
     check_threads: int = 1
-    failed_round_particles: int = 1000
+    failed_round_particles: int = 300
 
     def __post_init__(self) -> None:
         ints = {
@@ -429,16 +439,15 @@ class _HitAndRun:
         self,
         G: np.ndarray,
         h: np.ndarray,
-        x0: np.ndarray,
-        chains: int,
+        Y0: np.ndarray,
         mixing: int,
         rng: np.random.Generator,
     ) -> None:
         self.h = np.asarray(h, dtype=float)
         self.GT = np.ascontiguousarray(np.asarray(G, dtype=float).T)
         self.GT32 = self.GT.astype(np.float32)
-        self.K, self.mixing, self.rng = int(chains), int(mixing), rng
-        self.Y = np.tile(np.asarray(x0, dtype=float), (self.K, 1))
+        self.Y = np.array(Y0, dtype=float)
+        self.K, self.mixing, self.rng = len(self.Y), int(mixing), rng
         m = self.GT.shape[1]
         self._W = np.empty((self.K, m), dtype=np.float32)
         self._hi = np.empty(self.K, dtype=np.float32)
@@ -491,6 +500,7 @@ class _Grower:
         self.box = HPolytope.from_box(lo, hi)
         self.samples = 0
         self.sample_time = 0.0
+        self.chains: np.ndarray | None = None  # hit-and-run chain positions, kept between rounds
         self.checks0 = self.checker.checks
         self.time0 = self.checker.time
 
@@ -570,6 +580,25 @@ class _Grower:
             steps[cand] += 1
         return As, bs
 
+    def _chain_starts(self, P: HPolytope) -> np.ndarray:
+        """Where the round's chains start: where they stopped, if still inside ``P`` (the last
+        round's polytope contains this one, so they are already mixed); a chain cut off by the
+        new planes restarts at a random surviving chain; the first round starts at P's centre."""
+        K = self.p.sampling_chains
+        Y = self.chains
+        if Y is not None:
+            inside = np.flatnonzero(P.violation(Y) <= 1e-6)
+            if inside.size:
+                out = Y.copy()
+                cut = np.setdiff1d(np.arange(K), inside)
+                if cut.size:
+                    out[cut] = Y[inside[self.rng.integers(0, inside.size, cut.size)]]
+                return out
+        x0, r = P.chebyshev()
+        if x0 is None or not np.isfinite(r):
+            x0 = self.seed
+        return np.tile(np.asarray(x0, dtype=float), (K, 1))
+
     def _separating_planes(
         self, iteration: int, c: np.ndarray, ATA: np.ndarray
     ) -> tuple[HPolytope, bool, int, float]:
@@ -584,17 +613,7 @@ class _Grower:
             N = test_samples(p.epsilon, p.test_delta(iteration, k), p.tau)
             n = max(N, p.num_particles)
             thresh = (1.0 - p.tau) * p.epsilon * N
-            x0, r = P.chebyshev()
-            if x0 is None or not np.isfinite(r):
-                x0 = self.seed
-            har = _HitAndRun(
-                P.A,
-                P.b,
-                np.asarray(x0, dtype=float),
-                min(p.sampling_chains, n),
-                p.mixing_steps,
-                self.rng,
-            )
+            har = _HitAndRun(P.A, P.b, self._chain_starts(P), p.mixing_steps, self.rng)
             colliding: list[np.ndarray] = []
             n_col_test = n_col = drawn = 0
             while drawn < n:
@@ -612,6 +631,7 @@ class _Grower:
                 if n_col_test > thresh and n_col >= min(p.num_particles, p.failed_round_particles):
                     break  # the round has failed and has its particles for planes
             self.sample_time += har.time
+            self.chains = har.Y
             passed = n_col_test <= thresh
             fraction = n_col_test / min(N, drawn)
             if passed and not p.remove_all_collisions_possible:
@@ -872,6 +892,48 @@ def _seed_list(scene: Any, seeds: Any) -> tuple[list[np.ndarray], list[str]]:
     return out, names
 
 
+def _reusable(
+    lib: Any, scene: Any, params: GeneratorParams, seed: int, qs: list[np.ndarray], names: list[str]
+) -> dict[int, GrownRegion]:
+    """Regions of an earlier library that this build would grow bit-identically."""
+    if lib is None:
+        return {}
+    m = lib.meta
+    if (
+        m.get("scene_hash") != scene.geometry_hash
+        or m.get("root_seed") != seed
+        or m.get("generator") != "iris_zo"
+        or m.get("generator_params") != dataclasses.asdict(params)
+    ):
+        return {}
+    out = {}
+    for i, (q, name) in enumerate(zip(qs, names)):
+        if i >= lib.num_regions:
+            break
+        rm = lib.region_meta[i]
+        if not np.array_equal(np.asarray(rm.get("seed", []), dtype=float), q):
+            continue
+        out[i] = GrownRegion(
+            polytope=lib.regions[i],
+            seed=q.copy(),
+            status=RegionStatus(rm["status"]),
+            iterations=int(rm["iterations"]),
+            rounds=int(rm["rounds"]),
+            samples=int(rm["samples"]),
+            planes=int(rm["planes"]),
+            checks=int(rm["checks"]),
+            time=float(rm["time"]),
+            check_time=float(rm["check_time"]),
+            sample_time=float(rm["sample_time"]),
+            ellipsoid_time=float(rm["ellipsoid_time"]),
+            stop=StopReason(rm["stop"]),
+            tests=tuple(bool(t) for t in rm["tests"]),
+            last_fraction=float(rm["last_fraction"]),
+            name=name,
+        )
+    return out
+
+
 def grow_library(
     scene: Any,
     seeds: Any,
@@ -883,6 +945,7 @@ def grow_library(
     jobs: int | None = None,
     meta: Mapping[str, Any] | None = None,
     on_region: Callable[[int, GrownRegion], None] | None = None,
+    reuse: Any = None,
 ) -> Any:
     """Grow one region per seed and build their :class:`~ompl_gcscert.library.RegionLibrary`.
 
@@ -912,6 +975,10 @@ def grow_library(
         Extra library metadata.
     on_region : callable, optional
         Called as ``on_region(i, region)`` when region ``i`` is done (in completion order).
+    reuse : RegionLibrary, optional
+        An earlier build: region ``i`` is taken from it instead of grown when it was grown for
+        the same scene geometry, settings, root seed and seed ``i`` (the region would come out
+        bit-identical anyway), so appending seeds to a build grows only the new ones.
 
     Returns
     -------
@@ -931,7 +998,10 @@ def grow_library(
     qs, names = _seed_list(scene, seeds)
     children = np.random.SeedSequence(int(seed)).spawn(len(qs))
     results: list[GrownRegion | None] = [None] * len(qs)
-    bar = _Progress(len(qs), progress)
+    for i, r in _reusable(reuse, scene, params, int(seed), qs, names).items():
+        results[i] = r
+    todo = [i for i in range(len(qs)) if results[i] is None]
+    bar = _Progress(len(todo), progress)
     own = None
     workers = 1
     if executor is None or executor == "processes":
@@ -958,9 +1028,9 @@ def grow_library(
     )
     try:
         if executor == "serial":
-            for i, q in enumerate(qs):
+            for i in todo:
                 results[i] = grow_region(
-                    scene, q, params, np.random.default_rng(children[i]), name=names[i]
+                    scene, qs[i], params, np.random.default_rng(children[i]), name=names[i]
                 )
                 bar.update(results[i])
                 if on_region is not None:
@@ -968,8 +1038,8 @@ def grow_library(
         else:
             token = _scene_token(scene)
             futures: dict[Future, int] = {
-                executor.submit(_grow_task, token, q, params, children[i], names[i]): i
-                for i, q in enumerate(qs)
+                executor.submit(_grow_task, token, qs[i], params, children[i], names[i]): i
+                for i in todo
             }
             from concurrent.futures import as_completed
 
@@ -992,6 +1062,7 @@ def grow_library(
         "generator": "iris_zo",
         "generator_params": dataclasses.asdict(params),
         "root_seed": int(seed),
+        "reused": len(qs) - len(todo),
         "accepted": sum(r.accepted for r in regions),
         "unfinished": sum(not r.accepted for r in regions),
         "grow_time": round(grow_time, 3),
@@ -999,6 +1070,13 @@ def grow_library(
         "checks": checks,
         "checks_per_second": round(checks / check_time, 1) if check_time > 0 else None,
     }
+    n_reused = len(qs) - len(todo)
+    prior = (
+        float(reuse.meta.get("grow_wall_total", reuse.meta.get("grow_time", 0.0)))
+        if n_reused
+        else 0.0
+    )
+    info["grow_wall_total"] = round(prior + grow_time, 3)  # wall time over incremental builds
     info.update(dict(meta or {}))
     t1 = time.perf_counter()
     lib = RegionLibrary(

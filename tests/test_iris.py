@@ -52,7 +52,9 @@ def test_defaults_are_drakes():
         p.max_iterations_separating_planes,
         p.max_separating_planes_per_iteration,
     ) == (3, 20, 10)
-    assert (p.bisection_steps, p.configuration_space_margin, p.mixing_steps) == (10, 0.01, 50)
+    assert (p.bisection_steps, p.configuration_space_margin) == (10, 0.01)
+    # the two sampling budgets that deviate for speed (Drake: 50 steps, all N samples)
+    assert (p.mixing_steps, p.failed_round_particles) == (20, 300)
 
 
 def test_test_samples_by_hand():
@@ -271,6 +273,27 @@ def test_dask_local_cluster_gives_the_identical_library(floorplan, serial_librar
             floorplan, SEEDS, QUICK, executor=client.get_executor(), seed=11, progress=False
         )
     _same_regions(serial_library, lib)
+
+
+def test_appending_seeds_reuses_the_grown_regions(floorplan, serial_library):
+    more = dict(SEEDS, goal=(9.0, 9.0))
+    fresh = grow_library(floorplan, more, QUICK, executor="serial", seed=11, progress=False)
+    inc = grow_library(
+        floorplan, more, QUICK, executor="serial", seed=11, progress=False, reuse=serial_library
+    )
+    assert inc.meta["reused"] == 3 and fresh.meta["reused"] == 0
+    _same_regions(fresh, inc)
+    # other settings: nothing is reused
+    other = grow_library(
+        floorplan,
+        SEEDS,
+        QUICK.replace(epsilon=0.02),
+        executor="serial",
+        seed=11,
+        progress=False,
+        reuse=serial_library,
+    )
+    assert other.meta["reused"] == 0
 
 
 def test_library_rejects_a_colliding_seed(floorplan):
