@@ -251,11 +251,9 @@ def _binding_stride(scene: Scene, q: np.ndarray, w: np.ndarray) -> tuple[float, 
     """Directional stride ``min_p d_p / w_p`` at ``q`` and the binding pair's distance (m).
 
     Same computation (and counters) as ``Scene.directional_stride``, with the rates computed once
-    per segment and the binding pair reported, which the public method does not expose.
-    Uses the private ``Scene._min_ratio`` until the scene offers a public form (e.g.
-    ``directional_stride(q, u, return_pair=True)``); a test pins the two to each other.
+    per segment and the binding pair reported (``Scene.min_distance_ratio``).
     """
-    s, k = scene._min_ratio(q, w)
+    s, k = scene.min_distance_ratio(q, w, check=False)
     if s <= 0 or k < 0:
         return s, s
     return s, s * float(w[k])

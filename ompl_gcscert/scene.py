@@ -736,6 +736,20 @@ class Scene:
         self.counters.pair_distances += n
         return best, best_k
 
+    def min_distance_ratio(self, q: Any, weights: np.ndarray | None = None, *, check: bool = True) -> tuple[float, int]:
+        """``min_p d_p(q) / w_p`` over pairs (``d_p`` if negative) and the index of the binding pair.
+
+        ``weights`` (n_pairs,) are positive rates (e.g. ``pair_reaches @ |u|``); ``None`` gives the
+        clearance. Exact, with the same culling as :meth:`clearance`.
+        """
+        if check:
+            q = self.check_configuration(q, bounds=True)
+        if weights is not None:
+            weights = np.asarray(weights, dtype=float)
+            if weights.shape != (self.num_pairs,) or not np.all(weights > 0):
+                raise ValueError(f"weights must be {self.num_pairs} positive rates")
+        return self._min_ratio(q, weights)
+
     def clearance(self, q: Any, *, check: bool = True) -> float:
         """Clearance φ(q) (m): smallest signed distance over all filtered pairs; ≤ 0 in collision.
 

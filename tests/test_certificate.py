@@ -251,7 +251,7 @@ def test_global_certificate_keeps_half_phi_min_margin(floor):
 
 
 def test_binding_stride_matches_public_directional_stride(klink, panda):
-    # _binding_stride uses Scene._min_ratio directly; keep it identical to the public method
+    # _binding_stride uses Scene.min_distance_ratio; keep it identical to directional_stride
     rng = np.random.default_rng(3)
     for s in (klink, panda):
         lo, hi = s.bounds
