@@ -76,12 +76,27 @@ command("scene", "describe a scene and time its collision oracle")(cmd_scene)
 
 def _configure_demo(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scene", default="panda_shelf", help="scene (default: the shipped default, panda_shelf)")
+    p.add_argument("--queries", type=int, default=6, help="grasp queries to run (default 6)")
+    p.add_argument("--time", type=float, default=10.0, help="time limit per run in seconds (default 10)")
+    p.add_argument("--out", default="results/demo", help="output folder (default results/demo)")
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """The main job on the shipped default scene: scene summary and oracle timing."""
-    args.timing = 500
-    return cmd_scene(args)
+    """The main job: a short head to head on the default scene's grasp queries, every answer judged."""
+    from pathlib import Path
+
+    from .commands import run_benchmark_command
+
+    args.library = None
+    args.limit = args.queries
+    args.queries = "grasp"
+    args.planners = "CertifiedGCS,GCSStar,RRTConnect,RRTConnect+cert"
+    args.runs = 1
+    args.jobs = None
+    args.seed = 1
+    args.param = None
+    args.out = Path(args.out)
+    return run_benchmark_command(args, title="demo")
 
 
 cmd_demo.configure = _configure_demo

@@ -269,7 +269,10 @@ def _queries(scene, lib, spec: str, limit):
             qs.append(Query(f"{a}-{b}", tuple(map(float, qa)), tuple(map(float, qb))))
     if not qs:
         raise UserError(f"no queries: {spec!r} gives none on {scene.name}" + (" that the library connects" if lib else ""))
-    return qs[:limit] if limit else qs
+    if limit and len(qs) > limit:  # spread the chosen queries over the whole list
+        step = len(qs) / limit
+        qs = [qs[int(i * step)] for i in range(limit)]
+    return qs
 
 
 def run_benchmark_command(args: argparse.Namespace, *, title: str = "benchmark") -> int:
