@@ -191,7 +191,7 @@ def seeds_from_specs(
         elif kind == "random":
             got, strict = _random(scene, _count(rest, spec), rng), True
         elif kind == "grid":
-            got, strict = _grid(scene, _count(rest, spec)), True
+            got, strict = _grid(scene, _count(rest, spec)), False
         elif kind == "line":
             parts = rest.split(":")
             if len(parts) != 3:
@@ -206,6 +206,8 @@ def seeds_from_specs(
         if got:
             Q = np.array([q for _, q in got])
             ok = scene.is_valid_batch(Q)
+            # a positive clearance too: the boolean check can pass degenerate contacts
+            ok[ok] = np.array([scene.clearance(q, check=False) > 0.0 for q in Q[ok]], dtype=bool)
             if strict and not ok.all():
                 bad = [n for (n, _), v in zip(got, ok) if not v]
                 raise ValueError(
@@ -238,9 +240,10 @@ def configure_build_library(p: argparse.ArgumentParser) -> None:
     p.add_argument("scene", help="scene name or TOML path (klink:k=5 sets a parameter)")
     p.add_argument(
         "--seeds",
-        action="append",
+        nargs="+",
+        action="extend",
         metavar="SPEC",
-        help="named | named:GLOB | random:N | grid:K | line:A:B:K | FILE; repeatable or comma-separated "
+        help="named | named:GLOB | random:N | grid:K | at:V1,V2,.. | line:A:B:K | FILE; several "
         "(default: named)",
     )
     p.add_argument(
@@ -304,8 +307,7 @@ def _default_name(scene: Any) -> str:
 
 def _command_line(args: argparse.Namespace) -> str:
     parts = ["gcscert", "build-library", args.scene]
-    for spec in args.seeds or ["named"]:
-        parts += ["--seeds", spec]
+    parts += ["--seeds", *(args.seeds or ["named"])]
     if args.name:
         parts += ["--name", args.name]
     if args.out:

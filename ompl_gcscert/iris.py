@@ -667,6 +667,7 @@ def grow_region(
     rng: np.random.Generator | None = None,
     *,
     name: str = "",
+    check_clearance: bool = True,
 ) -> GrownRegion:
     """Grow one convex region around ``seed`` on ``scene``'s collision oracle (IRIS-ZO style).
 
@@ -691,6 +692,9 @@ def grow_region(
         Drives every random choice (default: ``default_rng(0)``).
     name : str
         A label stored with the region.
+    check_clearance : bool
+        Also require a positive clearance at the seed (one distance query; it catches seeds the
+        boolean check passes in degenerate contacts, e.g. a disc centred on a box corner).
 
     Returns
     -------
@@ -712,6 +716,8 @@ def grow_region(
     g = _Grower(scene, q0, params, rng)
     if not g.checker.free(q0[None, :])[0]:
         raise ValueError(f"seed{label} {np.array2string(q0, precision=4)} is in collision")
+    if check_clearance:
+        _check_seed_clearance(scene, q0, label)
     d = scene.dim
     c = q0.copy()
     ATA = np.eye(d) / params.initial_radius**2
@@ -788,6 +794,15 @@ def grow_region(
     )
 
 
+def _check_seed_clearance(scene: Any, q: np.ndarray, label: str) -> None:
+    phi = scene.clearance(q, check=False)
+    if phi <= 0.0:
+        raise ValueError(
+            f"seed{label} {np.array2string(q, precision=4)} has clearance {phi:.4g} m although the "
+            "boolean check passes it (a degenerate contact); move it"
+        )
+
+
 def _log_unit_ball(d: int) -> float:
     return 0.5 * d * math.log(math.pi) - math.lgamma(0.5 * d + 1.0)
 
@@ -829,7 +844,9 @@ def _grow_task(
     """Executor task: one region (worker side)."""
     _limit_blas_threads()
     scene = _scene_from_token(token)
-    return grow_region(scene, q, params, np.random.default_rng(ss), name=name)
+    return grow_region(
+        scene, q, params, np.random.default_rng(ss), name=name, check_clearance=False
+    )
 
 
 class _Progress:
@@ -888,6 +905,7 @@ def _seed_list(scene: Any, seeds: Any) -> tuple[list[np.ndarray], list[str]]:
             raise ValueError(f"seed {label}: {exc}") from None
         if not scene.is_valid(q, check=False):
             raise ValueError(f"seed {label} {np.array2string(q, precision=4)} is in collision")
+        _check_seed_clearance(scene, q, f" {label}")
         out.append(q.copy())
     return out, names
 
@@ -1030,7 +1048,12 @@ def grow_library(
         if executor == "serial":
             for i in todo:
                 results[i] = grow_region(
-                    scene, qs[i], params, np.random.default_rng(children[i]), name=names[i]
+                    scene,
+                    qs[i],
+                    params,
+                    np.random.default_rng(children[i]),
+                    name=names[i],
+                    check_clearance=False,
                 )
                 bar.update(results[i])
                 if on_region is not None:

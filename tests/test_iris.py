@@ -149,7 +149,16 @@ def test_seed_near_an_obstacle_stays_inside(floorplan):
 
 
 @pytest.mark.parametrize(
-    "q, fragment", [((5.0, 1.0), "collision"), ((11.0, 1.0), "outside"), ((1.0,), "shape")]
+    "q, fragment",
+    [
+        ((5.0, 1.0), "collision"),
+        ((11.0, 1.0), "outside"),
+        ((1.0,), "shape"),
+        (
+            (7.0, 3.0),
+            "clearance",
+        ),  # disc centred on the pillar's corner: the boolean check misses it
+    ],
 )
 def test_invalid_seed_raises(floorplan, q, fragment):
     with pytest.raises(ValueError, match=fragment):
