@@ -1,0 +1,325 @@
+"""Command-line entries of the figures and the replay: ``gcscert figure`` and ``gcscert replay``.
+
+``configure_figure`` / ``cmd_figure`` and ``configure_replay`` / ``cmd_replay`` follow the
+``gcscert`` convention (``configure(parser)`` adds the options, ``cmd(args) -> int`` runs). The
+module also runs on its own::
+
+    python -m ompl_gcscert.visual_cli figure all --out docs/figures
+    python -m ompl_gcscert.visual_cli replay panda_shelf home:grasp_mid_centre --out replay.html
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+import time
+import tomllib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .cli import UserError
+
+log = logging.getLogger("ompl_gcscert")
+
+FIGURES = ("decomposition", "method", "failure")
+PLOTS = ("dimension-law", "head-to-head")
+#: Default queries (``A:B``, named configurations or ``x,y``) of the floor-plan figures.
+METHOD_QUERY = "9.3,4.3:9.3,6.0"
+FAILURE_QUERY = "start:goal"
+
+
+# ----------------------------------------------------------------------------------------------
+# shared helpers
+
+
+def shipped_library_path(scene: Any) -> Path:
+    """``scenes/<scene>/<default_library>.npz`` of a scene (the file need not exist)."""
+    from .scene import scenes_dir
+
+    name = ""
+    if scene.source is not None and Path(scene.source).is_file():
+        name = str(tomllib.loads(Path(scene.source).read_text()).get("default_library", ""))
+    base = Path(scene.source).stem if scene.source is not None else scene.name.split(":")[0]
+    return scenes_dir() / base / f"{name or base}.npz"
+
+
+def load_library(scene: Any, path: str | None, *, required: bool = True):
+    """The library at ``path``, else the scene's shipped one; ``None`` if absent and not required."""
+    from .library import RegionLibrary
+
+    p = Path(path) if path else shipped_library_path(scene)
+    if not p.is_file():
+        if path or required:
+            where = f"{p}" if path else f"the scene's shipped library {p}"
+            raise UserError(
+                f"no region library for scene {scene.name!r}: {where} does not exist; pass --library PATH"
+            )
+        return None
+    try:
+        return RegionLibrary.load(p, scene)
+    except (ValueError, KeyError, OSError) as exc:
+        raise UserError(f"{p}: {exc}") from None
+
+
+def parse_query(scene: Any, text: str) -> tuple[np.ndarray, np.ndarray]:
+    """``"A:B"`` → two configurations; each side a named configuration or comma-separated numbers."""
+    parts = text.split(":")
+    if len(parts) != 2 or not all(parts):
+        raise UserError(
+            f"query {text!r} must be A:B (two named configurations, or comma-separated coordinates)"
+        )
+    out = []
+    for part in parts:
+        part = part.strip()
+        if part in scene.named_configurations:
+            out.append(scene.named(part))
+            continue
+        try:
+            q = np.array([float(v) for v in part.split(",")])
+        except ValueError:
+            known = ", ".join(sorted(scene.named_configurations)) or "none"
+            raise UserError(
+                f"{part!r} is neither a named configuration of {scene.name!r} ({known}) nor coordinates"
+            ) from None
+        try:
+            out.append(scene.check_configuration(q))
+        except ValueError as exc:
+            raise UserError(f"query {part!r}: {exc}") from None
+    return out[0], out[1]
+
+
+def _describe(res: Any) -> str:
+    size = (res.png.stat().st_size + 1023) // 1024
+    costs = ", ".join(
+        f"{k} {v:.3f}" for k, v in res.costs.items() if isinstance(v, float) and math.isfinite(v)
+    )
+    return f"{res.png} ({size} kB) + {res.svg.name}" + (f": {costs}" if costs else "")
+
+
+# ----------------------------------------------------------------------------------------------
+# gcscert figure
+
+
+def configure_figure(p: argparse.ArgumentParser) -> None:
+    """Options of ``gcscert figure``."""
+    p.add_argument(
+        "which",
+        choices=[*FIGURES, "all", *PLOTS],
+        help="figure to draw (all = the three floor-plan figures)",
+    )
+    p.add_argument("--out", default="docs/figures", help="output directory (default docs/figures)")
+    p.add_argument("--scene", default="floorplan2d", help="planar scene (default floorplan2d)")
+    p.add_argument(
+        "--library",
+        help="region library .npz (default: the scene's shipped library; without one, the built-in demo boxes)",
+    )
+    p.add_argument(
+        "--query", help=f"A:B for method/failure (defaults {METHOD_QUERY} and {FAILURE_QUERY})"
+    )
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=20,
+        metavar="N",
+        help="samples per interface in the decomposition (default 20)",
+    )
+    p.add_argument(
+        "--next-round",
+        type=int,
+        default=2,
+        metavar="R",
+        help="the later round of the method figure (default 2)",
+    )
+    p.add_argument(
+        "--depth",
+        type=float,
+        default=None,
+        metavar="M",
+        help="residual wedge thickness in m (default: the thinnest that captures the optimum)",
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="seed of the decomposition samples (default 0)"
+    )
+    p.add_argument("--data", help="JSON file of the benchmark (dimension-law, head-to-head)")
+
+
+def cmd_figure(args: argparse.Namespace) -> int:
+    """Draw the paper's figures on a planar scene, or a plot of the benchmark's data."""
+    from . import figures as F
+
+    out = Path(args.out)
+    if args.which in PLOTS:
+        if not args.data:
+            raise UserError(f"figure {args.which} needs --data FILE.json (the benchmark's output)")
+        try:
+            data = json.loads(Path(args.data).read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise UserError(f"{args.data}: {exc}") from None
+        fn = F.plot_dimension_law if args.which == "dimension-law" else F.plot_head_to_head
+        res = fn(data, out / args.which.replace("-", "_"))
+        print(_describe(res))
+        return 0
+
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)
+    if scene.dim != 2:
+        raise UserError(
+            f"the figures need a planar scene; {scene.name!r} has dimension {scene.dim}"
+        )
+    library = load_library(scene, args.library, required=False)
+    if library is None:
+        library = F.demo_library(scene)
+        print(
+            f"no shipped library at {shipped_library_path(scene)}: using the built-in demo boxes ({library.num_regions} regions)"
+        )
+    which = FIGURES if args.which == "all" else (args.which,)
+    for name in which:
+        t0 = time.perf_counter()
+        if name == "decomposition":
+            res = F.figure_decomposition(
+                scene, library, out / name, samples_per_interface=args.samples, seed=args.seed
+            )
+        elif name == "method":
+            qs, qg = parse_query(scene, args.query or METHOD_QUERY)
+            res = F.figure_method(scene, library, qs, qg, out / name, next_round=args.next_round)
+        else:
+            qs, qg = parse_query(scene, args.query or FAILURE_QUERY)
+            grown = F.residual_library(scene, library, qs, qg, depth=args.depth)
+            res = F.figure_failure(scene, grown, qs, qg, out / name)
+        print(f"{_describe(res)} [{time.perf_counter() - t0:.1f} s]")
+    return 0
+
+
+# ----------------------------------------------------------------------------------------------
+# gcscert replay
+
+
+def configure_replay(p: argparse.ArgumentParser) -> None:
+    """Options of ``gcscert replay``."""
+    p.add_argument("scene", help="scene name or TOML path (panda_shelf, bimanual_shelf, ...)")
+    p.add_argument(
+        "query", help="A:B, two named configurations of the scene (or comma-separated joint values)"
+    )
+    p.add_argument("--out", default="replay.html", help="HTML file to write (default replay.html)")
+    p.add_argument("--library", help="region library .npz (default: the scene's shipped library)")
+    p.add_argument("--frames", type=int, default=150, help="frames per path (default 150)")
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=120.0,
+        metavar="S",
+        help="certified planner time limit in s (default 120)",
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="certified planner parameter (repeatable)",
+    )
+
+
+def reference_answer(
+    library: Any, qs: np.ndarray, qg: np.ndarray, region_sequence: Sequence[int]
+) -> tuple[np.ndarray | None, str]:
+    """The reference's answer: GCS* (:func:`~ompl_gcscert.planners.gcs_star.gcs_star`), else the
+    corridor optimum over ``region_sequence`` (the certified path's regions).
+
+    Returns ``(waypoints or None, description)``.
+    """
+    from .planners.gcs_star import gcs_star
+
+    res = gcs_star(library, qs, qg)
+    if res.solved:
+        return np.asarray(res.waypoints, dtype=float), f"GCS* optimum, cost {res.cost:.3f}"
+    log.warning(
+        "GCS* found no path (%s); using the corridor optimum of the certified path", res.reason
+    )
+    if region_sequence:
+        from .convex import corridor_polish
+
+        poly = corridor_polish([library.regions[r] for r in region_sequence], qs, qg)
+        if poly.status == "optimal":
+            return (
+                poly.waypoints,
+                f"corridor optimum of the certified path's regions, cost {poly.cost:.3f}",
+            )
+    return None, f"GCS*: {res.reason}"
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    """Write an offline HTML replay of the reference and the certified answer to one query."""
+    from .planners.engine import CertifiedEngine
+    from .planners.params import PlannerParams
+    from .replay import write_replay
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)
+    qs, qg = parse_query(scene, args.query)
+    library = load_library(scene, args.library)
+    items = {}
+    for item in args.param:
+        key, eq, val = item.partition("=")
+        if not eq:
+            raise UserError(f"--param {item!r} must be NAME=VALUE")
+        items[key.strip()] = val.strip()
+    params = PlannerParams.from_strings(items)
+    deadline = time.perf_counter() + args.time_limit
+    rep = CertifiedEngine(library, scene, params).solve(
+        qs, qg, ptc=lambda: time.perf_counter() > deadline
+    )
+    W_ref, ref_note = reference_answer(library, qs, qg, rep.region_sequence)
+    paths, notes = {}, {}
+    if W_ref is not None:
+        paths["reference"] = W_ref
+        notes["reference"] = ref_note + " (never collision-checked)"
+    if rep.certified:
+        paths["certified"] = rep.path
+        notes["certified"] = (
+            f"CertifiedGCS, cost {rep.cost:.3f}, certified in {rep.solve_time:.1f} s"
+        )
+    else:
+        print(f"the certified planner returned no path: {rep.status.value} ({rep.reason})")
+    if not paths:
+        raise UserError("neither planner found a path for this query")
+    res = write_replay(
+        scene, paths, args.out, notes=notes, frames=args.frames, title=f"{scene.name}: {args.query}"
+    )
+    parts = [
+        f"{k}: {v} of {res.frames} frames in collision" for k, v in res.colliding_frames.items()
+    ]
+    print(f"{res.out} ({(res.bytes + 1023) // 1024} kB): " + "; ".join(parts))
+    return 0
+
+
+# ----------------------------------------------------------------------------------------------
+# stand-alone entry
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m ompl_gcscert.visual_cli {figure,replay} ...``."""
+    p = argparse.ArgumentParser(prog="python -m ompl_gcscert.visual_cli")
+    p.add_argument("-v", "--verbose", action="store_true")
+    sub = p.add_subparsers(dest="command", required=True)
+    configure_figure(sub.add_parser("figure", help="draw a figure"))
+    configure_replay(sub.add_parser("replay", help="write an HTML replay"))
+    args = p.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s"
+    )
+    try:
+        return cmd_figure(args) if args.command == "figure" else cmd_replay(args)
+    except (UserError, ValueError, FileNotFoundError) as exc:
+        print(f"{args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
