@@ -771,14 +771,17 @@ def _save(fig: Any, out_stem: str | os.PathLike) -> tuple[Path, Path]:
     buf.seek(0)
     with Image.open(buf) as im:
         im.convert("RGB").quantize(
-            256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE
+            256, method=Image.Quantize.MAXCOVERAGE, dither=Image.Dither.NONE
         ).save(png, optimize=True)
-    fig.savefig(
-        svg,
-        metadata={"Date": None, "Creator": "ompl_gcscert"},
-        bbox_inches="tight",
-        pad_inches=0.06,
-    )
+    import matplotlib
+
+    with matplotlib.rc_context({"svg.hashsalt": "ompl_gcscert"}):  # reproducible element ids
+        fig.savefig(
+            svg,
+            metadata={"Date": None, "Creator": "ompl_gcscert"},
+            bbox_inches="tight",
+            pad_inches=0.06,
+        )
     return png, svg
 
 
@@ -1020,11 +1023,35 @@ def _roadmap_segments(X: np.ndarray, regions: Sequence[Sequence[int]]) -> np.nda
     return np.stack([X[P[:, 0]], X[P[:, 1]]], axis=1)
 
 
+def _interface_nodes(eng: Any, k: int, budget: int) -> list[int]:
+    """Node ids of interface ``k``'s accepted samples among its first ``budget`` draws.
+
+    Reads the engine's internals (a public "roadmap of round r" hook is requested): entries of
+    ``_samples[k]`` are node ids, or ``(draw index, node id)`` pairs in newer engines.
+    """
+    out = []
+    for entry in eng._samples[k]:
+        if isinstance(entry, tuple):
+            idx, nid = entry
+            if idx < budget:
+                out.append(int(nid))
+        else:
+            out.append(int(entry))
+    return out
+
+
 def _round_roadmap(
-    eng: Any, library: RegionLibrary, qs: np.ndarray, qg: np.ndarray, alive: np.ndarray, cap: float
+    eng: Any,
+    library: RegionLibrary,
+    qs: np.ndarray,
+    qg: np.ndarray,
+    alive: np.ndarray,
+    cap: float,
+    budget: int,
 ):
-    """Nodes (with regions) of one round's roadmap: endpoints + accepted samples of alive interfaces."""
-    ids = sorted({n for k in np.flatnonzero(alive) for n in eng._samples[k]})
+    """Nodes (with regions) of one round's roadmap: the endpoints and the accepted samples (first
+    ``budget`` draws) of the alive interfaces inside the ellipse of ``cap``."""
+    ids = sorted({n for k in np.flatnonzero(alive) for n in _interface_nodes(eng, int(k), budget)})
     X = np.array([eng._X[n] for n in ids]).reshape(-1, 2)
     regs = [eng._regions[n] for n in ids]
     if math.isfinite(cap) and len(X):
@@ -1128,7 +1155,7 @@ def figure_method(
             ax_b, F, color=COLORS["interface"], gid="interface-context", alpha=0.25, zorder=2.5
         )
     ones = np.ones(len(library.interfaces), dtype=bool)
-    X1, X1all, regs1 = _round_roadmap(engines[0], library, qs, qg, ones, math.inf)
+    X1, X1all, regs1 = _round_roadmap(engines[0], library, qs, qg, ones, math.inf, base.m0)
     seg1 = _roadmap_segments(X1all, regs1)
     lc = LineCollection(seg1, colors=COLORS["roadmap"], linewidths=0.5, zorder=4)
     lc.set_gid(GID["roadmap"])
@@ -1163,7 +1190,9 @@ def figure_method(
             ax_c, F, color=COLORS["pruned"], gid=GID["pruned"], alpha=0.7, zorder=3.3
         ):
             counts["pruned"] += 1
-    XN, XNall, regsN = _round_roadmap(engN, library, qs, qg, alive, c_prev)
+    XN, XNall, regsN = _round_roadmap(
+        engN, library, qs, qg, alive, c_prev, base.m0 * 2 ** (next_round - 1)
+    )
     segN = _roadmap_segments(XNall, regsN)
     lc = LineCollection(segN, colors=COLORS["roadmap"], linewidths=0.4, zorder=4)
     lc.set_gid(GID["roadmap"])
