@@ -1490,8 +1490,11 @@ def plot_dimension_law(data: Mapping[str, Any], out_stem: str | os.PathLike) -> 
 
     ``data`` = ``{"k": [...], "interface_contamination": [...], "volume_contamination": [...],
     "answers_colliding": [...], "answers_total": [...]}`` (contaminations as fractions in [0, 1],
-    answers as counts; equal lengths). Panel (a): interface and volume contamination vs k;
-    panel (b): the share of answers colliding vs k, each point labelled ``colliding/total``.
+    answers as counts; equal lengths). The contamination experiment's own JSON
+    (``{"klink": [{"k": ..., "interface_contamination": ..., ...}, ...]}``, one row per k) is
+    accepted as well; rows without answer counts plot no answer point. Panel (a): interface and
+    volume contamination vs k; panel (b): the share of answers colliding vs k, each point labelled
+    ``colliding/total``.
     """
     keys = (
         "k",
@@ -1500,6 +1503,9 @@ def plot_dimension_law(data: Mapping[str, Any], out_stem: str | os.PathLike) -> 
         "answers_colliding",
         "answers_total",
     )
+    if isinstance(data.get("klink"), list):  # rows -> columns
+        rows = data["klink"]
+        data = {key: [r.get(key, math.nan) for r in rows] for key in keys}
     _require(data, keys, "dimension-law data")
     arrs = {k: np.asarray(data[k], dtype=float) for k in keys}
     n = len(arrs["k"])

@@ -344,6 +344,12 @@ def test_plot_dimension_law(tmp_path):
         "answers colliding",
     }
     _png_ok(res.png)
+    # the contamination experiment's row form, with a row lacking answer counts
+    rows = [{key: DIMLAW[key][i] for key in DIMLAW} for i in range(len(DIMLAW["k"]))]
+    del rows[0]["answers_total"], rows[0]["answers_colliding"]
+    res2 = F.plot_dimension_law({"klink": rows, "samples": 2000}, tmp_path / "dimlaw_rows")
+    assert res2.facts["points"] == 6 and math.isnan(res2.facts["colliding_share"][0])
+    assert res2.facts["colliding_share"][-1] == pytest.approx(18 / 29)
     with pytest.raises(ValueError, match="missing"):
         F.plot_dimension_law({"k": [1]}, tmp_path / "bad")
     with pytest.raises(ValueError, match="equal length"):
