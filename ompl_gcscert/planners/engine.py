@@ -73,8 +73,10 @@ class CertifiedEngine:
         self._X: list[np.ndarray] = []
         self._regions: list[tuple[int, ...]] = []
         self._node_of: dict[bytes, int] = {}
-        self._samples: list[list[int]] = [[] for _ in range(n_if)]  # accepted node ids per interface
-        self._drawn = np.zeros(n_if, dtype=np.int64)  # samples drawn per interface
+        # accepted samples per interface: (draw index, node id); a round of budget M uses draws < M
+        self._samples: list[list[tuple[int, int]]] = [[] for _ in range(n_if)]
+        self._drawn = np.zeros(n_if, dtype=np.int64)  # samples validated per interface
+        self._pool: list[np.ndarray] = [np.zeros((0, scene.dim)) for _ in range(n_if)]  # drawn ahead
         self._rng = [np.random.default_rng([self.params.seed, k]) for k in range(n_if)]
         self._edges: dict[tuple[int, int], _Edge] = {}
         self._if_box = self._interface_boxes()
@@ -97,7 +99,7 @@ class CertifiedEngine:
         mode, p = self.params.sampler, self.params
         rng = self._rng[k]
         if mode == "center":
-            if self._drawn[k] == 0:
+            if len(self._pool[k]) == 0:
                 first = np.array(F.center, dtype=float)[None]
                 rest = F.polytope.sample("area", n - 1, rng) if n > 1 else np.zeros((0, self.scene.dim))
                 return np.vstack([first, rest])
@@ -105,18 +107,30 @@ class CertifiedEngine:
         return F.polytope.sample(mode, n, rng, lam=p.lam)
 
     def ensure_samples(self, alive: np.ndarray, budget: int) -> None:
-        """Draw samples until every alive interface has ``budget``; keep those the oracle accepts."""
+        """Validate the first ``budget`` samples of every alive interface; keep the oracle's clean ones.
+
+        Samples are drawn ahead in one vectorized call per interface (the centre alone first; then
+        every draw up to the last round's budget), so later rounds only check what they add.
+        """
         scene = self.scene
         lo, hi = scene.bounds
+        full = self.params.m0 * 2 ** (self.params.rounds - 1)
         for k in np.flatnonzero(alive):
+            k = int(k)
             need = budget - int(self._drawn[k])
             if need <= 0:
                 continue
-            Q = np.clip(self._draw(int(k), need), lo, hi)
-            self._drawn[k] += need
+            pool = self._pool[k]
+            if len(pool) < budget:
+                want = (1 if len(pool) == 0 and budget == 1 and self.params.sampler == "center" else max(budget, full)) - len(pool)
+                new = np.clip(self._draw(k, want), lo, hi)
+                self._pool[k] = pool = new if len(pool) == 0 else np.vstack([pool, new])
+            first = int(self._drawn[k])
+            Q = pool[first:budget]
+            self._drawn[k] = budget
             ok = scene.is_valid_batch(Q, check=False)
             F = self.library.interfaces[k]
-            for q in Q[ok]:
+            for q, idx in zip(Q[ok], first + np.flatnonzero(ok)):
                 key = np.round(q, 12).tobytes()
                 nid = self._node_of.get(key)
                 if nid is None:
@@ -126,7 +140,7 @@ class CertifiedEngine:
                     self._regions.append((F.u, F.v))
                 else:  # a duplicate crossing: it belongs to every region that produced it
                     self._regions[nid] = tuple(sorted(set(self._regions[nid]) | {F.u, F.v}))
-                self._samples[k].append(nid)
+                self._samples[k].append((int(idx), nid))
 
     def prepare(self) -> None:
         """Setup-time work: round-one samples of every interface and their validity checks."""
@@ -296,6 +310,7 @@ class CertifiedEngine:
 
         alive = np.ones(len(lib.interfaces), dtype=bool)
         blocked_query: set[tuple[int, int]] = set()  # failed edges touching this query's endpoints
+        corridors: dict[tuple, tuple[float, np.ndarray, list]] = {}  # certified paths by region sequence
         best_cost, best_path, best_seq, t_first = math.inf, None, (), math.inf
         rounds_run = 0
         reason = "no path through the region graph"
@@ -307,7 +322,7 @@ class CertifiedEngine:
             budget = p.m0 * 2**rnd
             self.ensure_samples(alive, budget)
             # roadmap of this round: endpoints + accepted samples of alive interfaces inside the ellipse
-            ids = sorted({n for k in np.flatnonzero(alive) for n in self._samples[k]})
+            ids = sorted({n for k in np.flatnonzero(alive) for i, n in self._samples[k] if i < budget})
             ids = np.array(ids, dtype=np.int64)
             X_nodes = np.array([self._X[n] for n in ids]).reshape(-1, scene.dim)
             if math.isfinite(best_cost) and len(ids):
@@ -353,6 +368,9 @@ class CertifiedEngine:
             if certified_path is not None:
                 W, seq = certified_path
                 cost = _length(W)
+                key = tuple(_dedupe([r for r in seq if isinstance(r, int)]))
+                if key not in corridors or cost < corridors[key][0]:
+                    corridors[key] = (cost, W, seq)
                 if cost < best_cost - 1e-12:
                     best_cost, best_path, best_seq = cost, W, seq
                     now = time.perf_counter() - t0
@@ -387,13 +405,19 @@ class CertifiedEngine:
 
         raw_cost, pol_cost = best_cost, math.inf
         final, final_seq = best_path, best_seq
-        if p.polish and not ptc():
-            polished = self._polish(best_path, best_seq, stats)
-            if polished is not None:
+        if p.polish:
+            # every corridor a round certified, cheapest first: the best sampled path can lie in a
+            # corridor whose optimum is worse than another corridor's
+            for _, (c_raw, W_c, seq_c) in sorted(corridors.items(), key=lambda kv: kv[1][0])[: p.polish_corridors]:
+                if ptc():
+                    break
+                polished = self._polish(W_c, seq_c, stats)
+                if polished is None:
+                    continue
                 W2, c2 = polished
-                pol_cost = c2
+                pol_cost = min(pol_cost, c2)
                 if c2 < best_cost - 1e-12:
-                    final, best_cost = W2, c2
+                    final, final_seq, best_cost = W2, seq_c, c2
                     stats.anytime.append((time.perf_counter() - t0, c2))
         region_seq = [r for r in final_seq if isinstance(r, int)]
         return report(SolveStatus.CERTIFIED, "certified", final, best_cost, raw_cost, pol_cost, t_first, rounds_run, _dedupe(region_seq))

@@ -41,7 +41,10 @@ class PlannerParams:
         Interface pruning against the incumbent cost: ``exact`` (box bound, then the SOCP ℓ(F)
         on survivors), ``box`` (only the cheap box bound, provably ≤ ℓ(F)), ``off``.
     polish : bool
-        Run the corridor SOCP on the best certified path and re-certify it.
+        Run the corridor SOCP on certified paths and re-certify the result.
+    polish_corridors : int
+        Distinct region sequences (corridors) of the rounds' certified paths that are polished,
+        cheapest first (the paper polishes the best one only: 1).
     stop_at_first : bool
         Return the first certified path (skip further rounds; the polish still runs).
     connect_k : int
@@ -63,6 +66,7 @@ class PlannerParams:
     repair_radius: float = 0.05
     informed: str = "exact"
     polish: bool = True
+    polish_corridors: int = 4
     stop_at_first: bool = False
     connect_k: int = 5
     lam: float = 0.1
@@ -75,7 +79,7 @@ class PlannerParams:
             raise ValueError(f"informed must be one of {INFORMED}, got {self.informed!r}")
         if self.certificate not in ("directional", "global"):
             raise ValueError(f"certificate must be 'directional' or 'global', got {self.certificate!r}")
-        for name in ("m0", "rounds", "repair_rounds", "connect_k"):
+        for name in ("m0", "rounds", "repair_rounds", "connect_k", "polish_corridors"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1")
         if self.repair_trials < 0:
