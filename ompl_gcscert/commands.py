@@ -324,3 +324,10 @@ from .build import cmd_build_library, configure_build_library  # noqa: E402
 
 cmd_build_library.configure = configure_build_library
 command("build-library", "grow a region library for a scene (IRIS-ZO style)")(cmd_build_library)
+
+from .visual_cli import cmd_figure, cmd_replay, configure_figure, configure_replay  # noqa: E402
+
+cmd_figure.configure = configure_figure
+command("figure", "draw the method's figures on floorplan2d, or plot experiment data")(cmd_figure)
+cmd_replay.configure = configure_replay
+command("replay", "write an offline 3-D HTML replay of the reference and certified answers")(cmd_replay)

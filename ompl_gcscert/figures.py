@@ -1023,23 +1023,6 @@ def _roadmap_segments(X: np.ndarray, regions: Sequence[Sequence[int]]) -> np.nda
     return np.stack([X[P[:, 0]], X[P[:, 1]]], axis=1)
 
 
-def _interface_nodes(eng: Any, k: int, budget: int) -> list[int]:
-    """Node ids of interface ``k``'s accepted samples among its first ``budget`` draws.
-
-    Reads the engine's internals (a public "roadmap of round r" hook is requested): entries of
-    ``_samples[k]`` are node ids, or ``(draw index, node id)`` pairs in newer engines.
-    """
-    out = []
-    for entry in eng._samples[k]:
-        if isinstance(entry, tuple):
-            idx, nid = entry
-            if idx < budget:
-                out.append(int(nid))
-        else:
-            out.append(int(entry))
-    return out
-
-
 def _round_roadmap(
     eng: Any,
     library: RegionLibrary,
@@ -1051,12 +1034,7 @@ def _round_roadmap(
 ):
     """Nodes (with regions) of one round's roadmap: the endpoints and the accepted samples (first
     ``budget`` draws) of the alive interfaces inside the ellipse of ``cap``."""
-    ids = sorted({n for k in np.flatnonzero(alive) for n in _interface_nodes(eng, int(k), budget)})
-    X = np.array([eng._X[n] for n in ids]).reshape(-1, 2)
-    regs = [eng._regions[n] for n in ids]
-    if math.isfinite(cap) and len(X):
-        keep = np.linalg.norm(X - qs, axis=1) + np.linalg.norm(X - qg, axis=1) <= cap + 1e-12
-        X, regs = X[keep], [r for r, k in zip(regs, keep) if k]
+    _, X, regs = eng.round_nodes(alive, budget, qs, qg, cap)
     Xall = np.vstack([qs, X, qg])
     regs_all = [
         tuple(int(r) for r in library.regions_containing(qs)),
@@ -1112,7 +1090,7 @@ def figure_method(
     c_prev = reports[-2].cost  # incumbent that pruned the last round
     engN = engines[-1]
     alive = (
-        engN._informed_alive(qs, qg, c_prev)
+        engN.informed_alive(qs, qg, c_prev)
         if base.informed != "off"
         else np.ones(len(library.interfaces), dtype=bool)
     )

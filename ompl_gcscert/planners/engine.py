@@ -322,13 +322,7 @@ class CertifiedEngine:
             budget = p.m0 * 2**rnd
             self.ensure_samples(alive, budget)
             # roadmap of this round: endpoints + accepted samples of alive interfaces inside the ellipse
-            ids = sorted({n for k in np.flatnonzero(alive) for i, n in self._samples[k] if i < budget})
-            ids = np.array(ids, dtype=np.int64)
-            X_nodes = np.array([self._X[n] for n in ids]).reshape(-1, scene.dim)
-            if math.isfinite(best_cost) and len(ids):
-                keep = np.linalg.norm(X_nodes - qs, axis=1) + np.linalg.norm(X_nodes - qg, axis=1) <= best_cost + 1e-12
-                ids, X_nodes = ids[keep], X_nodes[keep]
-            regions = [self._regions[n] for n in ids]
+            ids, X_nodes, regions = self.round_nodes(alive, budget, qs, qg, best_cost)
             links = self._endpoint_links(qs, reg_s, X_nodes, regions, START, ids, stats)
             linkg = self._endpoint_links(qg, reg_g, X_nodes, regions, GOAL, ids, stats)
             if links is None or linkg is None:
@@ -421,6 +415,24 @@ class CertifiedEngine:
                     stats.anytime.append((time.perf_counter() - t0, c2))
         region_seq = [r for r in final_seq if isinstance(r, int)]
         return report(SolveStatus.CERTIFIED, "certified", final, best_cost, raw_cost, pol_cost, t_first, rounds_run, _dedupe(region_seq))
+
+    def round_nodes(self, alive: np.ndarray, budget: int, qs: np.ndarray, qg: np.ndarray, cap: float = math.inf):
+        """Roadmap nodes of a round: accepted samples among the first ``budget`` draws of the alive
+        interfaces, inside the informed ellipse ``|x − q_s| + |x − q_g| ≤ cap``.
+
+        Returns node ids (stable across queries), their configurations (n, dim) and region tuples.
+        Call :meth:`ensure_samples` for the budget first.
+        """
+        ids = np.array(sorted({n for k in np.flatnonzero(alive) for i, n in self._samples[k] if i < budget}), dtype=np.int64)
+        X = np.array([self._X[n] for n in ids]).reshape(-1, self.scene.dim)
+        if math.isfinite(cap) and len(ids):
+            keep = np.linalg.norm(X - qs, axis=1) + np.linalg.norm(X - qg, axis=1) <= cap + 1e-12
+            ids, X = ids[keep], X[keep]
+        return ids, X, [self._regions[n] for n in ids]
+
+    def informed_alive(self, qs: np.ndarray, qg: np.ndarray, c: float) -> np.ndarray:
+        """Interfaces that may carry a path cheaper than ``c`` (rad / m): ℓ(F) ≤ c, lossless."""
+        return self._informed_alive(np.asarray(qs, float), np.asarray(qg, float), float(c))
 
     # -- endpoints outside every region ---------------------------------------------------------
 
