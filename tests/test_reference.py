@@ -316,7 +316,7 @@ def test_relaxation_program_shape():
         lib.regions[1].chebyshev()[0],
     )
     d, E, R = 3, len(edges), len(prog.regions)
-    assert prog.A.shape[1] == E * (2 * d + 2) + 1 + (d + 2) + R + R * d
+    assert prog.A.shape[1] == E * (2 * d + 2) + 1 + (d + 2) + R  # + one flow per region
     names = {type(c).__name__ for c in prog.cones}
     assert names == {"ZeroConeT", "NonnegativeConeT", "SecondOrderConeT"}
 
@@ -405,9 +405,10 @@ def quiet_ompl():
 def test_ompl_solves_with_the_claimed_cost(floorplan, quiet_ompl, name):
     from ompl_gcscert.ompl import ob, og
     from ompl_gcscert.planners import reference
+    from ompl_gcscert.validators import make_setup
 
     scene, lib = floorplan
-    ss = _setup(2)
+    ss = make_setup(scene)
     qs, qg = scene.named("start"), scene.named("room_ne")
     _set_query(ss, qs, qg)
     planner = getattr(reference, name)(ss.getSpaceInformation(), lib, scene)
@@ -437,16 +438,22 @@ def test_ompl_solves_with_the_claimed_cost(floorplan, quiet_ompl, name):
 def test_ompl_start_outside_every_region(floorplan, quiet_ompl):
     from ompl_gcscert.ompl import ob
     from ompl_gcscert.planners.reference import GCSStar
+    from ompl_gcscert.validators import make_setup
 
     scene, lib = floorplan
-    ss = _setup(2)
-    _set_query(ss, [5.0, 0.5], scene.named("goal"))  # inside the south wall's inflation
+    ss = make_setup(scene)
+    # collision-free (4 cm clearance by the pillar's corner) but outside the boxes, which inflate
+    # the pillar by a square
+    q = np.array([6.83, 1.83])
+    assert scene.is_valid(q) and lib.regions_containing(q).size == 0
+    _set_query(ss, q, scene.named("goal"))
     planner = GCSStar(ss.getSpaceInformation(), lib, scene)
     ss.setPlanner(planner)
     status = ss.solve(5.0)
     assert not ss.haveExactSolutionPath()
     assert status.getStatus() == ob.PlannerStatus.INVALID_START
     assert planner.run_properties()["outcome STRING"] == "start_outside"
+    assert "start" in planner.run_properties()["reason STRING"]
 
 
 def test_ompl_internal_error_is_a_crash(floorplan, quiet_ompl, monkeypatch, caplog):
@@ -494,9 +501,10 @@ def test_ompl_benchmark_logs_our_properties(floorplan, quiet_ompl, tmp_path):
     from ompl_gcscert.arena import read_log
     from ompl_gcscert.ompl import ot
     from ompl_gcscert.planners.reference import GCSRelaxation, GCSStar
+    from ompl_gcscert.validators import make_setup
 
     scene, lib = floorplan
-    ss = _setup(2)
+    ss = make_setup(scene)
     _set_query(ss, scene.named("room_sw"), scene.named("room_ne"))
     si = ss.getSpaceInformation()
     bench = ot.Benchmark(ss, "reference")
@@ -535,3 +543,65 @@ def test_ompl_benchmark_logs_our_properties(floorplan, quiet_ompl, tmp_path):
     for k in range(2):
         run = relax.run(k)
         assert 0 < run["relaxation lower bound"] <= run["claimed cost"] * (1 + REL)
+
+
+def test_ompl_termination_condition_stops_the_search(floorplan, quiet_ompl):
+    from ompl_gcscert.ompl import ob
+    from ompl_gcscert.planners.reference import GCSRelaxation, GCSStar
+
+    scene, lib = floorplan
+    for cls in (GCSStar, GCSRelaxation):
+        ss = _setup(2)
+        _set_query(ss, scene.named("start"), scene.named("goal"))
+        planner = cls(ss.getSpaceInformation(), lib, scene)
+        ss.setPlanner(planner)
+        status = ss.solve(ob.timedPlannerTerminationCondition(0.0))
+        assert status.getStatus() == ob.PlannerStatus.TIMEOUT
+        assert planner.last_result.status is ReferenceStatus.TIMEOUT
+
+
+# ---------------------------------------------------------------------------------------------
+# the shipped bimanual library: the reference's answers face the judge
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_bimanual_reference_answers_face_verify_path():
+    """Some GCS* task answers on the scaled 14-DOF library collide (count reported, not fixed)."""
+    from ompl_gcscert.certificate import verify_path
+
+    scene = load_scene("bimanual_shelf")
+    name = tomllib.loads((scenes_dir() / "bimanual_shelf.toml").read_text())["default_library"]
+    path = scenes_dir() / "bimanual_shelf" / f"{name}.npz"
+    if not path.is_file():
+        pytest.skip(f"no shipped library {path}")
+    lib = RegionLibrary.load(path, scene)
+    named = scene.named_configurations
+    pairs = [
+        (a, b)
+        for a, b in itertools.combinations(sorted(named), 2)
+        if lib.connects(named[a], named[b])
+    ]
+    assert pairs
+    solver = RestrictionSolver(lib.regions)
+    verdicts = []
+    for a, b in pairs:
+        r = gcs_star(lib, named[a], named[b], solver=solver)
+        if r.solved:
+            verdicts.append((a, b, verify_path(scene, r.waypoints, 2000)))
+    failing = [(a, b, v.max_penetration_mm) for a, b, v in verdicts if not v.certified]
+    print(
+        f"\nGCS* on {len(pairs)} task queries: {len(verdicts)} answers, {len(failing)} fail "
+        f"verify_path: " + ", ".join(f"{a}-{b} {mm:.1f} mm" for a, b, mm in failing)
+    )
+    assert verdicts and failing
+
+
+def test_spatial_two_cycle_cuts_keep_a_valid_tighter_bound(floorplan, floorplan_optima):
+    scene, lib = floorplan
+    for a, b in NAMED_PAIRS[:6]:
+        qs, qg = scene.named(a), scene.named(b)
+        plain = gcs_relaxation(lib, qs, qg)
+        cut = gcs_relaxation(lib, qs, qg, GCSRelaxationParams(spatial_two_cycle_cuts=True))
+        assert cut.lower_bound >= plain.lower_bound * (1 - 1e-6)
+        assert cut.lower_bound <= floorplan_optima[(a, b)][0] * (1 + REL)

@@ -16,7 +16,10 @@ Program (the piecewise-linear GCS: one point per region)
     ``z = φ q_s`` (no cost), target edges fix ``z = φ q_g``.  Flow conservation
     ``Σ_in φ = Σ_out φ ≤ 1`` (degree), ``Σ_out(s) φ = 1``; spatial conservation
     ``Σ_in z = Σ_out y`` per region; two-cycle cuts ``φ_uv + φ_vu ≤ Σ_in(v) φ``.  Minimise
-    ``Σ ℓ_e``.  Its optimum is a lower bound on every region path's restriction cost.
+    ``Σ ℓ_e``.  Its optimum is a lower bound on every region path's restriction cost.  Each
+    region's flow ``f_v = Σ_in φ = Σ_out φ`` is a variable of its own so that every cut touches
+    three variables: the rows per region (flow, spatial conservation) are what becomes dense in
+    Clarabel's LDL factor, so they are kept to ``d + 3``.
 Preprocessing
     An edge can carry an integral solution only if it lies on a simple ``s``–``t`` path, i.e.
     (undirected) in the biconnected block that holds the virtual edge ``{s, t}``.  One linear-time
@@ -81,7 +84,11 @@ class GCSRelaxationParams:
     preprocessing
         Remove edges that lie on no simple start–goal path before building the relaxation.
     two_cycle_cuts
-        Add ``φ_uv + φ_vu ≤ Σ_in(v) φ`` for every pair of opposite edges.
+        Add ``φ_uv + φ_vu ≤ Σ_in(v) φ`` for every pair of opposite edges (Marcucci et al.).
+    spatial_two_cycle_cuts
+        Also add their spatial form ``(x̄_v − z_uv − y_vu, f_v − φ_uv − φ_vu) ∈ cone(X_v)``
+        (``x̄_v = Σ_in z``): tighter bounds, but ``m_v`` more rows per directed edge and a
+        larger dense block in the factor (off by default, as in Drake).
     timeout
         Seconds for the whole query (relaxation, rounding and restrictions); the relaxation gets
         what is left as Clarabel's time limit.
@@ -247,7 +254,7 @@ def build_relaxation(
     off_s = E * w
     off_t = off_s + Es
     off_f = off_t + Et * (d + 2)
-    n = off_f + R + R * d
+    n = off_f + R + (R * d if spatial_two_cycle_cuts else 0)
     col_phi = np.arange(E) * w
     col_y = col_phi + 1
     col_z = col_phi + 1 + d
@@ -282,18 +289,26 @@ def build_relaxation(
     put(r_out[tail], col_phi, 1.0)
     put(r_out[t_tail], t_phi, 1.0)
     put(r_out, col_f, -1.0)
-    # Spatial conservation through the region's aggregate point w_v = Σ_in z = Σ_out y.
-    col_w = off_f + R + np.arange(R)[:, None] * d + eye  # (R, d)
-    r_sp = 1 + 2 * R + np.arange(R)[:, None] * d + eye  # (R, d): Σ_in z − w_v = 0
+    # Spatial conservation Σ_in z = Σ_out y, d rows per region.  With the spatial two-cycle cuts
+    # the aggregate point w_v = Σ_in z = Σ_out y becomes a variable (the cuts then stay short);
+    # otherwise it is left out: every row per region joins the dense region-level block of the
+    # LDL factor, whose cost grows with the cube of their number.
+    r_sp = 1 + 2 * R + np.arange(R)[:, None] * d + eye  # (R, d)
     put(r_sp[head], col_z[:, None] + eye, 1.0)
     put(r_sp[s_head], np.repeat(s_phi[:, None], d, axis=1), np.tile(q_s, (Es, 1)))
-    put(r_sp, col_w, -1.0)
-    r_sp = r_sp + R * d  # Σ_out y − w_v = 0
-    put(r_sp[tail], col_y[:, None] + eye, 1.0)
-    put(r_sp[t_tail], t_y[:, None] + eye, 1.0)
-    put(r_sp, col_w, -1.0)
-    m_zero = 1 + 2 * R + 2 * R * d
-    b_parts = [np.concatenate([[1.0], np.zeros(2 * R + 2 * R * d)])]
+    if spatial_two_cycle_cuts:
+        col_w = off_f + R + np.arange(R)[:, None] * d + eye  # (R, d)
+        put(r_sp, col_w, -1.0)  # Σ_in z − w_v = 0
+        r_sp = r_sp + R * d  # Σ_out y − w_v = 0
+        put(r_sp[tail], col_y[:, None] + eye, 1.0)
+        put(r_sp[t_tail], t_y[:, None] + eye, 1.0)
+        put(r_sp, col_w, -1.0)
+        m_zero = 1 + 2 * R + 2 * R * d
+    else:
+        put(r_sp[tail], col_y[:, None] + eye, -1.0)
+        put(r_sp[t_tail], t_y[:, None] + eye, -1.0)
+        m_zero = 1 + 2 * R + R * d
+    b_parts = [np.concatenate([[1.0], np.zeros(m_zero - 1)])]
 
     # --- nonnegative cone -------------------------------------------------------------------
     r0 = m_zero

@@ -13,7 +13,8 @@ hit-and-run, drawn once).  A candidate path ending at ``v`` is pruned when, at *
 ``x``, some path already stored for ``v`` reaches ``x`` no more expensively than the candidate
 (cost-to-come to ``x`` = the restriction with the end fixed at ``x``).  Stored paths' costs at the
 samples are cached, so each candidate costs one SOCP per sample plus whatever stored costs are
-still unknown.  GCS* projects samples onto the points the path can reach first; for region paths
+still unknown (domination is checked before ``f``: a pruned candidate costs no ``f``-SOCP).
+GCS* projects samples onto the points the path can reach first; for region paths
 every point of the last region is reachable, so the projection is the identity and is skipped.
 Paths to the target are never pruned, paths do not revisit a region (no cycles), ties pop in
 insertion order.
@@ -214,15 +215,17 @@ def gcs_star(
         return True
 
     def explore(path: tuple[int, ...], to_target: bool) -> None:
+        # Domination does not depend on f, so it is checked first: a pruned candidate then costs
+        # no f-SOCP.  (GCS* computes f first; the queue and the stored sets are the same.)
         nonlocal pruned
+        if not to_target and dominate and dominated(path):
+            pruned += 1
+            return
         r = solver.restriction(path, qs, qg, end_in_last=to_target)
         if r.status is not ConvexStatus.OPTIMAL:
             _LOG.debug("GCS*: restriction of %s is %s", path, r.status)
             return
         if not to_target:
-            if dominate and dominated(path):
-                pruned += 1
-                return
             stored.setdefault(path[-1], []).append(path)
         heapq.heappush(queue, (r.cost, next(tie), path, to_target, r))
 
