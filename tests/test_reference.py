@@ -605,3 +605,36 @@ def test_spatial_two_cycle_cuts_keep_a_valid_tighter_bound(floorplan, floorplan_
         cut = gcs_relaxation(lib, qs, qg, GCSRelaxationParams(spatial_two_cycle_cuts=True))
         assert cut.lower_bound >= plain.lower_bound * (1 - 1e-6)
         assert cut.lower_bound <= floorplan_optima[(a, b)][0] * (1 + REL)
+
+
+def test_active_rows_give_the_full_programs_optimum():
+    """Restrictions over the rows that matter equal those over all rows (and convex.py's)."""
+    from ompl_gcscert.convex import region_path_restriction
+
+    rng = np.random.default_rng(5)
+    d, k = 14, 5
+    regions = []
+    for i in range(k):
+        c = np.zeros(d)
+        c[0] = i
+        A = rng.normal(size=(60, d))
+        A /= np.linalg.norm(A, axis=1, keepdims=True)
+        regions.append(HPolytope(A, A @ c + rng.uniform(0.7, 1.5, 60)))
+    lean, full = RestrictionSolver(regions), RestrictionSolver(regions, active_set=False)
+    qs = np.zeros(d)
+    for trial in range(6):
+        qg = np.zeros(d)
+        qg[0] = k - 1
+        qg[1:] = rng.normal(scale=0.1, size=d - 1)
+        for end_in_last in (True, False):
+            if not end_in_last:
+                qg = qg + rng.normal(size=d)
+            seq = list(range(k))
+            a = lean.restriction(seq, qs, qg, end_in_last=end_in_last)
+            b = full.restriction(seq, qs, qg, end_in_last=end_in_last)
+            c = region_path_restriction(regions, qs, qg, goal_in_last=end_in_last)
+            assert close(a.cost, b.cost, 1e-7) and close(b.cost, c.cost, 1e-7)
+            for j, u in enumerate(seq):  # every knot satisfies every row of its regions
+                assert regions[u].contains(a.waypoints[j + 1], tol=1e-6)
+    assert lean.socps >= lean.restrictions and full.socps == full.restrictions
+    assert sum(h.mean() for h in lean._hot) / k < 1.0

@@ -96,6 +96,9 @@ class GCSRelaxationParams:
         Seed of the rounding's random choices.
     tol
         Clarabel gap/feasibility tolerance of the relaxation and of the restrictions.
+    active_set
+        Solve the rounded paths' restrictions over the rows that matter (same optimum; see
+        :mod:`.restriction`).  The relaxation itself always has every row.
     direct_solve_method
         Clarabel's KKT solver for the relaxation (``"qdldl"`` single-threaded, ``"faer"``
         multithreaded supernodal, or ``"auto"``).
@@ -110,6 +113,7 @@ class GCSRelaxationParams:
     timeout: float = 60.0
     seed: int = 0
     tol: float = DEFAULT_TOL
+    active_set: bool = True
     direct_solve_method: str = "qdldl"
 
     def __post_init__(self) -> None:
@@ -522,7 +526,7 @@ def gcs_relaxation(
             time.perf_counter(),
         )
     if solver is None:
-        solver = RestrictionSolver(library.regions, tol=params.tol)
+        solver = RestrictionSolver(library.regions, tol=params.tol, active_set=params.active_set)
     solver.reset_counters()
 
     tp = time.perf_counter()

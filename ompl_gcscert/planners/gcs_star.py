@@ -67,6 +67,9 @@ class GCSStarParams:
         Seed of the sample points (region ``u`` draws from ``default_rng((seed, u))``).
     tol
         Clarabel gap/feasibility tolerance of every restriction.
+    active_set
+        Solve restrictions over the rows that matter, adding violated ones (same optimum; see
+        :mod:`.restriction`); False: all rows every time.
     max_expansions
         Stop with ``timeout`` status after this many expansions (0: no limit).
     """
@@ -77,6 +80,7 @@ class GCSStarParams:
     sample_mode: Literal["area", "center"] = "area"
     seed: int = 0
     tol: float = DEFAULT_TOL
+    active_set: bool = True
     max_expansions: int = 0
 
     def __post_init__(self) -> None:
@@ -172,7 +176,7 @@ def gcs_star(
             time.perf_counter(),
         )
     if solver is None:
-        solver = RestrictionSolver(library.regions, tol=params.tol)
+        solver = RestrictionSolver(library.regions, tol=params.tol, active_set=params.active_set)
     if samples is None or not samples.matches(
         params.samples_per_vertex, params.sample_mode, params.seed
     ):

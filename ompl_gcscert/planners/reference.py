@@ -193,7 +193,9 @@ class _ReferencePlanner(ob.Planner):
         ob.Planner.setup(self)
         self._check_inputs()
         if self._solver is None:
-            self._solver = RestrictionSolver(self.library.regions, tol=self.params.tol)
+            self._solver = RestrictionSolver(
+                self.library.regions, tol=self.params.tol, active_set=self.params.active_set
+            )
 
     def clear(self) -> None:
         """Forget the last results (the solver's prepared region data is kept)."""

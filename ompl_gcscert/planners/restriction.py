@@ -15,6 +15,15 @@ the search loops: the regions' unit rows and nonzero patterns are prepared once 
 Clarabel settings object is reused, and the solver's own time is accounted apart from assembly, so
 that benchmarks can split Python overhead from solver time.  Lengths are in configuration units.
 
+Active rows (``active_set=True``, the default).  Of a region's many half-spaces only a few touch
+an optimal polyline.  Each region keeps the set of its rows that have ever been violated; a
+restriction is first solved with those rows only, and the rows the solution violates (by more
+than :data:`ACTIVE_TOL`; at most :data:`ADD_ROWS` per knot and region, the most violated) join
+the set before the solve is repeated.  A solution that satisfies
+every row of the smaller program is optimal for the full one (its feasible set is a superset),
+so the answer is the same convex optimum, at a fraction of the rows once the sets have warmed up.
+Every solve counts in :attr:`RestrictionSolver.socps`.
+
 This module imports neither OMPL nor pinocchio.
 """
 
@@ -37,6 +46,16 @@ __all__ = ["Restriction", "RestrictionSolver", "clarabel_settings"]
 #: Clarabel tolerance (absolute / relative gap, feasibility) used by default: tight enough that
 #: restriction costs agree with independent solves to ~1e-8 relative.
 DEFAULT_TOL = 1e-8
+
+#: A row left out of an active-set solve that the solution violates by more than this distance
+#: (configuration units; rows are unit normals) joins the program.
+ACTIVE_TOL = 1e-7
+
+#: Active-set rounds before a restriction falls back to all rows.
+MAX_ACTIVE_ROUNDS = 20
+
+#: At most this many of the most violated rows per knot and region join per round.
+ADD_ROWS = 5
 
 
 def clarabel_settings(
@@ -95,6 +114,9 @@ class RestrictionSolver:
         dimension; rows are normalised to unit normals here.
     tol
         Clarabel gap and feasibility tolerance.
+    active_set
+        Solve with each region's rows that were ever violated, adding violated rows until none
+        is (module docstring); False solves every restriction with all rows.
 
     Attributes
     ----------
@@ -106,9 +128,14 @@ class RestrictionSolver:
         Seconds spent building the programs in Python.
     iterations : int
         Interior-point iterations over all SOCPs.
+    restrictions : int
+        Restrictions asked for (``socps - restrictions`` are active-set repeats, plus the
+        restrictions that needed no solve).
     """
 
-    def __init__(self, regions: Sequence[Any], *, tol: float = DEFAULT_TOL) -> None:
+    def __init__(
+        self, regions: Sequence[Any], *, tol: float = DEFAULT_TOL, active_set: bool = True
+    ) -> None:
         if len(regions) == 0:
             raise ValueError("need at least one region")
         self.d = int(np.asarray(regions[0].A).shape[1])
@@ -128,6 +155,9 @@ class RestrictionSolver:
             self._b.append(b)
             self._nz.append((r, c, A[r, c]))
         self._settings = clarabel_settings(tol)
+        self.active_set = bool(active_set)
+        # rows of each region that have been violated by some solution (grows, kept for good)
+        self._hot: list[np.ndarray] = [np.zeros(len(b), dtype=bool) for b in self._b]
         self.reset_counters()
 
     def reset_counters(self) -> None:
@@ -136,6 +166,7 @@ class RestrictionSolver:
         self.solver_time = 0.0
         self.assembly_time = 0.0
         self.iterations = 0
+        self.restrictions = 0
 
     @property
     def num_regions(self) -> int:
@@ -154,45 +185,95 @@ class RestrictionSolver:
         ``q_s`` must lie in ``X_{seq[0]}`` and, with ``end_in_last``, ``end`` in ``X_{seq[-1]}``
         (the callers pick regions by membership; violations surface as ``infeasible``).
         """
-        t0 = time.perf_counter()
-        d = self.d
         k = len(seq)
         if k == 0:
             raise ValueError("need at least one region")
+        self.restrictions += 1
         n = k - 1 if end_in_last else k  # free knots
         if n == 0:
+            t0 = time.perf_counter()
             pts = np.vstack([q_s, end])
             self.assembly_time += time.perf_counter() - t0
             return Restriction(ConvexStatus.OPTIMAL, float(np.linalg.norm(end - q_s)), pts, 0)
+        # free knot j lies in X_{seq[j]} ∩ X_{seq[j+1]} (the last one in X_{seq[j]} only)
+        members = [(seq[j], seq[j + 1]) if j + 1 < k else (seq[j],) for j in range(n)]
+        if not self.active_set:
+            return self._solve(members, q_s, end, None)
+        for _ in range(MAX_ACTIVE_ROUNDS):
+            t0 = time.perf_counter()
+            rows = [[np.flatnonzero(self._hot[u]) for u in m] for m in members]
+            self.assembly_time += time.perf_counter() - t0
+            r = self._solve(members, q_s, end, rows)
+            if r.status is ConvexStatus.INFEASIBLE:
+                return r  # a relaxation of the full program is infeasible: so is the full one
+            if r.status is not ConvexStatus.OPTIMAL:
+                break
+            t0 = time.perf_counter()
+            violated = False
+            for j, m in enumerate(members):
+                p = r.waypoints[j + 1]
+                for u in m:
+                    viol = self._A[u] @ p - self._b[u]
+                    bad = np.flatnonzero(viol > ACTIVE_TOL)
+                    if bad.size:
+                        if bad.size > ADD_ROWS:
+                            bad = bad[np.argsort(viol[bad])[-ADD_ROWS:]]
+                        self._hot[u][bad] = True
+                        violated = True
+            self.assembly_time += time.perf_counter() - t0
+            if not violated:
+                return r
+        return self._solve(members, q_s, end, None)
+
+    def _solve(
+        self,
+        members: list[tuple[int, ...]],
+        q_s: np.ndarray,
+        end: np.ndarray,
+        rows: list[list[np.ndarray]] | None,
+    ) -> Restriction:
+        """One SOCP: free knot ``j`` in the regions ``members[j]`` (only ``rows`` if given)."""
+        t0 = time.perf_counter()
+        d = self.d
+        n = len(members)
         nx = n * d
         n_seg = n + 1
-        rows, cols, vals, rhs = [], [], [], []
+        R_, C_, V_, rhs = [], [], [], []
         r0 = 0
-        for j in range(n):  # free knot j lies in X_{seq[j]} ∩ X_{seq[j+1]} (last: X_{seq[j]} only)
-            members = (seq[j], seq[j + 1]) if j + 1 < k else (seq[j],)
-            for u in members:
-                r, c, v = self._nz[u]
-                rows.append(r + r0)
-                cols.append(c + j * d)
-                vals.append(v)
-                rhs.append(self._b[u])
-                r0 += self._b[u].shape[0]
+        for j, m in enumerate(members):
+            for i, u in enumerate(m):
+                if rows is None:
+                    r, c, v = self._nz[u]
+                    bu = self._b[u]
+                else:
+                    idx = rows[j][i]
+                    if idx.size == 0:
+                        continue
+                    Au = self._A[u][idx]
+                    r, c = np.nonzero(Au)
+                    v = Au[r, c]
+                    bu = self._b[u][idx]
+                R_.append(r + r0)
+                C_.append(c + j * d)
+                V_.append(v)
+                rhs.append(bu)
+                r0 += bu.shape[0]
         m_lin = r0
         # Second-order cones (t_s, p_{s+1} - p_s), s = 0..n, with p_0 = q_s and p_{n+1} = end.
         # Clarabel's rows read s = b - A x: t_s has -1; free p_{s+1} has -I, free p_s has +I.
         eye = np.arange(d)
         base = m_lin + np.arange(n_seg) * (d + 1)
-        rows.append(base)
-        cols.append(nx + np.arange(n_seg))
-        vals.append(np.full(n_seg, -1.0))
+        R_.append(base)
+        C_.append(nx + np.arange(n_seg))
+        V_.append(np.full(n_seg, -1.0))
         seg = np.arange(n)  # segment s ends at free knot s (knot index s, 0-based)
-        rows.append((base[seg, None] + 1 + eye).ravel())
-        cols.append((seg[:, None] * d + eye).ravel())
-        vals.append(np.full(n * d, -1.0))
+        R_.append((base[seg, None] + 1 + eye).ravel())
+        C_.append((seg[:, None] * d + eye).ravel())
+        V_.append(np.full(n * d, -1.0))
         seg = np.arange(1, n_seg)  # segment s starts at free knot s - 1
-        rows.append((base[seg, None] + 1 + eye).ravel())
-        cols.append(((seg[:, None] - 1) * d + eye).ravel())
-        vals.append(np.full(n * d, 1.0))
+        R_.append((base[seg, None] + 1 + eye).ravel())
+        C_.append(((seg[:, None] - 1) * d + eye).ravel())
+        V_.append(np.full(n * d, 1.0))
         soc_rhs = np.zeros(n_seg * (d + 1))
         soc_rhs[1 : d + 1] = -q_s
         soc_rhs[n * (d + 1) + 1 :] += end
@@ -200,7 +281,7 @@ class RestrictionSolver:
         m = m_lin + n_seg * (d + 1)
         nvar = nx + n_seg
         A = sp.csc_matrix(
-            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, nvar)
+            (np.concatenate(V_), (np.concatenate(R_), np.concatenate(C_))), shape=(m, nvar)
         )
         b = np.concatenate(rhs)
         q = np.zeros(nvar)
