@@ -357,6 +357,8 @@ def test_params_validate():
     with pytest.raises(ValueError):
         GCSStarParams(domination="exact")
     with pytest.raises(ValueError):
+        GCSStarParams(sample_mode="center", samples_per_vertex=3)
+    with pytest.raises(ValueError):
         GCSRelaxationParams(flow_tolerance=-1.0)
     assert GCSStarParams().timeout == 60.0 and GCSStarParams().samples_per_vertex == 1
     p = GCSRelaxationParams()

@@ -94,6 +94,8 @@ class GCSStarParams:
             raise ValueError(f"unknown domination {self.domination!r}")
         if self.sample_mode not in ("area", "center"):
             raise ValueError(f"unknown sample_mode {self.sample_mode!r}")
+        if self.sample_mode == "center" and self.samples_per_vertex != 1:
+            raise ValueError("sample_mode 'center' gives one sample per region")
         if not self.tol > 0.0:
             raise ValueError(f"tol must be positive, got {self.tol}")
         if self.max_expansions < 0:
