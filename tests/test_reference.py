@@ -640,3 +640,39 @@ def test_active_rows_give_the_full_programs_optimum():
                 assert regions[u].contains(a.waypoints[j + 1], tol=1e-6)
     assert lean.socps >= lean.restrictions and full.socps == full.restrictions
     assert sum(h.mean() for h in lean._hot) / k < 1.0
+
+
+@pytest.mark.parametrize("pair", NAMED_PAIRS[:5], ids=lambda p: "-".join(p))
+def test_relaxation_with_integral_flows_is_the_restriction(floorplan, floorplan_optima, pair):
+    """Fixing φ to a region path's indicator turns the relaxation into that path's restriction."""
+    import clarabel
+    import scipy.sparse as sp
+
+    from ompl_gcscert.planners.restriction import clarabel_settings
+
+    scene, lib = floorplan
+    qs, qg = scene.named(pair[0]), scene.named(pair[1])
+    opt, seq, _ = floorplan_optima[pair]
+    solver = RestrictionSolver(lib.regions)
+    edges = np.array([e for F in lib.interfaces for e in ((F.u, F.v), (F.v, F.u))])
+    start, goal = lib.regions_containing(qs), lib.regions_containing(qg)
+    prog = build_relaxation(solver.rows, edges, start, goal, qs, qg)
+    c_r, c_s, c_t = prog.phi_columns
+    on = set(itertools.pairwise(seq))
+    phi = np.concatenate(
+        [
+            [1.0 if (int(u), int(v)) in on else 0.0 for u, v in prog.edges],
+            [1.0 if int(r) == seq[0] else 0.0 for r in prog.start],
+            [1.0 if int(r) == seq[-1] else 0.0 for r in prog.goal],
+        ]
+    )
+    cols = np.concatenate([c_r, c_s, c_t])
+    fix = sp.csc_matrix(
+        (np.ones(cols.size), (np.arange(cols.size), cols)), shape=(cols.size, prog.A.shape[1])
+    )
+    A = sp.vstack([prog.A, fix]).tocsc()
+    b = np.concatenate([prog.b, phi])
+    cones = [*prog.cones, clarabel.ZeroConeT(cols.size)]
+    sol = clarabel.DefaultSolver(prog.P, prog.q, A, b, cones, clarabel_settings()).solve()
+    assert str(sol.status) == "Solved"
+    assert close(sol.obj_val, opt, 1e-6), (sol.obj_val, opt)
