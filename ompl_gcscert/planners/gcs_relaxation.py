@@ -202,7 +202,8 @@ class RelaxationProgram:
     ``edges`` are the directed region edges ``(u, v)`` (library indices); ``start`` / ``goal``
     the regions joined to ``s`` / ``t``.  Column layout: region edge ``i`` owns
     ``[φ, y (d), z (d), ℓ]`` at ``i (2d + 2)``; source edge ``j`` one ``φ`` after them; target
-    edge ``j`` ``[φ, y (d), ℓ]`` after those; then one flow ``f_v`` per region in ``regions``.
+    edge ``j`` ``[φ, y (d), ℓ]`` after those; then one flow ``f_v`` per region in ``regions``,
+    and with the spatial two-cycle cuts one aggregate point ``w_v`` (``d``) per region.
     """
 
     d: int
