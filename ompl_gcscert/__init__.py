@@ -8,7 +8,12 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
+import numpy as _np  # noqa: F401 - load OpenBLAS so that the limit below reaches it
+
+from .threads import apply_default as _apply_blas_default
+
 __version__ = "0.1.0"
+_apply_blas_default()
 
 _EXPORTS = {
     "load_scene": "scene",

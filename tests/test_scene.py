@@ -323,3 +323,25 @@ def test_broadphase_check_equals_all_pairs_check(name):
     )
     assert np.array_equal(fast, naive)
     assert 0.1 < fast.mean() < 0.95
+
+
+def test_package_import_limits_blas_to_one_thread():
+    code = (
+        "import ompl_gcscert, ctypes\n"
+        "paths = sorted({l.split()[-1] for l in open('/proc/self/maps') if 'openblas' in l.lower() and '.so' in l})\n"
+        "n = []\n"
+        "for p in paths:\n"
+        "    lib = ctypes.CDLL(p)\n"
+        "    for s in ('scipy_openblas_get_num_threads64_', 'openblas_get_num_threads64_', 'openblas_get_num_threads'):\n"
+        "        f = getattr(lib, s, None)\n"
+        "        if f is not None:\n"
+        "            n.append(f()); break\n"
+        "print(n)\n"
+    )
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "GCSCERT_BLAS_THREADS"}
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
+    assert res.returncode == 0, res.stderr
+    counts = eval(res.stdout.strip())  # noqa: S307 - our own printed list
+    assert counts and all(c == 1 for c in counts)
