@@ -14,39 +14,13 @@ import time
 import traceback
 from typing import Any
 
-import numpy as np
 
-from ..ompl import ob, og
+from ..ompl import ob
 from .engine import CertifiedEngine
+from .ompl_io import goal_states, path_from_waypoints, read_state
 from .params import PlannerParams, SolveReport, SolveStatus
 
 log = logging.getLogger("ompl_gcscert")
-
-
-def read_state(state: Any, dim: int) -> np.ndarray:
-    """A real-vector OMPL state as a numpy array (rad / m)."""
-    return np.array([state[i] for i in range(dim)], dtype=float)
-
-
-def path_from_waypoints(si: Any, waypoints: np.ndarray) -> Any:
-    """An ``og.PathGeometric`` through ``waypoints`` (n, dim)."""
-    space = si.getStateSpace()
-    path = og.PathGeometric(si)
-    st = ob.State(space)
-    for w in np.asarray(waypoints, dtype=float):
-        for i, v in enumerate(w):
-            st[i] = float(v)
-        path.append(st())
-    return path
-
-
-def goal_states(goal: Any, dim: int) -> list[np.ndarray] | None:
-    """The goal configurations of a ``GoalState`` or ``GoalStates``; None for other goal types."""
-    if hasattr(goal, "getStateCount"):
-        return [read_state(goal.getState(i), dim) for i in range(goal.getStateCount())]
-    if hasattr(goal, "getState"):
-        return [read_state(goal.getState(), dim)]
-    return None
 
 
 class CertifiedGCS(ob.Planner):

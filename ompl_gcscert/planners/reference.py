@@ -32,9 +32,10 @@ from typing import Any
 
 import numpy as np
 
-from ..ompl import ob, og
+from ..ompl import ob
 from .gcs_relaxation import GCSRelaxationParams, gcs_relaxation
 from .gcs_star import GCSStarParams, RegionSamples, gcs_star
+from .ompl_io import goal_states, path_from_waypoints, read_state
 from .reference_types import ReferenceResult, ReferenceStatus, RelaxationStats
 from .restriction import RestrictionSolver
 
@@ -115,19 +116,6 @@ def result_properties(r: ReferenceResult) -> dict[str, str]:
             }
         )
     return out
-
-
-def _read_state(state: Any, dim: int) -> np.ndarray:
-    return np.array([state[i] for i in range(dim)], dtype=float)
-
-
-def _goal_configurations(goal: Any, dim: int) -> list[np.ndarray] | None:
-    """Configurations of a ``GoalStates`` / ``GoalState`` goal; None for other goal types."""
-    if hasattr(goal, "getStateCount"):
-        return [_read_state(goal.getState(i), dim) for i in range(goal.getStateCount())]
-    if hasattr(goal, "getState"):
-        return [_read_state(goal.getState(), dim)]
-    return None
 
 
 _STATUS = {
@@ -225,8 +213,8 @@ class _ReferencePlanner(ob.Planner):
         s0 = self.getPlannerInputStates().nextStart()
         if s0 is None:
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        qs = _read_state(s0, dim)
-        goals = _goal_configurations(pdef.getGoal(), dim)
+        qs = read_state(s0, dim)
+        goals = goal_states(pdef.getGoal(), dim)
         if not goals:
             _LOG.error("%s needs a GoalState or GoalStates goal", self.NAME)
             return ob.PlannerStatus(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE)
@@ -261,13 +249,7 @@ class _ReferencePlanner(ob.Planner):
         if not best.solved:
             _LOG.warning("%s: no solution (%s)", self.NAME, best.reason)
             return ob.PlannerStatus(getattr(ob.PlannerStatus, _STATUS[best.status]))
-        path = og.PathGeometric(self._si)
-        st = ob.State(self._si.getStateSpace())
-        for w in best.waypoints:
-            for i, v in enumerate(w):
-                st[i] = float(v)
-            path.append(st())
-        pdef.addSolutionPath(path, False, 0.0, self.getName())
+        pdef.addSolutionPath(path_from_waypoints(self._si, best.waypoints), False, 0.0, self.getName())
         return ob.PlannerStatus(True, False)
 
     # -- reporting ------------------------------------------------------------------------------
