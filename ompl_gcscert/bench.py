@@ -388,8 +388,9 @@ def _experiment_id(db: Path, spec: JobSpec) -> int | None:
 # summaries, report, plots
 
 
-def _median(xs: Sequence[float]) -> float:
-    xs = [x for x in xs if math.isfinite(x)]
+def _median(xs: Sequence[float], *, keep_inf: bool = False) -> float:
+    """Median of the finite values, or (``keep_inf``) of all, where inf means 'never'."""
+    xs = [x for x in xs if (keep_inf and not math.isnan(x)) or math.isfinite(x)]
     return float(np.median(xs)) if xs else math.inf
 
 
@@ -421,7 +422,7 @@ def summarize(records: Sequence[RunRecord]) -> list[ArmSummary]:
             sum(r.solved and not r.certified for r in rs), sum(r.solved and r.colliding_probes > 0 for r in rs),
             sum(r.refused and not r.crashed for r in rs),
             sum(r.crashed for r in rs), _median([r.time for r in rs]),
-            _median(first_certified_times(rs)), _median([r.length for r in rs if r.certified]),
+            _median(first_certified_times(rs), keep_inf=True), _median([r.length for r in rs if r.certified]),
         ))
     return out
 

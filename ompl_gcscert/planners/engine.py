@@ -82,6 +82,7 @@ class CertifiedEngine:
         self._if_box = self._interface_boxes()
         self._ell: dict[int, float] = {}
         self._ell_query: tuple[bytes, bytes] | None = None
+        self._ptc: Callable[[], bool] | None = None
 
     # -- sampling -------------------------------------------------------------------------------
 
@@ -106,24 +107,24 @@ class CertifiedEngine:
             return F.polytope.sample("area", n, rng)
         return F.polytope.sample(mode, n, rng, lam=p.lam)
 
-    def ensure_samples(self, alive: np.ndarray, budget: int) -> None:
+    def ensure_samples(self, alive: np.ndarray, budget: int, ptc: Callable[[], bool] | None = None) -> bool:
         """Validate the first ``budget`` samples of every alive interface; keep the oracle's clean ones.
 
-        Samples are drawn ahead in one vectorized call per interface (the centre alone first; then
-        every draw up to the last round's budget), so later rounds only check what they add.
+        Each round draws only what it adds (pruned interfaces cost nothing more). Returns False
+        when ``ptc`` fired before every alive interface had its budget.
         """
         scene = self.scene
         lo, hi = scene.bounds
-        full = self.params.m0 * 2 ** (self.params.rounds - 1)
-        for k in np.flatnonzero(alive):
+        for n, k in enumerate(np.flatnonzero(alive)):
+            if ptc is not None and n % 16 == 0 and ptc():
+                return False
             k = int(k)
             need = budget - int(self._drawn[k])
             if need <= 0:
                 continue
             pool = self._pool[k]
             if len(pool) < budget:
-                want = (1 if len(pool) == 0 and budget == 1 and self.params.sampler == "center" else max(budget, full)) - len(pool)
-                new = np.clip(self._draw(k, want), lo, hi)
+                new = np.clip(self._draw(k, budget - len(pool)), lo, hi)
                 self._pool[k] = pool = new if len(pool) == 0 else np.vstack([pool, new])
             first = int(self._drawn[k])
             Q = pool[first:budget]
@@ -141,6 +142,7 @@ class CertifiedEngine:
                 else:  # a duplicate crossing: it belongs to every region that produced it
                     self._regions[nid] = tuple(sorted(set(self._regions[nid]) | {F.u, F.v}))
                 self._samples[k].append((int(idx), nid))
+        return True
 
     def prepare(self) -> None:
         """Setup-time work: round-one samples of every interface and their validity checks."""
@@ -280,6 +282,7 @@ class CertifiedEngine:
         """Plan ``q_start → q_goal`` (rad / m); never returns an uncertified path."""
         t0 = time.perf_counter()
         ptc = ptc or (lambda: False)
+        self._ptc = ptc
         scene, lib, p = self.scene, self.library, self.params
         stats = _QueryStats(queries0=scene.counters.clearance_queries)
         qs = scene.check_configuration(q_start)
@@ -320,7 +323,9 @@ class CertifiedEngine:
                 break
             rounds_run = rnd + 1
             budget = p.m0 * 2**rnd
-            self.ensure_samples(alive, budget)
+            if not self.ensure_samples(alive, budget, ptc):
+                reason = "time limit"
+                break
             # roadmap of this round: endpoints + accepted samples of alive interfaces inside the ellipse
             ids, X_nodes, regions = self.round_nodes(alive, budget, qs, qg, best_cost)
             links = self._endpoint_links(qs, reg_s, X_nodes, regions, START, ids, stats)
@@ -480,7 +485,9 @@ class CertifiedEngine:
             key = (qs.tobytes(), qg.tobytes())
             if self._ell_query != key:
                 self._ell, self._ell_query = {}, key
-            for k in np.flatnonzero(alive):
+            for n, k in enumerate(np.flatnonzero(alive)):
+                if k not in self._ell and self._ptc is not None and n % 8 == 0 and self._ptc():
+                    break  # out of time: keep the rest alive (lossless)
                 if k not in self._ell:
                     self._ell[k] = informed_bound(self.library.interfaces[k].polytope, qs, qg)
                 alive[k] = self._ell[k] <= c + 1e-9
