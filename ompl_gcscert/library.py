@@ -113,7 +113,12 @@ def _classify(P: HPolytope, d: int) -> tuple[str, int, np.ndarray | None, float]
 
 def _pair_job(args: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]) -> tuple:
     Au, bu, Av, bv, d = args
-    return _classify(HPolytope(np.vstack([Au, Av]), np.concatenate([bu, bv])), d)
+    P = HPolytope(np.vstack([Au, Av]), np.concatenate([bu, bv]))
+    try:
+        return _classify(P, d)
+    except RuntimeError as exc:  # an LP the solvers could not settle: no interface, said so
+        log.warning("interface classification failed (%s); the pair is left out", exc)
+        return "failed", -1, None, float("nan")
 
 
 #: Coordinates beyond this magnitude (rad / m) count as unbounded in bounding boxes.
@@ -286,6 +291,8 @@ class RegionLibrary:
                 interfaces.append(Interface(u, v, P, dim, kind, c, r))
             elif kind == "contact":
                 contacts.append(Contact(u, v, dim))
+            elif kind == "failed":
+                self.meta.setdefault("pairs_unclassified", []).append([u, v])
         n_all = len(self.regions) * (len(self.regions) - 1) // 2
         log.info(
             "interface graph: %d regions, %d of %d pairs pass the box filter, %d interfaces "
