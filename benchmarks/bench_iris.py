@@ -51,14 +51,24 @@ def _oracle_rates(scene, X: np.ndarray) -> tuple[float, float]:
     return loop, pool
 
 
-def _run(scene, seeds, params: GeneratorParams, label: str) -> dict:
-    rows = []
+def _contamination(scene, P, n: int) -> float:
+    """Colliding share of ``n`` uniform samples in the region (hit-and-run, 100 steps)."""
+    if n <= 0:
+        return float("nan")
+    X = P.sample("area", n, np.random.default_rng(5), mixing=100)
+    return float(1.0 - FastChecker(scene).free(X).mean())
+
+
+def _run(scene, seeds, params: GeneratorParams, label: str, n_cont: int) -> dict:
+    rows, conts = [], []
     for name, q in seeds:
         r = grow_region(scene, q, params, np.random.default_rng(1), name=name)
         rows.append(r)
+        conts.append(_contamination(scene, r.polytope, n_cont))
         print(
             f"  {label:7s} {name:28s} {r.status.value:10s} {r.time:6.1f} s  rounds {r.rounds:2d}  "
-            f"samples {r.samples:7d}  checks {r.checks:7d}  planes {r.planes:3d}",
+            f"samples {r.samples:7d}  checks {r.checks:7d}  planes {r.planes:3d}  "
+            f"colliding volume {100 * conts[-1]:.2f} %",
             flush=True,
         )
     total = sum(r.time for r in rows)
@@ -80,6 +90,7 @@ def _run(scene, seeds, params: GeneratorParams, label: str) -> dict:
         "ellipsoid_share": t_ell / total,
         "python_share": 1 - (t_check + t_sample + t_ell) / total,
         "unfinished": sum(not r.accepted for r in rows),
+        "volume_contamination": float(np.mean(conts)),
         "regions_detail": [r.to_meta() for r in rows],
     }
 
@@ -91,6 +102,7 @@ def main() -> None:
     ap.add_argument(
         "--drake", action="store_true", help="also grow with Drake's exact sampling budget"
     )
+    ap.add_argument("--contamination", type=int, default=2000, help="uniform samples per region")
     ap.add_argument("--json", type=Path, default=Path("results/bench_iris.json"))
     args = ap.parse_args()
     out = []
@@ -100,10 +112,10 @@ def main() -> None:
         print(
             f"{name} ({scene.dim} DOF, {scene.num_pairs} pairs): {len(seeds)} regions", flush=True
         )
-        runs = [_run(scene, seeds, GeneratorParams(), "default")]
+        runs = [_run(scene, seeds, GeneratorParams(), "default", args.contamination)]
         if args.drake:
             drake = GeneratorParams(failed_round_particles=1000, mixing_steps=50)
-            runs.append(_run(scene, seeds, drake, "drake"))
+            runs.append(_run(scene, seeds, drake, "drake", args.contamination))
         lo, hi = scene.bounds
         X = np.random.default_rng(1).uniform(lo, hi, (2000, scene.dim))
         loop, pool = _oracle_rates(scene, X)
@@ -128,7 +140,8 @@ def main() -> None:
                 f"{row['scene']:15s} {r['label']:8s} {r['seconds_per_region']:8.1f} {r['regions_per_minute']:8.2f} "
                 f"{r['regions_per_minute_2_workers']:8.2f} {r['checks_per_second']:9.0f} "
                 f"{100 * r['oracle_share']:6.0f}% {100 * r['sampling_share']:7.0f}% {100 * r['ellipsoid_share']:4.0f}% "
-                f"{100 * r['python_share']:6.0f}% {r['unfinished']:3d}/{r['regions']}"
+                f"{100 * r['python_share']:6.0f}% {r['unfinished']:3d}/{r['regions']} "
+                f"{100 * r['volume_contamination']:8.2f}%"
             )
     print()
     print(

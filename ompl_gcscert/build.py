@@ -380,9 +380,17 @@ def cmd_build_library(args: argparse.Namespace) -> int:
     print(f"build-library {scene.name}: {len(Q)} seeds -> {out}", flush=True)
     reuse = None
     if args.reuse is not None:
+        from .iris import RegionCheckpoint
         from .library import RegionLibrary
 
-        reuse = RegionLibrary.load(args.reuse, scene)
+        if not Path(args.reuse).is_file():
+            raise FileNotFoundError(f"--reuse: file not found: {args.reuse}")
+        try:
+            reuse = RegionCheckpoint.load(args.reuse)
+        except ValueError:
+            reuse = RegionLibrary.load(args.reuse, scene)
+    checkpoint = out.with_name(out.stem + ".partial.npz")
+    out.parent.mkdir(parents=True, exist_ok=True)
     executor, client = _executor(args)
     t0 = time.perf_counter()
     try:
@@ -396,7 +404,18 @@ def cmd_build_library(args: argparse.Namespace) -> int:
             jobs=args.jobs,
             meta={"library": name, "seed_specs": specs, "command": _command_line(args)},
             reuse=reuse,
+            checkpoint=checkpoint,
         )
+    except (RuntimeError, KeyboardInterrupt) as exc:
+        if checkpoint.is_file():
+            print(
+                f"gcscert build-library: {type(exc).__name__}: {exc}\n"
+                f"  the regions grown so far are saved in {checkpoint}; run the same command "
+                f"with --reuse {checkpoint} to keep them",
+                file=sys.stderr,
+            )
+            return 1
+        raise
     finally:
         if client is not None:
             client.close()
@@ -438,6 +457,8 @@ def cmd_build_library(args: argparse.Namespace) -> int:
             f"({100 * rep.volume_contamination:.2f} %) [{time.perf_counter() - ta:.1f} s]"
         )
     path = lib.save(out)
+    if checkpoint.is_file():
+        checkpoint.unlink()
     size = path.stat().st_size
     print(
         f"wrote {path} ({size / 1e6:.2f} MB) and {path.with_suffix('.json').name}; total {time.perf_counter() - t0:.1f} s"

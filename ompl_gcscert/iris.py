@@ -46,6 +46,7 @@ __all__ = [
     "FastChecker",
     "GeneratorParams",
     "GrownRegion",
+    "RegionCheckpoint",
     "RegionStatus",
     "StopReason",
     "grow_library",
@@ -358,13 +359,17 @@ def _limit_blas_threads() -> None:
         pass
 
 
+#: Excursions beyond the joint bounds (rad / m) that the batched checker clips instead of rejecting.
+BOUNDS_TOL = 1e-6
+
+
 class FastChecker:
     """Boolean collision checks of configuration batches through pinocchio's broadphase pool.
 
     Same geometry, pairs and broadphase as :meth:`Scene.is_valid_batch` (and the same answers),
-    without a Python loop per configuration. Configurations more than 1e-9 outside the joint
-    bounds count as invalid, as in the scene; smaller excursions (hit-and-run round-off) are
-    clipped. Counts checks and oracle time, and adds to ``scene.counters.valid_checks``.
+    without a Python loop per configuration. Configurations more than ``BOUNDS_TOL`` outside the
+    joint bounds count as invalid, as in the scene; smaller excursions (the float32 round-off of
+    a hit-and-run step, ≲ 1e-7) are clipped onto the bounds. Counts checks and oracle time, and adds to ``scene.counters.valid_checks``.
     """
 
     def __init__(self, scene: Any, threads: int = 1) -> None:
@@ -389,7 +394,8 @@ class FastChecker:
         n = Q.shape[0]
         out = np.zeros(n, dtype=bool)
         if n:
-            inside = np.all((Q >= self.lo - 1e-9) & (Q <= self.hi + 1e-9), axis=1)
+            tol = BOUNDS_TOL
+            inside = np.all((Q >= self.lo - tol) & (Q <= self.hi + tol), axis=1)
             idx = np.flatnonzero(inside)
             if idx.size:
                 QT = np.asfortranarray(np.clip(Q[idx], self.lo, self.hi).T)
@@ -910,10 +916,69 @@ def _seed_list(scene: Any, seeds: Any) -> tuple[list[np.ndarray], list[str]]:
     return out, names
 
 
+CHECKPOINT_FORMAT = "ompl_gcscert.iris_checkpoint"
+
+
+class RegionCheckpoint:
+    """Regions of a build saved as they complete, so that a failure later (or an interrupt)
+    loses no grown region: ``grow_library(..., reuse=RegionCheckpoint.load(path))`` (or
+    ``gcscert build-library ... --reuse path``) takes them back.
+
+    ``meta`` holds what decides reuse (scene hash, settings, root seed); ``regions`` and
+    ``region_meta`` map the seed position to the polytope and its record.
+    """
+
+    def __init__(
+        self, meta: dict[str, Any], regions: dict[int, HPolytope], region_meta: dict[int, dict]
+    ) -> None:
+        self.meta, self.regions, self.region_meta = dict(meta), dict(regions), dict(region_meta)
+
+    def save(self, path: str | os.PathLike) -> None:
+        """Write ``path`` (.npz) atomically."""
+        import json
+
+        arrays: dict[str, np.ndarray] = {}
+        for i, P in self.regions.items():
+            arrays[f"A_{i}"] = np.asarray(P.A)
+            arrays[f"b_{i}"] = np.asarray(P.b)
+        header = {
+            "format": CHECKPOINT_FORMAT,
+            "meta": self.meta,
+            "region_meta": {str(i): m for i, m in self.region_meta.items()},
+        }
+        arrays["header"] = np.frombuffer(json.dumps(header).encode(), dtype=np.uint8)
+        path = os.fspath(path)
+        tmp = path + ".tmp"
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> RegionCheckpoint:
+        """Read a checkpoint; ``ValueError`` if the file is something else."""
+        import json
+
+        with np.load(os.fspath(path), allow_pickle=False) as z:
+            if "header" not in z.files:
+                raise ValueError(f"{path}: not a region checkpoint")
+            header = json.loads(bytes(z["header"]).decode())
+            if header.get("format") != CHECKPOINT_FORMAT:
+                raise ValueError(f"{path}: not a region checkpoint")
+            rm = {int(k): v for k, v in header["region_meta"].items()}
+            regions = {i: HPolytope(z[f"A_{i}"], z[f"b_{i}"]) for i in rm}
+        return cls(header["meta"], regions, rm)
+
+
+def _reuse_items(obj: Any) -> dict[int, tuple[HPolytope, dict]]:
+    if isinstance(obj, RegionCheckpoint):
+        return {i: (obj.regions[i], obj.region_meta[i]) for i in obj.regions}
+    return {i: (P, m) for i, (P, m) in enumerate(zip(obj.regions, obj.region_meta))}
+
+
 def _reusable(
     lib: Any, scene: Any, params: GeneratorParams, seed: int, qs: list[np.ndarray], names: list[str]
 ) -> dict[int, GrownRegion]:
-    """Regions of an earlier library that this build would grow bit-identically."""
+    """Regions of an earlier build (library or checkpoint) this build would grow bit-identically."""
     if lib is None:
         return {}
     m = lib.meta
@@ -924,15 +989,16 @@ def _reusable(
         or m.get("generator_params") != dataclasses.asdict(params)
     ):
         return {}
+    items = _reuse_items(lib)
     out = {}
     for i, (q, name) in enumerate(zip(qs, names)):
-        if i >= lib.num_regions:
-            break
-        rm = lib.region_meta[i]
+        if i not in items:
+            continue
+        P, rm = items[i]
         if not np.array_equal(np.asarray(rm.get("seed", []), dtype=float), q):
             continue
         out[i] = GrownRegion(
-            polytope=lib.regions[i],
+            polytope=P,
             seed=q.copy(),
             status=RegionStatus(rm["status"]),
             iterations=int(rm["iterations"]),
@@ -964,6 +1030,7 @@ def grow_library(
     meta: Mapping[str, Any] | None = None,
     on_region: Callable[[int, GrownRegion], None] | None = None,
     reuse: Any = None,
+    checkpoint: str | os.PathLike | None = None,
 ) -> Any:
     """Grow one region per seed and build their :class:`~ompl_gcscert.library.RegionLibrary`.
 
@@ -996,7 +1063,11 @@ def grow_library(
     reuse : RegionLibrary, optional
         An earlier build: region ``i`` is taken from it instead of grown when it was grown for
         the same scene geometry, settings, root seed and seed ``i`` (the region would come out
-        bit-identical anyway), so appending seeds to a build grows only the new ones.
+        bit-identical anyway), so appending seeds to a build grows only the new ones. A
+        :class:`RegionCheckpoint` works the same way.
+    checkpoint : path, optional
+        Save the grown regions here as they complete (every 30 s and at the end of growth), so
+        that nothing is lost if building the interface graph fails or the run is interrupted.
 
     Returns
     -------
@@ -1020,6 +1091,27 @@ def grow_library(
         results[i] = r
     todo = [i for i in range(len(qs)) if results[i] is None]
     bar = _Progress(len(todo), progress)
+    ck_meta = {
+        "scene": scene.name,
+        "scene_hash": scene.geometry_hash,
+        "generator": "iris_zo",
+        "generator_params": dataclasses.asdict(params),
+        "root_seed": int(seed),
+    }
+    ck_last = [time.perf_counter()]
+
+    def save_checkpoint(force: bool = False) -> None:
+        if checkpoint is None or not (force or time.perf_counter() - ck_last[0] > 30.0):
+            return
+        done = {i: r for i, r in enumerate(results) if r is not None}
+        meta_now = dict(ck_meta, grow_time=round(time.perf_counter() - t0, 3))
+        RegionCheckpoint(
+            meta_now,
+            {i: r.polytope for i, r in done.items()},
+            {i: r.to_meta() for i, r in done.items()},
+        ).save(checkpoint)
+        ck_last[0] = time.perf_counter()
+
     own = None
     workers = 1
     if executor is None or executor == "processes":
@@ -1056,6 +1148,7 @@ def grow_library(
                     check_clearance=False,
                 )
                 bar.update(results[i])
+                save_checkpoint()
                 if on_region is not None:
                     on_region(i, results[i])
         else:
@@ -1070,11 +1163,13 @@ def grow_library(
                 i = futures[fut]
                 results[i] = fut.result()
                 bar.update(results[i])
+                save_checkpoint()
                 if on_region is not None:
                     on_region(i, results[i])
     finally:
         if own is not None:
             own.shutdown(cancel_futures=True)
+        save_checkpoint(force=True)
     grow_time = time.perf_counter() - t0
     regions = [r for r in results if r is not None]
     checks = sum(r.checks for r in regions)

@@ -305,6 +305,25 @@ def test_appending_seeds_reuses_the_grown_regions(floorplan, serial_library):
     assert other.meta["reused"] == 0
 
 
+def test_checkpoint_keeps_the_regions_for_a_rerun(floorplan, serial_library, tmp_path):
+    from ompl_gcscert.iris import RegionCheckpoint
+
+    ck = tmp_path / "build.partial.npz"
+    lib = grow_library(
+        floorplan, SEEDS, QUICK, executor="serial", seed=11, progress=False, checkpoint=ck
+    )
+    _same_regions(serial_library, lib)
+    saved = RegionCheckpoint.load(ck)
+    assert sorted(saved.regions) == [0, 1, 2]
+    again = grow_library(
+        floorplan, SEEDS, QUICK, executor="serial", seed=11, progress=False, reuse=saved
+    )
+    assert again.meta["reused"] == 3
+    _same_regions(serial_library, again)
+    with pytest.raises(ValueError, match="checkpoint"):  # a library is not a checkpoint
+        RegionCheckpoint.load(serial_library.save(tmp_path / "lib.npz"))
+
+
 def test_library_rejects_a_colliding_seed(floorplan):
     with pytest.raises(ValueError, match="collision"):
         grow_library(
