@@ -188,7 +188,7 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
                 rec.max_penetration_mm = verdict.max_penetration_mm
                 rec.colliding_fraction = verdict.colliding_fraction
                 rec.longest_colliding_share = verdict.longest_colliding_share
-                if not is_gcs and rec.certified:
+                if rec.certified:  # overwritten below by planners that know better (ours)
                     rec.time_to_first_certified = rec.time
             facts = planner.run_properties() if hasattr(planner, "run_properties") else {}
             for k, val in facts.items():
