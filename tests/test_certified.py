@@ -70,7 +70,7 @@ def test_answers_equal_the_brute_force_corridor_optimum(scene, query):
     lib = _library(scene)
     qs, qg = (np.array(q, dtype=float) for q in query)
     want = _brute_force_optimum(lib, qs, qg)
-    rep = CertifiedEngine(lib, scene).solve(qs, qg)
+    rep = CertifiedEngine(lib, scene, PlannerParams(shortcut=False)).solve(qs, qg)
     assert rep.status is SolveStatus.CERTIFIED
     assert rep.cost == pytest.approx(want, rel=1e-6)
     assert rep.cost <= rep.raw_cost + 1e-12
@@ -259,3 +259,17 @@ def test_benchmark_log_carries_parameters_and_facts(scene, tmp_path):
     for name in ("param sampler STRING", "time to first certified REAL", "gamma REAL", "clearance queries INTEGER", "certified BOOLEAN", "repairs INTEGER"):
         assert name in text
     assert "geometric_CertifiedGCS" in text
+
+
+def test_shortcuts_are_certified_and_never_longer(scene):
+    lib = _library(scene)
+    for qs, qg in QUERIES:
+        qs, qg = np.array(qs), np.array(qg)
+        plain = CertifiedEngine(lib, scene, PlannerParams(shortcut=False, rounds=3)).solve(qs, qg)
+        short = CertifiedEngine(lib, scene, PlannerParams(shortcut=True, rounds=3)).solve(qs, qg)
+        assert short.certified and verify_path(scene, short.path, probes=4000).certified
+        assert short.cost <= plain.cost + 1e-9
+    # a free straight segment is returned as it is, with gamma 0
+    rep = CertifiedEngine(lib, scene).solve(np.array([1.0, 1.0]), np.array([4.0, 4.0]))
+    assert rep.certified and len(rep.path) == 2 and rep.gamma == pytest.approx(0.0)
+

@@ -306,6 +306,10 @@ class CertifiedEngine:
             return report(SolveStatus.INVALID_GOAL, "goal configuration is in collision or out of bounds")
         log.info("CertifiedGCS: query |q_g - q_s| = %.4f on %d regions, %d interfaces", lb, len(lib.regions), len(lib.interfaces))
 
+        if p.shortcut and self._certify(qs, qg).certified:  # nothing beats the straight segment
+            now = time.perf_counter() - t0
+            stats.anytime.append((now, lb))
+            return report(SolveStatus.CERTIFIED, "certified (straight segment)", np.vstack([qs, qg]), lb, lb, lb, now, 0)
         reg_s = tuple(int(r) for r in lib.regions_containing(qs))
         reg_g = tuple(int(r) for r in lib.regions_containing(qg))
         if np.array_equal(qs, qg):
@@ -418,6 +422,12 @@ class CertifiedEngine:
                 if c2 < best_cost - 1e-12:
                     final, final_seq, best_cost = W2, seq_c, c2
                     stats.anytime.append((time.perf_counter() - t0, c2))
+        if p.shortcut and not ptc():
+            short = self._shortcut(final, ptc)
+            c3 = _length(short)
+            if c3 < best_cost - 1e-12:
+                final, best_cost = short, c3
+                stats.anytime.append((time.perf_counter() - t0, c3))
         region_seq = [r for r in final_seq if isinstance(r, int)]
         return report(SolveStatus.CERTIFIED, "certified", final, best_cost, raw_cost, pol_cost, t_first, rounds_run, _dedupe(region_seq))
 
@@ -492,6 +502,26 @@ class CertifiedEngine:
                     self._ell[k] = informed_bound(self.library.interfaces[k].polytope, qs, qg)
                 alive[k] = self._ell[k] <= c + 1e-9
         return alive
+
+    # -- shortcut -----------------------------------------------------------------------------
+
+    def _shortcut(self, W: np.ndarray, ptc: Callable[[], bool], max_certificates: int = 60) -> np.ndarray:
+        """Greedy certified shortcuts: from each kept waypoint, the farthest one reachable by a
+        certified straight segment (regions do not matter: the certificate is the proof)."""
+        W = np.asarray(W)
+        out, i, spent = [W[0]], 0, 0
+        while i < len(W) - 1:
+            j = len(W) - 1
+            while j > i + 1 and spent < max_certificates and not ptc():
+                spent += 1
+                if self._certify(W[i], W[j]).certified:
+                    break
+                j -= 1
+            else:  # no certified shortcut from W[i] (or out of budget): keep the next waypoint
+                j = i + 1
+            out.append(W[j])
+            i = j
+        return np.array(out)
 
     # -- polish -------------------------------------------------------------------------------
 

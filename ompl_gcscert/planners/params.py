@@ -45,6 +45,10 @@ class PlannerParams:
     polish_corridors : int
         Distinct region sequences (corridors) of the rounds' certified paths that are polished,
         cheapest first (the paper polishes the best one only: 1).
+    shortcut : bool
+        Beyond the paper: try the straight segment q_s → q_g first, and after the polish replace
+        runs of waypoints by certified straight segments (inside the regions or not: the
+        certificate is the proof). Off reproduces the paper's corridor-bound answers.
     stop_at_first : bool
         Return the first certified path (skip further rounds; the polish still runs).
     connect_k : int
@@ -67,6 +71,7 @@ class PlannerParams:
     informed: str = "exact"
     polish: bool = True
     polish_corridors: int = 4
+    shortcut: bool = True
     stop_at_first: bool = False
     connect_k: int = 5
     lam: float = 0.1
