@@ -63,6 +63,11 @@ def _count(text: str, what: str) -> int:
 
 
 def _random(scene: Any, n: int, rng: np.random.Generator) -> list[tuple[str, np.ndarray]]:
+    """The first ``n`` free configurations (positive clearance) of uniform draws in the bounds.
+
+    Batches of ``max(64, 2 * missing)`` draws: ``random:40`` is *not* a prefix of ``random:200``
+    (kept so that the shipped libraries' commands reproduce them).
+    """
     lo, hi = scene.bounds
     out: list[tuple[str, np.ndarray]] = []
     tries = 0
@@ -70,8 +75,9 @@ def _random(scene: Any, n: int, rng: np.random.Generator) -> list[tuple[str, np.
         Q = rng.uniform(lo, hi, (max(64, 2 * (n - len(out))), scene.dim))
         ok = scene.is_valid_batch(Q, check=False)
         tries += len(Q)
-        for q in Q[ok][: n - len(out)]:
-            out.append((f"random_{len(out)}", q))
+        for q in Q[ok]:
+            if len(out) < n and scene.clearance(q, check=False) > 0.0:
+                out.append((f"random_{len(out)}", q))
         if tries > 1000 * n + 100000 and len(out) < n:
             raise ValueError(
                 f"random:{n}: found only {len(out)} collision-free configurations in {tries} draws"

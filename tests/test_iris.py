@@ -349,6 +349,8 @@ def test_seed_specs(floorplan):
     assert floorplan.is_valid_batch(Q).all()
     Q2, names2, _ = seeds_from_specs(floorplan, ["random:5,named:start", "named:start"], 3)
     assert len(Q2) == 6 and names2[-1] == "start"  # the duplicate start is dropped
+    again, _, _ = seeds_from_specs(floorplan, ["random:5,named:start"], 3)
+    assert np.array_equal(again, Q2)  # the same specs and seed give the same seeds
     with pytest.raises(ValueError, match="collision"):
         seeds_from_specs(floorplan, ["at:5.0,1.0"])
     with pytest.raises(ValueError, match="unknown seed spec"):
