@@ -346,7 +346,8 @@ def run_benchmark(
             executor.shutdown()
     result = BenchmarkResult(records, out)
     result.db = _write_db(out, specs, records)
-    result.report = write_report(records, out / "report.md", title=f"{experiment}: {scene}")
+    label = Path(scene).stem if str(scene).endswith(".toml") else scene
+    result.report = write_report(records, out / "report.md", title=f"{experiment}: {label}")
     result.plots = write_plots(records, out)
     (out / "runs.json").write_text(json.dumps([asdict(r) for r in records], default=_json_float, indent=0))
     result.wall_time = time.perf_counter() - t0
