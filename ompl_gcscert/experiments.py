@@ -224,6 +224,36 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
         res = run_benchmark(scene_name, str(path), queries, ["CertifiedGCS"], time_limit=time_limit, out_dir=out / f"certified_s{s}",
                             experiment="head-to-head", executor=executor, progress=progress, planner_params={"seed": str(s)})
         ours.append(res.records)
+    return _head_to_head_report(scene_name, [q.name for q in queries], ref.records, ours, list(seeds), time_limit, out)
+
+
+def head_to_head_from_runs(out: Path = Path("results/head_to_head"), scene_name: str = "bimanual_shelf") -> dict[str, Any]:
+    """Rebuild the head-to-head report from the ``runs.json`` files a previous run wrote."""
+    from .bench import _record_from_json
+
+    def load(d: Path):
+        return [_record_from_json(r) for r in json.loads((d / "runs.json").read_text())]
+
+    ref = load(out / "reference")
+    dirs = sorted(out.glob("certified_s*"))
+    ours = [load(d) for d in dirs]
+    seeds = [int(d.name.split("_s")[-1]) for d in dirs]
+    queries = list(dict.fromkeys(r.query for r in ref))
+    t = max((r.time for r in ref if math.isfinite(r.time)), default=math.nan)
+    return _head_to_head_report(scene_name, queries, ref, ours, seeds, t, out)
+
+
+def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time_limit, out) -> dict[str, Any]:
+    class _Q:  # the loop below reads q.name
+        def __init__(self, name):
+            self.name = name
+
+    queries = [_Q(n) for n in query_names]
+
+    class _Ref:
+        records = ref_records
+
+    ref = _Ref
     rows = []
     for qi, q in enumerate(queries):
         r = next(x for x in ref.records if x.query == q.name)
@@ -241,9 +271,10 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
             "t_first_median": float(np.median([m.time_to_first_certified for m in certified])) if certified else math.inf,
         })
     valid = [x for x in rows if x["reference_certified"] and x["certified_runs"]]
-    rescued = [x for x in rows if not x["reference_certified"] and x["certified_runs"]]
+    rescued = [x for x in rows if x["reference_solved"] and not x["reference_certified"] and x["certified_runs"]]
     summary = {
         "queries": len(rows),
+        "reference_unsolved": sum(not x["reference_solved"] for x in rows),
         "reference_invalid": sum(x["reference_solved"] and not x["reference_certified"] for x in rows),
         "reference_colliding": sum(x["reference_colliding"] for x in rows),
         "certified_queries": sum(x["certified_runs"] > 0 for x in rows),
@@ -260,6 +291,7 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
     }
     md = [f"# Head to head on {scene_name}: CertifiedGCS vs GCS*", "",
           f"{summary['queries']} task queries; CertifiedGCS with seeds {list(seeds)}; every delivered path judged by verify_path.", "",
+          f"- GCS* time limit {time_limit:.0f} s; queries it did not answer in time: {summary['reference_unsolved']}",
           f"- reference answers that fail the judge: **{summary['reference_invalid']}** ({summary['reference_colliding']} probe-confirmed collisions)",
           f"- CertifiedGCS: certified answers on **{summary['certified_queries']}** queries, invalid runs **{summary['certified_invalid_runs']}**, refusals {summary['refused_queries']}",
           f"- time to first certified (median) **{summary['t_first_median']:.3f} s**; GCS* solve time (median, unverified) {summary['reference_time_median']:.3f} s",
@@ -267,7 +299,7 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
           f"- rescued queries {summary['rescued']}, median cost premium {100 * summary['rescue_premium_median']:.1f} %" if rescued else "- rescued queries 0",
           f"- certified cost variation over seeds: median coefficient of variation {100 * summary['cost_cv_median']:.3f} %", "",
           "| query | GCS* cost | GCS* judged | certified runs | our median cost | first certified (s) |", "| --- | ---: | :---: | ---: | ---: | ---: |"]
-    md += [f"| {x['query']} | {x['reference_cost']:.4f} | {'valid' if x['reference_certified'] else ('collides' if x['reference_colliding'] else 'uncertified')} | "
+    md += [f"| {x['query']} | {x['reference_cost']:.4f} | {'valid' if x['reference_certified'] else ('collides' if x['reference_colliding'] else ('uncertified' if x['reference_solved'] else 'no answer'))} | "
            f"{x['certified_runs']}/{x['runs']} | {x['cost_median']:.4f} | {x['t_first_median']:.3f} |" for x in rows]
     data = {"scene": scene_name, "summary": summary, "queries": rows}
     data["files"] = {k: str(v) for k, v in _write(out, "head_to_head", data, "\n".join(md)).items()}
