@@ -132,7 +132,7 @@ def main() -> None:
     print()
     print(
         f"{'scene':15s} {'run':8s} {'s/region':>8s} {'reg/min':>8s} {'2 cores':>8s} {'checks/s':>9s} "
-        f"{'oracle':>7s} {'sampling':>8s} {'MVIE':>5s} {'python':>7s} {'unfin.':>6s}"
+        f"{'oracle':>7s} {'sampling':>8s} {'MVIE':>5s} {'python':>7s} {'unfin.':>6s} {'coll. vol':>9s}"
     )
     for row in out:
         for r in row["runs"]:
