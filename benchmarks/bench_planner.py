@@ -27,7 +27,7 @@ def run(scene_name: str, limit: int | None) -> None:
     pairs = named_pairs(scene, lib)[:limit] if limit else named_pairs(scene, lib)
     print(f"\n{scene_name}: {lib.num_regions} regions, {len(lib.interfaces)} interfaces, {len(pairs)} task queries")
     rows = {}
-    for label, informed in (("informed", "exact"), ("no pruning", "off")):
+    for label, informed in (("exact SOCP", "exact"), ("box bound", "box"), ("no pruning", "off")):
         eng = CertifiedEngine(lib, scene, PlannerParams(informed=informed))
         t = time.perf_counter()
         eng.prepare()
@@ -49,7 +49,7 @@ def run(scene_name: str, limit: int | None) -> None:
         print(f"  {label:11s} setup {prep:6.2f} s | first certified median {np.median(fin) if fin else float('inf'):.3f} s | "
               f"total median {np.median(total):.3f} s | clearance queries median {np.median(queries):.0f} | "
               f"certified {certified}/{len(pairs)} | replay median {np.median(again):.3f} s (x{np.median(total) / max(np.median(again), 1e-9):.1f})")
-    a, b = rows["informed"], rows["no pruning"]
+    a, b = rows["box bound"], rows["no pruning"]
     same = all(abs(x - y) <= 1e-6 * max(1.0, abs(x)) or (x == y) for x, y in zip(a[5], b[5]))
     print(f"  total time without / with pruning: x{np.median(b[2]) / np.median(a[2]):.2f}; identical costs: {same}")
 

@@ -38,8 +38,10 @@ class PlannerParams:
     repair_radius : float
         First repair radius as a fraction of the segment length (the floor is 1e-3 rad).
     informed : str
-        Interface pruning against the incumbent cost: ``exact`` (box bound, then the SOCP ℓ(F)
-        on survivors), ``box`` (only the cheap box bound, provably ≤ ℓ(F)), ``off``.
+        Interface pruning against the incumbent cost: ``box`` (default: a bound from the
+        interface's outer box, provably ≤ ℓ(F), no solve), ``exact`` (the box bound, then the
+        SOCP ℓ(F) on survivors; prunes more but its solves cost more than they save on the
+        shipped libraries: benchmarks/bench_planner.py), ``off``.
     polish : bool
         Run the corridor SOCP on certified paths and re-certify the result.
     polish_corridors : int
@@ -68,7 +70,7 @@ class PlannerParams:
     repair_trials: int = 15
     repair_rounds: int = 4
     repair_radius: float = 0.05
-    informed: str = "exact"
+    informed: str = "box"
     polish: bool = True
     polish_corridors: int = 4
     shortcut: bool = True
