@@ -1075,11 +1075,11 @@ def figure_method(
         raise ValueError("next_round must be >= 2")
     qs = scene.check_configuration(qs)
     qg = scene.check_configuration(qg)
-    base = params if params is not None else PlannerParams()
+    base = params if params is not None else PlannerParams(shortcut=False)
     reports, engines = [], []
     for rounds in range(1, next_round + 1):
         eng = CertifiedEngine(
-            library, scene, replace(base, rounds=rounds, polish=False, stop_at_first=False)
+            library, scene, replace(base, rounds=rounds, polish=False, stop_at_first=False, shortcut=False)
         )
         reports.append(eng.solve(qs, qg))
         engines.append(eng)
@@ -1291,7 +1291,7 @@ def figure_failure(
     qs = scene.check_configuration(qs)
     qg = scene.check_configuration(qg)
     W_ref, c_ref, seq_ref = modeled_optimum(library, qs, qg)
-    rep = CertifiedEngine(library, scene, params if params is not None else PlannerParams()).solve(
+    rep = CertifiedEngine(library, scene, params if params is not None else PlannerParams(shortcut=False)).solve(
         qs, qg
     )
     verdict = verify_path(scene, W_ref, probes=3000, certify=False) if W_ref is not None else None

@@ -125,7 +125,7 @@ def test_modeled_optimum_matches_corridor_over_its_sequence(scene, tiny):
     W, cost, seq = F.modeled_optimum(tiny, QS, QG)
     assert W is not None and np.allclose(W[0], QS) and np.allclose(W[-1], QG)
     assert cost == pytest.approx(corridor_polish([tiny.regions[r] for r in seq], QS, QG).cost)
-    assert cost == pytest.approx(CertifiedEngine(tiny, scene).solve(QS, QG).cost, rel=1e-6)
+    assert cost == pytest.approx(CertifiedEngine(tiny, scene, PlannerParams(shortcut=False)).solve(QS, QG).cost, rel=1e-6)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -180,7 +180,7 @@ def test_method_draws_rounds_ellipse_pruning_and_costs(scene, tiny, tmp_path):
     assert c2 <= c1 + 1e-12
     # the drawn paths are the engine's incumbents (polish off)
     r1 = CertifiedEngine(
-        tiny, scene, PlannerParams(sampler="area", seed=2, rounds=1, polish=False)
+        tiny, scene, PlannerParams(sampler="area", seed=2, rounds=1, polish=False, shortcut=False)
     ).solve(QS, QG)
     assert c1 == pytest.approx(r1.cost)
     lines = {
