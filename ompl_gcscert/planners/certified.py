@@ -14,7 +14,6 @@ import time
 import traceback
 from typing import Any
 
-
 from ..ompl import ob
 from .engine import CertifiedEngine
 from .ompl_io import goal_states, path_from_waypoints, read_state

@@ -53,6 +53,7 @@ from .reference_types import (
     ReferenceResult,
     ReferenceStatus,
     RelaxationStats,
+    endpoints_outside,
     no_solution,
     query_regions,
 )
@@ -510,22 +511,9 @@ def gcs_relaxation(
     def stop() -> bool:
         return time.perf_counter() >= deadline or bool(should_stop is not None and should_stop())
 
-    if start.size == 0:
-        return no_solution(
-            ReferenceStatus.START_OUTSIDE,
-            "the start lies in no region of the library",
-            d,
-            t0,
-            time.perf_counter(),
-        )
-    if goal.size == 0:
-        return no_solution(
-            ReferenceStatus.GOAL_OUTSIDE,
-            "the goal lies in no region of the library",
-            d,
-            t0,
-            time.perf_counter(),
-        )
+    outside = endpoints_outside(start, goal, d, t0)
+    if outside is not None:
+        return outside
     if solver is None:
         solver = RestrictionSolver(library.regions, tol=params.tol, active_set=params.active_set)
     solver.reset_counters()

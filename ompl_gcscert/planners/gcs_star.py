@@ -39,7 +39,13 @@ from typing import Any, Literal
 import numpy as np
 
 from ..convex import ConvexStatus
-from .reference_types import ReferenceResult, ReferenceStatus, no_solution, query_regions
+from .reference_types import (
+    ReferenceResult,
+    ReferenceStatus,
+    endpoints_outside,
+    no_solution,
+    query_regions,
+)
 from .restriction import DEFAULT_TOL, RestrictionSolver
 
 __all__ = ["GCSStarParams", "RegionSamples", "gcs_star"]
@@ -161,22 +167,9 @@ def gcs_star(
     deadline = t0 + params.timeout
     qs, qg, start, goal = query_regions(library, q_s, q_g)
     d = qs.shape[0]
-    if start.size == 0:
-        return no_solution(
-            ReferenceStatus.START_OUTSIDE,
-            "the start lies in no region of the library",
-            d,
-            t0,
-            time.perf_counter(),
-        )
-    if goal.size == 0:
-        return no_solution(
-            ReferenceStatus.GOAL_OUTSIDE,
-            "the goal lies in no region of the library",
-            d,
-            t0,
-            time.perf_counter(),
-        )
+    outside = endpoints_outside(start, goal, d, t0)
+    if outside is not None:
+        return outside
     if solver is None:
         solver = RestrictionSolver(library.regions, tol=params.tol, active_set=params.active_set)
     if samples is None or not samples.matches(

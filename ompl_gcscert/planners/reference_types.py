@@ -178,3 +178,15 @@ def no_solution(
         solver_time=counters.pop("solver_time", 0.0),
         **counters,
     )
+
+
+def endpoints_outside(start: np.ndarray, goal: np.ndarray, d: int, t0: float) -> ReferenceResult | None:
+    """The no-solution result when the start or the goal lies in no region, else None."""
+    import time
+
+    if start.size == 0:
+        return no_solution(ReferenceStatus.START_OUTSIDE, "the start lies in no region of the library", d, t0, time.perf_counter())
+    if goal.size == 0:
+        return no_solution(ReferenceStatus.GOAL_OUTSIDE, "the goal lies in no region of the library", d, t0, time.perf_counter())
+    return None
+
