@@ -301,9 +301,40 @@ def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time
           "| query | GCS* cost | GCS* judged | certified runs | our median cost | first certified (s) |", "| --- | ---: | :---: | ---: | ---: | ---: |"]
     md += [f"| {x['query']} | {x['reference_cost']:.4f} | {'valid' if x['reference_certified'] else ('collides' if x['reference_colliding'] else ('uncertified' if x['reference_solved'] else 'no answer'))} | "
            f"{x['certified_runs']}/{x['runs']} | {x['cost_median']:.4f} | {x['t_first_median']:.3f} |" for x in rows]
-    data = {"scene": scene_name, "summary": summary, "queries": rows}
+    data = {"scene": scene_name, "summary": summary, "queries": rows, "planners": _planner_rows(rows)}
     data["files"] = {k: str(v) for k, v in _write(out, "head_to_head", data, "\n".join(md)).items()}
     return data
+
+
+def _planner_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per-planner outcome counts over the queries, for ``figures.plot_head_to_head``.
+
+    A query counts as *certified* for CertifiedGCS when any seed's run certified, *invalid* when
+    none did but some delivered a path that fails the judge, else *refused*. Cost ratios are over
+    the best certified cost of the query (ours or a valid reference answer); times in seconds.
+    """
+    def best(x: dict[str, Any]) -> float:
+        ref = x["reference_cost"] if x["reference_certified"] else math.inf
+        return min(ref, x["cost_median"] if x["certified_runs"] else math.inf)
+
+    def med(v: Sequence[float]) -> float | None:
+        v = [float(a) for a in v if math.isfinite(a)]
+        return float(np.median(v)) if v else None
+
+    ref_ok = [x for x in rows if x["reference_certified"]]
+    ours_ok = [x for x in rows if x["certified_runs"]]
+    return [
+        {"name": "GCS*",
+         "invalid": sum(x["reference_solved"] and not x["reference_certified"] for x in rows),
+         "certified": len(ref_ok), "refused": sum(not x["reference_solved"] for x in rows),
+         "t_first_median": med([x["reference_time"] for x in rows if x["reference_solved"]]),
+         "cost_ratio_median": med([x["reference_cost"] / best(x) for x in ref_ok])},
+        {"name": "CertifiedGCS",
+         "invalid": sum(not x["certified_runs"] and x["invalid_runs"] > 0 for x in rows),
+         "certified": len(ours_ok), "refused": sum(not x["certified_runs"] and not x["invalid_runs"] for x in rows),
+         "t_first_median": med([x["t_first_median"] for x in ours_ok]),
+         "cost_ratio_median": med([x["cost_median"] / best(x) for x in ours_ok])},
+    ]
 
 
 def sampling_planners(scene_name: str = "panda_shelf", library: str | None = None, out: Path = Path("results/sampling"), *,

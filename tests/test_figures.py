@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import math
 from pathlib import Path
 
@@ -425,3 +426,29 @@ def test_cmd_figure_user_errors(tmp_path):
         cmd_figure(_figure_args(which="method", out=tmp_path, library=tmp_path / "missing.npz"))
     with pytest.raises(UserError, match="planar"):
         cmd_figure(_figure_args(which="decomposition", out=tmp_path, scene="panda_shelf"))
+
+
+def test_head_to_head_report_feeds_the_plot(tmp_path):
+    """The experiment's JSON carries the per-planner rows the plot reads, counted per query."""
+    from ompl_gcscert.bench import RunRecord
+    from ompl_gcscert.experiments import _head_to_head_report
+
+    def rec(q, arm, solved, certified, length, t=1.0):
+        r = RunRecord(q, arm, 0, solved=solved, certified=certified, length=length, time=t)
+        r.time_to_first_certified = t if certified else math.inf
+        r.colliding_probes = 0 if certified or not solved else 5
+        return r
+
+    ref = [rec("a", "GCSStar", True, True, 2.0, 3.0), rec("b", "GCSStar", True, False, 1.0, 4.0),
+           rec("c", "GCSStar", False, False, math.inf, 60.0)]
+    ours = [[rec("a", "CertifiedGCS", True, True, 3.0, 0.2), rec("b", "CertifiedGCS", True, True, 1.5, 0.4),
+             rec("c", "CertifiedGCS", False, False, math.inf)]]
+    data = _head_to_head_report("floorplan2d", ["a", "b", "c"], ref, ours, [0], 60.0, tmp_path)
+    rows = {r["name"]: r for r in data["planners"]}
+    assert (rows["GCS*"]["certified"], rows["GCS*"]["invalid"], rows["GCS*"]["refused"]) == (1, 1, 1)
+    assert (rows["CertifiedGCS"]["certified"], rows["CertifiedGCS"]["invalid"], rows["CertifiedGCS"]["refused"]) == (2, 0, 1)
+    assert rows["GCS*"]["cost_ratio_median"] == pytest.approx(1.0)  # query a: 2.0 vs best 2.0
+    assert rows["CertifiedGCS"]["cost_ratio_median"] == pytest.approx((1.5 + 1.0) / 2)  # a: 3/2, b: 1
+    assert rows["CertifiedGCS"]["t_first_median"] == pytest.approx(0.3)
+    res = F.plot_head_to_head(json.loads(Path(data["files"]["json"]).read_text()), tmp_path / "h2h")
+    assert res.png.is_file()
