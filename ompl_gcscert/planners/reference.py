@@ -1,4 +1,4 @@
-"""The reference GCS planners as OMPL planners: ``GCSStar`` and ``GCSRelaxation``.
+"""The reference GCS planners as OMPL planners: ``GCSStar``, ``GCSRelaxation``, ``DrakeGCS``.
 
 They are what the certified planner is compared against, implemented faithfully: each returns
 the optimum of its convex program over the library's regions and the cost it claims for it, and
@@ -9,6 +9,9 @@ neither ever checks a collision (that is the point: the regions are trusted).
 * :class:`GCSRelaxation` — the GCS convex relaxation with randomised rounding (Marcucci et al.
   2024), what Drake's ``GcsTrajectoryOptimization`` users run;
   :func:`~ompl_gcscert.planners.gcs_relaxation.gcs_relaxation` does the work.
+* :class:`DrakeGCS` — Drake's own ``GcsTrajectoryOptimization`` (optional: needs pydrake), on
+  the Dijkstra corridor or the full library; :func:`~ompl_gcscert.planners.drake_gcs.drake_gcs`
+  does the work.
 
 Usage::
 
@@ -33,13 +36,17 @@ from typing import Any
 import numpy as np
 
 from ..ompl import ob
+from .drake_gcs import DRAKE_MISSING, DrakeGCSParams, drake_available, drake_gcs
 from .gcs_relaxation import GCSRelaxationParams, gcs_relaxation
 from .gcs_star import GCSStarParams, RegionSamples, gcs_star
 from .ompl_io import goal_states, path_from_waypoints, read_state
-from .reference_types import ReferenceResult, ReferenceStatus, RelaxationStats
+from .reference_types import DrakeStats, ReferenceResult, ReferenceStatus, RelaxationStats
 from .restriction import RestrictionSolver
 
 __all__ = [
+    "DrakeGCS",
+    "DrakeGCSParams",
+    "DrakeStats",
     "GCSRelaxation",
     "GCSRelaxationParams",
     "GCSStar",
@@ -47,6 +54,8 @@ __all__ = [
     "ReferenceResult",
     "ReferenceStatus",
     "RelaxationStats",
+    "drake_available",
+    "drake_gcs",
     "gcs_relaxation",
     "gcs_star",
 ]
@@ -115,6 +124,20 @@ def result_properties(r: ReferenceResult) -> dict[str, str]:
                 "rounding trials INTEGER": str(x.rounding_trials),
             }
         )
+    k = r.drake
+    if k is not None:
+        out.update(
+            {
+                "drake mode STRING": k.mode,
+                "drake regions INTEGER": str(k.regions),
+                "drake edges INTEGER": str(k.edges),
+                "drake corridor length INTEGER": str(len(k.corridor)),
+                "drake solution result STRING": k.solution_result,
+                "drake build time REAL": _real(k.build_time),
+                "drake solve time REAL": _real(k.solve_time),
+                "drake time limit REAL": _real(k.time_limit),
+            }
+        )
     return out
 
 
@@ -146,6 +169,7 @@ class _ReferencePlanner(ob.Planner):
         self.last_result: ReferenceResult | None = None
         self.results: list[ReferenceResult] = []
         self._solver: RestrictionSolver | None = None
+        self._ready = False
 
     # -- lifecycle ------------------------------------------------------------------------------
 
@@ -180,6 +204,11 @@ class _ReferencePlanner(ob.Planner):
         """
         ob.Planner.setup(self)
         self._check_inputs()
+        self._prepare()
+        self._ready = True
+
+    def _prepare(self) -> None:
+        """Build what the queries reuse (here: the restriction solver)."""
         if self._solver is None:
             self._solver = RestrictionSolver(
                 self.library.regions, tol=self.params.tol, active_set=self.params.active_set
@@ -206,7 +235,7 @@ class _ReferencePlanner(ob.Planner):
 
     def _solve(self, ptc: Any) -> Any:
         self.checkValidity()
-        if self._solver is None:
+        if not self._ready:
             self.setup()
         dim = int(self._si.getStateDimension())
         pdef = self.getProblemDefinition()
@@ -342,3 +371,46 @@ class GCSRelaxation(_ReferencePlanner):
         return gcs_relaxation(
             self.library, q_s, q_g, self.params, should_stop=should_stop, solver=self._solver
         )
+
+
+class DrakeGCS(_ReferencePlanner):
+    """Drake's ``GcsTrajectoryOptimization`` (relaxation + rounding, Clarabel): what GCS users run.
+
+    The library's regions and interface graph go to Drake as they are, on the Dijkstra corridor
+    between the start's and the goal's regions (``mode="corridor"``, the default) or on the
+    whole library (``mode="full"``: minutes and gigabytes on 7-DOF libraries); see
+    :mod:`ompl_gcscert.planners.drake_gcs`.  Drake's solve cannot be interrupted: the ptc is
+    polled before it, and ``params.time_limit`` caps Clarabel.  Never collision-checked.  Needs
+    pydrake (the ``[drake]`` extra); ``setup`` raises ``RuntimeError`` without it.
+
+    Parameters
+    ----------
+    si, library, scene
+        As for :class:`GCSStar`.
+    params : DrakeGCSParams, optional
+        Defaults: corridor mode, 60 s, Drake's rounding defaults (5 rounded paths), order 1.
+    """
+
+    NAME = "DrakeGCS"
+    PARAMS = DrakeGCSParams
+
+    def __init__(
+        self, si: Any, library: Any, scene: Any = None, params: DrakeGCSParams | None = None
+    ) -> None:
+        super().__init__(si, library, scene, params)
+        if self.params.mode == "full":  # its own planner in benchmark logs and Planner Arena
+            self.setName(f"{self.NAME}-full")
+
+    def _prepare(self) -> None:
+        """Check that pydrake is importable (the queries build their programs themselves)."""
+        if not drake_available():
+            raise RuntimeError(f"{self.NAME}: {DRAKE_MISSING}")
+
+    def run_properties(self) -> dict[str, str]:
+        """As for the other references, plus ``drake mode STRING`` even before a solve."""
+        out = super().run_properties()
+        out.setdefault("drake mode STRING", self.params.mode)
+        return out
+
+    def _query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
+        return drake_gcs(self.library, q_s, q_g, self.params, should_stop=should_stop)

@@ -1,4 +1,4 @@
-"""Typed results of the reference planners (GCS* and the GCS relaxation), free of OMPL.
+"""Typed results of the reference planners (GCS*, the GCS relaxation, Drake's GCS), free of OMPL.
 
 Both references answer a query ``(q_s, q_g)`` on a :class:`~ompl_gcscert.library.RegionLibrary`
 with the optimum of a convex program that *trusts the regions*: they never look at the scene's
@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ReferenceResult", "ReferenceStatus", "RelaxationStats", "query_regions"]
+__all__ = ["DrakeStats", "ReferenceResult", "ReferenceStatus", "RelaxationStats", "query_regions"]
 
 
 class ReferenceStatus(StrEnum):
@@ -87,6 +87,39 @@ class RelaxationStats:
 
 
 @dataclass(frozen=True)
+class DrakeStats:
+    """Facts about one run of Drake's ``GcsTrajectoryOptimization.SolvePath``.
+
+    Attributes
+    ----------
+    mode
+        ``"corridor"`` (the regions of the Dijkstra corridor only) or ``"full"`` (the library).
+    regions, edges
+        Regions and directed region-to-region edges handed to Drake.
+    corridor
+        Library indices of the corridor's regions in visiting order (empty in full mode).
+    solution_result
+        Drake's ``SolutionResult`` name (``"kSolutionFound"``, ``"kIterationLimit"``, ...), or
+        ``"exception"`` when Drake threw, ``"not run"`` when it was never called.
+    build_time
+        Seconds for building the program (``AddRegions``, ``AddEdges``, cost).
+    solve_time
+        Seconds inside ``SolvePath`` (preprocessing LPs, relaxation, rounding, restrictions).
+    time_limit
+        Clarabel's time limit for each of those solves (s).
+    """
+
+    mode: str
+    regions: int
+    edges: int
+    corridor: tuple[int, ...]
+    solution_result: str
+    build_time: float
+    solve_time: float
+    time_limit: float
+
+
+@dataclass(frozen=True)
 class ReferenceResult:
     """What a reference planner returns for one query.
 
@@ -106,19 +139,24 @@ class ReferenceResult:
         Library region indices the path passes, in order (empty without a solution).
     lower_bound
         A lower bound on the modeled optimum (configuration units): the relaxation optimum for
-        GCSRelaxation; ``nan`` for GCS* (its sampled domination gives none).
+        GCSRelaxation; ``nan`` for GCS* (its sampled domination gives none) and DrakeGCS (Drake
+        does not return the relaxation's optimum).
     socps
-        SOCPs handed to Clarabel (relaxation included).
+        SOCPs handed to Clarabel (relaxation included); 0 for DrakeGCS (Drake does not count
+        them).
     solve_time
         Wall-clock seconds for the whole query.
     solver_time
-        Seconds inside Clarabel; ``solve_time - solver_time`` is the Python overhead.
+        Seconds inside Clarabel (DrakeGCS: inside ``SolvePath``); ``solve_time - solver_time``
+        is the Python overhead.
     expansions
         GCS*: search nodes expanded; GCSRelaxation: 0.
     pruned
         GCS*: candidate paths pruned by domination; GCSRelaxation: 0.
     relaxation
-        :class:`RelaxationStats` for GCSRelaxation; None for GCS*.
+        :class:`RelaxationStats` for GCSRelaxation; None otherwise.
+    drake
+        :class:`DrakeStats` for DrakeGCS; None otherwise.
     """
 
     status: ReferenceStatus
@@ -133,6 +171,7 @@ class ReferenceResult:
     expansions: int = 0
     pruned: int = 0
     relaxation: RelaxationStats | None = None
+    drake: DrakeStats | None = None
 
     @property
     def solved(self) -> bool:
