@@ -45,8 +45,13 @@ ARMS: dict[str, tuple[str, str]] = {
     "BITstar+cert": ("BITstar", "certificate"),
     "AITstar": ("AITstar", "discrete"),
     "AITstar+cert": ("AITstar", "certificate"),
+    "DrakeGCS": ("DrakeGCS", "certificate"),
+    "DrakeGCS-full": ("DrakeGCS-full", "certificate"),
 }
-GCS_PLANNERS = ("CertifiedGCS", "GCSStar", "GCSRelaxation")
+GCS_PLANNERS = ("CertifiedGCS", "GCSStar", "GCSRelaxation", "DrakeGCS", "DrakeGCS-full")
+#: Arms that run Drake's GcsTrajectoryOptimization (need pydrake, the ``[drake]`` extra): on the
+#: Dijkstra corridor, and on the full library (time-limited, memory-capped in the job process).
+DRAKE_ARMS = ("DrakeGCS", "DrakeGCS-full")
 #: RRT-Connect as in the paper: 0.35 rad extension, 0.03 rad discrete edge resolution.
 RRT_RANGE = 0.35
 EDGE_RESOLUTION = 0.03
@@ -108,12 +113,84 @@ class RunRecord:
 
 
 # ----------------------------------------------------------------------------------------------
+# Drake arms
+
+
+def drake_params(arm: str, time_limit: float | None = None) -> Any:
+    """The :class:`~ompl_gcscert.planners.drake_gcs.DrakeGCSParams` of a Drake arm.
+
+    ``DrakeGCS`` runs on the Dijkstra corridor, ``DrakeGCS-full`` on the whole library; a
+    ``time_limit`` (the run's) replaces the default 60 s.
+    """
+    from .planners.drake_gcs import DrakeGCSParams
+
+    if arm not in DRAKE_ARMS:
+        raise ValueError(f"{arm!r} is not a Drake arm ({', '.join(DRAKE_ARMS)})")
+    extra = {"time_limit": float(time_limit)} if time_limit else {}
+    return DrakeGCSParams(mode="full" if arm == "DrakeGCS-full" else "corridor", **extra)
+
+
+def check_drake_arms(arms: Sequence[str]) -> None:
+    """Raise ``ValueError`` when ``arms`` ask for Drake and pydrake is not importable."""
+    wanted = [a for a in arms if a in ARMS and ARMS[a][0] in DRAKE_ARMS]
+    if wanted:
+        from .planners.drake_gcs import DRAKE_MISSING, drake_available
+
+        if not drake_available():
+            raise ValueError(f"planner arm(s) {', '.join(wanted)}: {DRAKE_MISSING}")
+
+
+def available_arms(arms: Sequence[str]) -> list[str]:
+    """``arms`` without the Drake arms when pydrake is missing (one-line notice), else as given.
+
+    For default arm lists; an explicit request for a Drake arm goes through
+    :func:`check_drake_arms` and fails instead.
+    """
+    from .planners.drake_gcs import drake_available
+
+    dropped = [a for a in arms if a in ARMS and ARMS[a][0] in DRAKE_ARMS]
+    if not dropped or drake_available():
+        return list(arms)
+    log.warning("pydrake is not installed: skipping %s (pip install 'ompl_gcscert[drake]')",
+                ", ".join(dropped))
+    return [a for a in arms if a not in dropped]
+
+
+def _limit_memory(gb: float) -> None:
+    """Cap this process's address space at ``gb`` GiB (``RLIMIT_AS``; 0: leave it)."""
+    import resource
+
+    if gb <= 0:
+        return
+    want = int(gb * 2**30)
+    _, hard = resource.getrlimit(resource.RLIMIT_AS)
+    if hard != resource.RLIM_INFINITY:
+        want = min(want, hard)
+    resource.setrlimit(resource.RLIMIT_AS, (want, hard))
+    log.info("address space capped at %.1f GiB", want / 2**30)
+
+
+def _memory_limit_gb() -> float:
+    """This process's address-space cap in GiB (0: none)."""
+    import resource
+
+    soft = resource.getrlimit(resource.RLIMIT_AS)[0]
+    return 0.0 if soft == resource.RLIM_INFINITY else soft / 2**30
+
+
+# ----------------------------------------------------------------------------------------------
 # inside a job process
 
 
-def _make_planner(name: str, si: Any, library: Any, scene: Any, params: dict[str, str]):
+def _make_planner(name: str, si: Any, library: Any, scene: Any, params: dict[str, str],
+                  time_limit: float | None = None):
     from .ompl import og
 
+    if name in DRAKE_ARMS:
+        check_drake_arms([name])
+        from .planners.reference import DrakeGCS
+
+        return DrakeGCS(si, library, scene, drake_params(name, time_limit))
     if name == "CertifiedGCS":
         from .planners.certified import CertifiedGCS
         from .planners.params import PlannerParams
@@ -153,7 +230,11 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
     for i in range(scene.dim):
         start[i], goal[i] = float(spec.query.start[i]), float(spec.query.goal[i])
     ss.setStartAndGoalStates(start, goal)
-    planner = _make_planner(planner_name, si, library, scene, spec.planner_params)
+    if planner_name in DRAKE_ARMS:
+        dp = drake_params(planner_name, spec.time_limit)
+        if dp.mode == "full":  # a full-graph solve can take many GB: fail as one run instead
+            _limit_memory(dp.memory_limit_gb)
+    planner = _make_planner(planner_name, si, library, scene, spec.planner_params, spec.time_limit)
     is_gcs = planner_name in GCS_PLANNERS
     bench = ot.Benchmark(ss, spec.experiment)
     bench.addPlanner(planner)
@@ -205,6 +286,8 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
             run["max penetration mm REAL"] = repr(rec.max_penetration_mm)
             run["colliding fraction REAL"] = repr(rec.colliding_fraction)
             run["longest colliding share REAL"] = repr(rec.longest_colliding_share)
+            if planner_name in DRAKE_ARMS:
+                run["address space limit gb REAL"] = repr(_memory_limit_gb())
             if mv is not None:
                 n = mv.valid_motions + mv.invalid_motions
                 run["valid segment fraction REAL"] = repr(mv.valid_motions / n if n else 0.0)
@@ -270,7 +353,7 @@ def _launch(spec: JobSpec, timeout: float) -> list[RunRecord]:
     try:
         proc = subprocess.run(
             [sys.executable, "-m", "ompl_gcscert.bench", "--job", str(spec_path)],
-            capture_output=True, text=True, timeout=timeout,
+            check=False, capture_output=True, text=True, timeout=timeout,
         )
         if proc.returncode != 0:
             err = f"job exited with status {proc.returncode}: {proc.stderr.strip().splitlines()[-1:] or ''}"
@@ -320,6 +403,7 @@ def run_benchmark(
         raise ValueError(f"unknown planner arm(s) {unknown}; known: {', '.join(ARMS)}")
     if any(a in GCS_PLANNERS for a in arms) and not library:
         raise ValueError("the GCS planners need a region library")
+    check_drake_arms(arms)
     if runs < 1 or time_limit <= 0:
         raise ValueError("runs must be >= 1 and the time limit > 0")
     t0 = time.perf_counter()

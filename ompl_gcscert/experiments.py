@@ -4,7 +4,8 @@
    dimension series (contamination and colliding reference answers vs k).
 2. :func:`answer_failure`: GCS* answers on the task queries (pairs of grasp configurations the
    library connects) judged by ``verify_path``: how many collide, how deep, how long.
-3. :func:`head_to_head`: CertifiedGCS against GCS* in OMPL's Benchmark on the same queries.
+3. :func:`head_to_head`: CertifiedGCS against GCS* (and Drake's GcsTrajectoryOptimization when
+   pydrake is installed) in OMPL's Benchmark on the same queries.
 4. :func:`sampling_planners`: RRT-Connect / BIT* / AIT* with both motion validators.
 5. :func:`remedies`: uniform erosion sweep and a stricter acceptance contract.
 """
@@ -97,7 +98,7 @@ def judge_reference(scene: Any, library: RegionLibrary, pairs: Sequence[tuple[st
         qs, qg = scene.named(a), scene.named(b)
         t = time.perf_counter()
         deadline = t + timeout
-        res = gcs_star(library, qs, qg, should_stop=lambda: time.perf_counter() > deadline)
+        res = gcs_star(library, qs, qg, should_stop=lambda deadline=deadline: time.perf_counter() > deadline)
         dt = time.perf_counter() - t
         if not res.solved:
             out.append(AnswerVerdict(f"{a}-{b}", False, math.inf, False, False, 0.0, 0.0, 0.0, dt))
@@ -184,9 +185,9 @@ def answer_failure(scene_name: str = "bimanual_shelf", library: str | None = Non
     verdicts = judge_reference(scene, lib, pairs, probes=probes, timeout=timeout)
     stats = _answer_stats(verdicts)
     md = [f"# Answer-level failure of GCS* on {scene_name}", "",
-          f"{stats['colliding']} of {stats['answered']} answered task queries collide under 2000 probes "
-          f"({stats['uncertified']} fail the certificate); penetration median {stats['depth_median_mm']:.1f} mm, "
-          f"max {stats['depth_max_mm']:.1f} mm; longest colliding stretch {_pct(stats['longest_stretch_max'])} of a path.", "",
+          (f"{stats['colliding']} of {stats['answered']} answered task queries collide under 2000 probes "
+           f"({stats['uncertified']} fail the certificate); penetration median {stats['depth_median_mm']:.1f} mm, "
+           f"max {stats['depth_max_mm']:.1f} mm; longest colliding stretch {_pct(stats['longest_stretch_max'])} of a path."), "",
           "| query | claimed cost | certified | max penetration (mm) | in collision | longest stretch |",
           "| --- | ---: | :---: | ---: | ---: | ---: |"]
     md += [f"| {v.query} | {v.claimed_cost:.4f} | {'yes' if v.certified else 'no'} | {v.max_penetration_mm:.1f} | "
@@ -209,9 +210,14 @@ def _bench_queries(scene: Any, lib: RegionLibrary, limit: int | None):
 
 def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None, out: Path = Path("results/head_to_head"), *,
                  seeds: Sequence[int] = (0, 1, 2), time_limit: float = 60.0, limit: int | None = None, executor=None,
-                 progress=None) -> dict[str, Any]:
-    """CertifiedGCS (one run per seed) against GCS* on the task queries, in OMPL's Benchmark."""
-    from .bench import run_benchmark
+                 progress=None, drake_arms: Sequence[str] = ("DrakeGCS",)) -> dict[str, Any]:
+    """CertifiedGCS (one run per seed) against GCS* on the task queries, in OMPL's Benchmark.
+
+    ``drake_arms`` (``DrakeGCS``: corridor mode; ``DrakeGCS-full``: the whole library) also run
+    Drake's GcsTrajectoryOptimization on the same queries; they are skipped with a one-line
+    notice when pydrake is not installed, and ``()`` skips them.
+    """
+    from .bench import available_arms, run_benchmark
 
     scene = load_scene(scene_name)
     path = library_path(scene_name, library or SHIPPED[scene_name])
@@ -224,12 +230,18 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
         res = run_benchmark(scene_name, str(path), queries, ["CertifiedGCS"], time_limit=time_limit, out_dir=out / f"certified_s{s}",
                             experiment="head-to-head", executor=executor, progress=progress, planner_params={"seed": str(s)})
         ours.append(res.records)
-    return _head_to_head_report(scene_name, [q.name for q in queries], ref.records, ours, list(seeds), time_limit, out)
+    drake = {}
+    for arm in available_arms(drake_arms):
+        res = run_benchmark(scene_name, str(path), queries, [arm], time_limit=time_limit, out_dir=out / arm.lower(),
+                            experiment="head-to-head", executor=executor, progress=progress)
+        drake[arm] = res.records
+    return _head_to_head_report(scene_name, [q.name for q in queries], ref.records, ours, list(seeds), time_limit, out,
+                                drake=drake)
 
 
 def head_to_head_from_runs(out: Path = Path("results/head_to_head"), scene_name: str = "bimanual_shelf") -> dict[str, Any]:
     """Rebuild the head-to-head report from the ``runs.json`` files a previous run wrote."""
-    from .bench import _record_from_json
+    from .bench import DRAKE_ARMS, _record_from_json
 
     def load(d: Path):
         return [_record_from_json(r) for r in json.loads((d / "runs.json").read_text())]
@@ -240,10 +252,24 @@ def head_to_head_from_runs(out: Path = Path("results/head_to_head"), scene_name:
     seeds = [int(d.name.split("_s")[-1]) for d in dirs]
     queries = list(dict.fromkeys(r.query for r in ref))
     t = max((r.time for r in ref if math.isfinite(r.time)), default=math.nan)
-    return _head_to_head_report(scene_name, queries, ref, ours, seeds, t, out)
+    drake = {a: load(out / a.lower()) for a in DRAKE_ARMS if (out / a.lower() / "runs.json").is_file()}
+    return _head_to_head_report(scene_name, queries, ref, ours, seeds, t, out, drake=drake)
 
 
-def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time_limit, out) -> dict[str, Any]:
+def _drake_cell(records, query: str) -> dict[str, Any]:
+    """One Drake arm's judged answer to ``query`` (absent: not solved)."""
+    r = next((x for x in records if x.query == query), None)
+    if r is None:
+        return {"solved": False, "certified": False, "colliding": False, "cost": math.inf, "time": math.nan}
+    return {"solved": r.solved, "certified": r.certified, "colliding": r.colliding_probes > 0,
+            "cost": r.length if r.solved else math.inf, "time": r.time, "error": r.error}
+
+
+def _judged(x: dict[str, Any]) -> str:
+    return "valid" if x["certified"] else ("collides" if x["colliding"] else ("uncertified" if x["solved"] else "no answer"))
+
+
+def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time_limit, out, drake=None) -> dict[str, Any]:
     class _Q:  # the loop below reads q.name
         def __init__(self, name):
             self.name = name
@@ -270,6 +296,8 @@ def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time
             "cost_cv": float(np.std(costs) / np.mean(costs)) if len(costs) > 1 else 0.0,
             "t_first_median": float(np.median([m.time_to_first_certified for m in certified])) if certified else math.inf,
         })
+        if drake:
+            rows[-1]["drake"] = {arm: _drake_cell(recs, q.name) for arm, recs in drake.items()}
     valid = [x for x in rows if x["reference_certified"] and x["certified_runs"]]
     rescued = [x for x in rows if x["reference_solved"] and not x["reference_certified"] and x["certified_runs"]]
     summary = {
@@ -289,6 +317,16 @@ def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time
         "cost_cv_median": float(np.median([x["cost_cv"] for x in rows if x["certified_runs"] > 1])) if any(x["certified_runs"] > 1 for x in rows) else 0.0,
         "seeds": list(seeds),
     }
+    for arm in drake or {}:
+        cells = [x["drake"][arm] for x in rows]
+        ok = [(c, x) for c, x in zip(cells, rows) if c["certified"] and x["reference_certified"]]
+        summary.setdefault("drake", {})[arm] = {
+            "unsolved": sum(not c["solved"] for c in cells),
+            "invalid": sum(c["solved"] and not c["certified"] for c in cells),
+            "colliding": sum(c["colliding"] for c in cells),
+            "time_median": float(np.median([c["time"] for c in cells])) if cells else math.nan,
+            "cost_over_reference_median": float(np.median([c["cost"] / x["reference_cost"] for c, x in ok])) if ok else math.nan,
+        }
     md = [f"# Head to head on {scene_name}: CertifiedGCS vs GCS*", "",
           f"{summary['queries']} task queries; CertifiedGCS with seeds {list(seeds)}; every delivered path judged by verify_path.", "",
           f"- GCS* time limit {time_limit:.0f} s; queries it did not answer in time: {summary['reference_unsolved']}",
@@ -297,10 +335,18 @@ def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time
           f"- time to first certified (median) **{summary['t_first_median']:.3f} s**; GCS* solve time (median, unverified) {summary['reference_time_median']:.3f} s",
           f"- equal cost (1e-4 relative) on {summary['equal_cost_where_reference_valid']} of {summary['reference_valid_and_certified']} queries whose reference answer is valid",
           f"- rescued queries {summary['rescued']}, median cost premium {100 * summary['rescue_premium_median']:.1f} %" if rescued else "- rescued queries 0",
-          f"- certified cost variation over seeds: median coefficient of variation {100 * summary['cost_cv_median']:.3f} %", "",
-          "| query | GCS* cost | GCS* judged | certified runs | our median cost | first certified (s) |", "| --- | ---: | :---: | ---: | ---: | ---: |"]
+          f"- certified cost variation over seeds: median coefficient of variation {100 * summary['cost_cv_median']:.3f} %"]
+    for arm, d in summary.get("drake", {}).items():
+        md.append(f"- {arm} (Drake's GcsTrajectoryOptimization, {'full library' if arm.endswith('-full') else 'Dijkstra corridor'}): "
+                  f"no answer {d['unsolved']}, answers that fail the judge **{d['invalid']}** ({d['colliding']} colliding), "
+                  f"median time {d['time_median']:.3f} s, median cost / GCS* (both valid) {d['cost_over_reference_median']:.4f}")
+    arms = list(drake or {})
+    md += ["", "| query | GCS* cost | GCS* judged | certified runs | our median cost | first certified (s) |"
+           + "".join(f" {a} cost | {a} judged |" for a in arms),
+           "| --- | ---: | :---: | ---: | ---: | ---: |" + " ---: | :---: |" * len(arms)]
     md += [f"| {x['query']} | {x['reference_cost']:.4f} | {'valid' if x['reference_certified'] else ('collides' if x['reference_colliding'] else ('uncertified' if x['reference_solved'] else 'no answer'))} | "
-           f"{x['certified_runs']}/{x['runs']} | {x['cost_median']:.4f} | {x['t_first_median']:.3f} |" for x in rows]
+           f"{x['certified_runs']}/{x['runs']} | {x['cost_median']:.4f} | {x['t_first_median']:.3f} |"
+           + "".join(f" {x['drake'][a]['cost']:.4f} | {_judged(x['drake'][a])} |" for a in arms) for x in rows]
     data = {"scene": scene_name, "summary": summary, "queries": rows, "planners": _planner_rows(rows)}
     data["files"] = {k: str(v) for k, v in _write(out, "head_to_head", data, "\n".join(md)).items()}
     return data
@@ -315,7 +361,8 @@ def _planner_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """
     def best(x: dict[str, Any]) -> float:
         ref = x["reference_cost"] if x["reference_certified"] else math.inf
-        return min(ref, x["cost_median"] if x["certified_runs"] else math.inf)
+        drake = min((c["cost"] for c in x.get("drake", {}).values() if c["certified"]), default=math.inf)
+        return min(ref, drake, x["cost_median"] if x["certified_runs"] else math.inf)
 
     def med(v: Sequence[float]) -> float | None:
         v = [float(a) for a in v if math.isfinite(a)]
@@ -334,6 +381,14 @@ def _planner_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
          "certified": len(ours_ok), "refused": sum(not x["certified_runs"] and not x["invalid_runs"] for x in rows),
          "t_first_median": med([x["t_first_median"] for x in ours_ok]),
          "cost_ratio_median": med([x["cost_median"] / best(x) for x in ours_ok])},
+    ] + [
+        {"name": arm,
+         "invalid": sum(c["solved"] and not c["certified"] for c in cells),
+         "certified": sum(c["certified"] for c in cells), "refused": sum(not c["solved"] for c in cells),
+         "t_first_median": med([c["time"] for c in cells if c["solved"]]),
+         "cost_ratio_median": med([c["cost"] / best(x) for c, x in zip(cells, rows) if c["certified"]])}
+        for arm in (rows[0].get("drake", {}) if rows else {})
+        for cells in [[x["drake"][arm] for x in rows]]
     ]
 
 
@@ -365,8 +420,8 @@ def sampling_planners(scene_name: str = "panda_shelf", library: str | None = Non
                      "queries_never_certified": sum(not any(r.certified for r in rs if r.query == q.name) for q in queries),
                      "t_first_certified_median": float(np.median(t)) if t else math.inf,
                      "cost_ratio_median": float(np.median(ratios)) if ratios else math.nan})
-    md = [f"# Sampling-based planners on {scene_name}", "", f"{len(queries)} queries x {runs} runs, {time_limit:g} s per run. "
-          "Delivered path = OMPL's simplified path (raw path for the GCS planners).", "",
+    md = [f"# Sampling-based planners on {scene_name}", "", (f"{len(queries)} queries x {runs} runs, {time_limit:g} s per run. "
+          "Delivered path = OMPL's simplified path (raw path for the GCS planners)."), "",
           "| planner | runs | certified share | queries never certified | first certified (median s) | cost / ours (median) |",
           "| --- | ---: | ---: | ---: | ---: | ---: |"]
     md += [f"| {r['arm']} | {r['runs']} | {_pct(r['certified_share'])} | {r['queries_never_certified']} | "
