@@ -536,6 +536,18 @@ class Scene:
         self._ms_r = radius[a[self._ms]]
         self._st_lo = np.array([ginfo[g].points.min(axis=0) - ginfo[g].pad for g in statics]).reshape(-1, 3)
         self._st_hi = np.array([ginfo[g].points.max(axis=0) + ginfo[g].pad for g in statics]).reshape(-1, 3)
+        # one pass over all pairs: lb = |C[ia] - clip(C[iz], lo, hi)| - r, where a moving pair
+        # has iz = its other sphere and an unbounded box, a static pair iz = ia and its AABB
+        n = self.num_pairs
+        self._cull_ia = slot[a].copy()
+        self._cull_iz = np.where(static_b, slot[a], slot[b])
+        self._cull_lo = np.full((n, 3), -np.inf)
+        self._cull_hi = np.full((n, 3), np.inf)
+        if len(self._ms):
+            srow = np.array([sslot[int(g)] for g in b[self._ms]], dtype=np.int64)
+            self._cull_lo[self._ms] = self._st_lo[srow]
+            self._cull_hi[self._ms] = self._st_hi[srow]
+        self._cull_r = np.where(static_b, radius[a], radius[a] + radius[b])
 
     def _sphere_bounds(self, q: np.ndarray) -> np.ndarray:
         """Lower bounds (m) of each pair's distance from bounding spheres and static AABBs.
@@ -548,12 +560,9 @@ class Scene:
         oMi = self.data.oMi
         H = np.array([oMi[j].homogeneous for j in self._cull_joints])
         C = np.einsum("nij,nj->ni", H[self._gj, :3, :3], self._gc) + H[self._gj, :3, 3]
-        lb = np.empty(self.num_pairs)
-        diff = C[:, None, :] - C[None, :, :]
-        lb[self._mm] = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff)).ravel()[self._mm_flat] - self._mm_r
-        if len(self._ms):
-            gap = np.maximum(self._st_lo[None] - C[:, None], 0.0) + np.maximum(C[:, None] - self._st_hi[None], 0.0)
-            lb[self._ms] = np.sqrt(np.einsum("ijk,ijk->ij", gap, gap)).ravel()[self._ms_flat] - self._ms_r
+        diff = C[self._cull_ia] - np.clip(C[self._cull_iz], self._cull_lo, self._cull_hi)
+        lb = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        lb -= self._cull_r
         return lb
 
     # -- properties -----------------------------------------------------------------------------

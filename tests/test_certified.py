@@ -273,3 +273,18 @@ def test_shortcuts_are_certified_and_never_longer(scene):
     rep = CertifiedEngine(lib, scene).solve(np.array([1.0, 1.0]), np.array([4.0, 4.0]))
     assert rep.certified and len(rep.path) == 2 and rep.gamma == pytest.approx(0.0)
 
+
+
+def test_prescreen_rejects_only_segments_through_a_collision(scene):
+    eng = CertifiedEngine(_library(scene), scene, PlannerParams())
+    through_wall = np.array([2.0, 4.0]), np.array([2.0, 6.0])  # crosses the wall at y = 5 (x < 3.4)
+    hit = eng._prescreen(*through_wall, 0.05)
+    assert hit is not None and not scene.is_valid(hit[1])
+    q0 = scene.counters.clearance_queries
+    cert = eng._certify(*through_wall)
+    assert not cert.certified and cert.reason == "collision" and scene.counters.clearance_queries == q0
+    free = np.array([1.0, 1.0]), np.array([4.0, 4.0])
+    assert eng._prescreen(*free, 0.05) is None and eng._certify(*free).certified
+    # off: the certificate alone decides, and it rejects the wall segment too
+    off = CertifiedEngine(_library(scene), scene, PlannerParams(prescreen=0.0))
+    assert not off._certify(*through_wall).certified and scene.counters.clearance_queries > q0

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from ..certificate import certify_segment
+from ..certificate import SegmentCertificate, certify_segment
 from ..convex import corridor_polish, informed_bound
 from ..library import RegionLibrary
 from .params import PlannerParams, SolveReport, SolveStatus
@@ -152,7 +152,24 @@ class CertifiedEngine:
 
     def _certify(self, a: np.ndarray, b: np.ndarray):
         p = self.params
+        if p.prescreen > 0:
+            hit = self._prescreen(a, b, p.prescreen)
+            if hit is not None:
+                t, q = hit
+                return SegmentCertificate(False, 0, math.nan, t, q, math.nan, float(np.linalg.norm(b - a)),
+                                          p.certificate, "collision", 0.0, math.nan)
         return certify_segment(self.scene, a, b, L=self.L, phi_min=p.phi_min, mode=p.certificate, check=False)
+
+    def _prescreen(self, a: np.ndarray, b: np.ndarray, step: float) -> tuple[float, np.ndarray] | None:
+        """First colliding point of boolean checks along ``a → b`` (bisection order), or None."""
+        n = min(64, int(np.linalg.norm(b - a) / step))
+        if n < 2:
+            return None
+        for t in _bisection_order(n):
+            q = a + t * (b - a)
+            if not self.scene.is_valid(q, check=False):
+                return t, q
+        return None
 
     def _repair(self, a: np.ndarray, b: np.ndarray, region: int, fail_q: np.ndarray, rng: np.random.Generator):
         """Via point z in ``region`` near the failure with both halves certified, or None."""
@@ -584,3 +601,28 @@ def _dedupe(seq: list) -> list:
         if not out or out[-1] != r:
             out.append(r)
     return out
+
+
+_BISECTION: dict[int, tuple[float, ...]] = {}
+
+
+def _bisection_order(n: int) -> tuple[float, ...]:
+    """Parameters ``k / n`` for ``k = 1 .. n-1``, coarsest first (1/2, 1/4, 3/4, ...)."""
+    got = _BISECTION.get(n)
+    if got is None:
+        ks = sorted(range(1, n), key=lambda k: (_level(k, n), k))
+        got = _BISECTION[n] = tuple(k / n for k in ks)
+    return got
+
+
+def _level(k: int, n: int) -> int:
+    """Depth at which ``k / n`` appears in a binary subdivision of [0, 1] (approximate for odd n)."""
+    lvl, lo, hi = 0, 0.0, 1.0
+    x = k / n
+    while True:
+        mid = 0.5 * (lo + hi)
+        if abs(x - mid) <= 0.5 / n or lvl > 8:
+            return lvl
+        lo, hi = (lo, mid) if x < mid else (mid, hi)
+        lvl += 1
+

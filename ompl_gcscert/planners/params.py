@@ -51,6 +51,10 @@ class PlannerParams:
         Beyond the paper: try the straight segment q_s → q_g first, and after the polish replace
         runs of waypoints by certified straight segments (inside the regions or not: the
         certificate is the proof). Off reproduces the paper's corridor-bound answers.
+    prescreen : float
+        Beyond the paper: before a segment's certificate, boolean checks at this spacing (rad /
+        m, at most 64 per segment, bisection order) reject segments through a collision for a
+        few cheap checks; 0 turns it off. It only ever rejects (the certificate alone accepts).
     stop_at_first : bool
         Return the first certified path (skip further rounds; the polish still runs).
     connect_k : int
@@ -74,6 +78,7 @@ class PlannerParams:
     polish: bool = True
     polish_corridors: int = 4
     shortcut: bool = True
+    prescreen: float = 0.05
     stop_at_first: bool = False
     connect_k: int = 5
     lam: float = 0.1
@@ -97,6 +102,8 @@ class PlannerParams:
             raise ValueError("L must be > 0")
         if not 0 < self.lam <= 1:
             raise ValueError("lam must be in (0, 1]")
+        if not self.prescreen >= 0:
+            raise ValueError("prescreen must be >= 0 (0 = off)")
         if not self.repair_radius > 0:
             raise ValueError("repair_radius must be > 0")
 
