@@ -1,9 +1,12 @@
 """Reference GCS planners: median solve time, SOCPs per query, and where the time goes.
 
-Run: ``.venv/bin/python benchmarks/bench_reference.py [--queries 8] [--skip-scale] [--profile]``
+Run: ``.venv/bin/python benchmarks/bench_reference.py [--limit 12] [--timeout 60] [--skip-scale]
+[--profile]``
 
 1. Queries.  On the shipped bimanual library (``scenes/bimanual_shelf/<default>.npz``) the task
-   queries are the pairs of named configurations the library connects; without it, a synthetic
+   queries are the pairs of grasp configurations the library connects (the benchmark's and the
+   head-to-head's queries; ``--limit N`` keeps the first N, ``--all-named`` takes every pair of
+   named configurations instead); without it, a synthetic
    14-D library (random-walk centres, random-halfspace regions) and random region-to-region
    queries stand in (the script says which).  For GCS* and the GCS relaxation it prints, per
    query, status, claimed cost, lower bound, SOCPs and time, then the medians and the profile
@@ -148,7 +151,9 @@ def _hop_distances(lib: RegionLibrary) -> list[list[float]]:
 # ---------------------------------------------------------------------------------------------
 
 
-def run_queries(lib, queries, timeout: float, scene=None, profile: bool = False) -> dict:
+def run_queries(
+    lib, queries, timeout: float, scene=None, profile: bool = False, arms_wanted=None
+) -> dict:
     solver = RestrictionSolver(lib.regions)
     samples = RegionSamples(lib.regions, 1, "area", 0)
     arms = {
@@ -159,6 +164,7 @@ def run_queries(lib, queries, timeout: float, scene=None, profile: bool = False)
             lib, qs, qg, GCSRelaxationParams(timeout=timeout), solver=solver
         ),
     }
+    arms = {k: v for k, v in arms.items() if arms_wanted is None or k in arms_wanted}
     verify = None
     if scene is not None:
         try:
@@ -332,17 +338,31 @@ def relaxation_scale() -> dict:
     return res
 
 
-def query_library(k: int) -> tuple[object | None, RegionLibrary, list, str]:
+def grasp_queries(scene: object, lib: RegionLibrary) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """Pairs of grasp configurations the library connects, in the benchmark harness's order."""
+    from ompl_gcscert.bench import grasp_queries as bench_queries
+
+    return [(q.name, np.array(q.start), np.array(q.goal)) for q in bench_queries(scene, lib)]
+
+
+def query_library(
+    k: int, limit: int | None = None, all_named: bool = False
+) -> tuple[object | None, RegionLibrary, list, str]:
     """The shipped bimanual library and its task queries, else a synthetic 14-D stand-in."""
     real = scene_library("bimanual_shelf")
     if real is not None:
         scene, lib = real
-        queries = task_queries(scene, lib)
+        queries = task_queries(scene, lib) if all_named else grasp_queries(scene, lib)
+        total = len(queries)
+        queries = queries[:limit] if limit else queries
         return (
             scene,
             lib,
             queries,
-            (f"shipped bimanual_shelf library ({lib.path}), {len(queries)} task queries"),
+            (
+                f"shipped bimanual_shelf library ({lib.path}), {len(queries)} of {total} "
+                f"{'named-pair' if all_named else 'grasp-pair'} task queries"
+            ),
         )
     lib = synthetic_library(14, 100, 60, 3.0, seed=0)
     queries = random_queries(lib, k)
@@ -360,6 +380,9 @@ def query_library(k: int) -> tuple[object | None, RegionLibrary, list, str]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--queries", type=int, default=8, help="synthetic queries (no real library)")
+    ap.add_argument("--limit", type=int, default=None, help="first N task queries (default all)")
+    ap.add_argument("--all-named", action="store_true", help="every connected named pair")
+    ap.add_argument("--arms", nargs="*", default=["GCSStar", "GCSRelaxation"], help="planners")
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds per query and planner")
     ap.add_argument("--skip-scale", action="store_true", help="skip the 7-D relaxation")
     ap.add_argument("--skip-queries", action="store_true", help="only the 7-D relaxation")
@@ -368,14 +391,14 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     report: dict = {}
     if not args.skip_queries:
-        scene, lib, queries, what = query_library(args.queries)
+        scene, lib, queries, what = query_library(args.queries, args.limit, args.all_named)
         faces = sum(F.kind == "face" for F in lib.interfaces)
         print(
             f"Queries on the {what}: {lib} ({faces} faces), "
             f"{np.mean([P.num_rows for P in lib.regions]):.0f} rows per region"
         )
         report["library"] = what
-        report["queries"] = run_queries(lib, queries, args.timeout, scene, args.profile)
+        report["queries"] = run_queries(lib, queries, args.timeout, scene, args.profile, args.arms)
     if not args.skip_scale:
         report["relaxation_scale"] = relaxation_scale()
     RESULTS.mkdir(exist_ok=True)

@@ -332,31 +332,13 @@ class GrownRegion:
 
 
 def _limit_blas_threads() -> None:
-    """Ask the loaded OpenBLAS for one thread (worker processes share two cores); best effort."""
+    """Once per worker process: the package's BLAS thread setting (libraries loaded since import)."""
     if getattr(_limit_blas_threads, "done", False):
         return
     _limit_blas_threads.done = True  # type: ignore[attr-defined]
-    try:
-        import ctypes
+    from .threads import apply_default
 
-        paths = set()
-        with open("/proc/self/maps") as fh:
-            for line in fh:
-                if "openblas" in line.lower() and ".so" in line:
-                    paths.add(line.split()[-1])
-        for path in sorted(paths):
-            lib = ctypes.CDLL(path)
-            for sym in (
-                "scipy_openblas_set_num_threads64_",
-                "openblas_set_num_threads64_",
-                "openblas_set_num_threads",
-            ):
-                fn = getattr(lib, sym, None)
-                if fn is not None:
-                    fn(ctypes.c_int(1))
-                    break
-    except (OSError, AttributeError):
-        pass
+    apply_default()
 
 
 #: Excursions beyond the joint bounds (rad / m) that the batched checker clips instead of rejecting.
