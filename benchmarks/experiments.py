@@ -1,10 +1,10 @@
 """The paper's experiments on our scenes, each writing JSON + markdown under results/.
 
 Run one:  .venv/bin/python benchmarks/experiments.py contamination
-          .venv/bin/python benchmarks/experiments.py answers --scene bimanual_shelf
+          .venv/bin/python benchmarks/experiments.py answers --scene bimanual_shelf [--limit N --time 60]
           .venv/bin/python benchmarks/experiments.py head-to-head --scene bimanual_shelf --seeds 0 1 2
           .venv/bin/python benchmarks/experiments.py sampling --scene panda_shelf --runs 5 --time 10
-          .venv/bin/python benchmarks/experiments.py remedies --scene panda_shelf
+          .venv/bin/python benchmarks/experiments.py remedies --scene panda_shelf [--strict-scene klink:k=5 --strict-seeds 20]
 """
 
 from __future__ import annotations
@@ -29,12 +29,14 @@ def main() -> None:
     ap.add_argument("--time", type=float, default=None)
     ap.add_argument("--limit", type=int, default=None, help="at most this many queries")
     ap.add_argument("--no-answers", action="store_true", help="contamination: skip the k-link reference answers")
+    ap.add_argument("--strict-scene", default="klink:k=7", help="remedies: scene of the stricter rebuild ('none' skips)")
+    ap.add_argument("--strict-seeds", type=int, default=60, help="remedies: random seeds of the stricter rebuild")
     a = ap.parse_args()
     out = a.out or Path("results") / a.experiment.replace("-", "_")
     if a.experiment == "contamination":
         data = E.contamination(out, samples=a.samples, answers=not a.no_answers)
     elif a.experiment == "answers":
-        data = E.answer_failure(a.scene or "bimanual_shelf", a.library, out)
+        data = E.answer_failure(a.scene or "bimanual_shelf", a.library, out, timeout=a.time or 60.0, limit=a.limit)
     elif a.experiment == "head-to-head":
         data = E.head_to_head(a.scene or "bimanual_shelf", a.library, out, seeds=a.seeds, time_limit=a.time or 60.0,
                               limit=a.limit, progress=Progress(1, "jobs"))
@@ -42,7 +44,8 @@ def main() -> None:
         data = E.sampling_planners(a.scene or "panda_shelf", a.library, out, runs=a.runs, time_limit=a.time or 10.0,
                                    limit=a.limit, progress=Progress(1, "jobs"))
     else:
-        data = E.remedies(a.scene or "panda_shelf", a.library, out, samples=a.samples)
+        data = E.remedies(a.scene or "panda_shelf", a.library, out, samples=a.samples,
+                          strict_scene=None if a.strict_scene == "none" else a.strict_scene, strict_seeds=a.strict_seeds)
     print(Path(data["files"]["markdown"]).read_text())
     print(json.dumps(data["files"]))
 

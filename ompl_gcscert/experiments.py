@@ -177,14 +177,18 @@ def contamination(out: Path = Path("results/contamination"), *, samples: int = 2
 
 
 def answer_failure(scene_name: str = "bimanual_shelf", library: str | None = None,
-                   out: Path = Path("results/answers"), *, probes: int = 2000, timeout: float = 60.0) -> dict[str, Any]:
-    """GCS* answers on all task queries (grasp pairs the library connects), judged."""
+                   out: Path = Path("results/answers"), *, probes: int = 2000, timeout: float = 60.0,
+                   limit: int | None = None) -> dict[str, Any]:
+    """GCS* answers on the task queries (grasp pairs the library connects; the first ``limit``), judged."""
     scene = load_scene(scene_name)
     lib = RegionLibrary.load(library_path(scene_name, library or SHIPPED[scene_name]), scene)
     pairs = named_pairs(scene, lib)
+    total = len(pairs)
+    pairs = pairs[:limit] if limit else pairs
     verdicts = judge_reference(scene, lib, pairs, probes=probes, timeout=timeout)
     stats = _answer_stats(verdicts)
     md = [f"# Answer-level failure of GCS* on {scene_name}", "",
+          f"{len(pairs)} of {total} task queries; GCS* time limit {timeout:g} s per query; answers judged by verify_path.", "",
           (f"{stats['colliding']} of {stats['answered']} answered task queries collide under 2000 probes "
            f"({stats['uncertified']} fail the certificate); penetration median {stats['depth_median_mm']:.1f} mm, "
            f"max {stats['depth_max_mm']:.1f} mm; longest colliding stretch {_pct(stats['longest_stretch_max'])} of a path."), "",
@@ -192,7 +196,8 @@ def answer_failure(scene_name: str = "bimanual_shelf", library: str | None = Non
           "| --- | ---: | :---: | ---: | ---: | ---: |"]
     md += [f"| {v.query} | {v.claimed_cost:.4f} | {'yes' if v.certified else 'no'} | {v.max_penetration_mm:.1f} | "
            f"{_pct(v.colliding_fraction)} | {_pct(v.longest_colliding_share)} |" for v in verdicts if v.solved]
-    data = {"scene": scene_name, "summary": stats, "answers": [asdict(v) for v in verdicts]}
+    data = {"scene": scene_name, "summary": stats, "timeout": timeout, "task_queries": total,
+            "answers": [asdict(v) for v in verdicts]}
     data["files"] = {k: str(v) for k, v in _write(out, f"answers_{scene_name}", data, "\n".join(md)).items()}
     return data
 
