@@ -287,7 +287,11 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
             run["colliding fraction REAL"] = repr(rec.colliding_fraction)
             run["longest colliding share REAL"] = repr(rec.longest_colliding_share)
             if planner_name in DRAKE_ARMS:
+                import resource
+
                 run["address space limit gb REAL"] = repr(_memory_limit_gb())
+                # the job process's high-water mark so far (Linux: KiB): scene, library, Drake
+                run["peak rss mb REAL"] = repr(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
             if mv is not None:
                 n = mv.valid_motions + mv.invalid_motions
                 run["valid segment fraction REAL"] = repr(mv.valid_motions / n if n else 0.0)
