@@ -110,7 +110,8 @@ def audit_library(
     rng: np.random.Generator | int | None = 0,
 ) -> AuditReport:
     """Audit ``library`` on ``scene``: ``samples`` uniform interface samples spread evenly over the
-    interfaces, and ``volume_samples`` (default: the same number) spread evenly over the regions."""
+    interfaces (one each on a random subset when there are more interfaces than samples), and
+    ``volume_samples`` (default: the same number) spread evenly over the regions."""
     if samples < 0:
         raise ValueError("samples must be >= 0")
     if scene.dim != library.dim:
@@ -121,7 +122,12 @@ def audit_library(
 
     per_if = []
     touching = [[0, 0] for _ in library.regions]
-    for k, (F, n) in enumerate(zip(library.interfaces, _spread(samples, len(library.interfaces)))):
+    n_if = len(library.interfaces)
+    if_counts = _spread(samples, n_if)
+    if 0 < samples < n_if:  # fewer samples than interfaces: one each on a random subset
+        if_counts = np.zeros(n_if, dtype=int)
+        if_counts[gen.choice(n_if, samples, replace=False)] = 1
+    for k, (F, n) in enumerate(zip(library.interfaces, if_counts)):
         bad = 0
         if n:
             X = F.polytope.sample("area", int(n), gen)

@@ -446,6 +446,9 @@ def cmd_build_library(args: argparse.Namespace) -> int:
     if args.audit > 0:
         from .audit import audit_library
 
+        lib.save(out)  # the audit can take minutes: the library is on disk before it starts
+        if checkpoint.is_file():
+            checkpoint.unlink()
         ta = time.perf_counter()
         rep = audit_library(lib, scene, args.audit, volume_samples=args.audit, rng=args.seed)
         lib.meta["audit"] = {

@@ -76,8 +76,25 @@ FloatArray = NDArray[np.float64]
 
 
 def _linprog(c: FloatArray, A_ub: FloatArray, b_ub: FloatArray, bounds: list) -> object:
-    """Solve ``min c^T z s.t. A_ub z <= b_ub`` with HiGHS at this module's tolerances."""
-    return linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs", options=_HIGHS_OPTIONS)
+    """Solve ``min c^T z s.t. A_ub z <= b_ub`` with HiGHS at this module's tolerances.
+
+    HiGHS's default (dual simplex) occasionally stops with status 4 (numerical difficulties)
+    on thin 14-D intersections; the interior-point method with crossover, then the plain
+    simplex, are tried on the same LP before giving up.
+    """
+    res = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method="highs", options=_HIGHS_OPTIONS)
+    if res.status != 4:
+        return res
+    for method in ("highs-ipm", "highs-ds"):
+        alt = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method=method, options=_HIGHS_OPTIONS)
+        if alt.status in (0, 2):
+            _LP_RETRIES[method] = _LP_RETRIES.get(method, 0) + 1
+            return alt
+    return res
+
+
+#: LPs that HiGHS's default method left unsettled and another method solved, by method.
+_LP_RETRIES: dict[str, int] = {}
 
 
 def _max_min_slack(

@@ -202,3 +202,15 @@ def test_audit_finds_the_region_grown_into_a_wall(floor):
     assert "in collision" in rep.table()
     again = audit_library(lib, floor, samples=2000, rng=1)
     assert again.to_json() == rep.to_json()  # seeded: reproducible
+
+
+def test_audit_with_more_interfaces_than_samples_draws_one_each_on_a_random_subset(floor):
+    lib = _floor_library(floor)
+    n_if = len(lib.interfaces)
+    k = max(1, n_if // 3)
+    rep = audit_library(lib, floor, samples=k, rng=4)
+    counts = [r.samples for r in rep.per_interface]
+    assert sum(counts) == k and max(counts) == 1
+    assert any(c == 1 for c in counts[n_if // 2 :])  # not just the first interfaces
+    again = audit_library(lib, floor, samples=k, rng=4)
+    assert [r.samples for r in again.per_interface] == counts

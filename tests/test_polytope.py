@@ -576,3 +576,25 @@ def test_pickle_roundtrip_keeps_rows_and_samples():
     )
     S = pickle.loads(pickle.dumps(stack_polytopes([P, unit_box(4)])))
     np.testing.assert_array_equal(S.memberships(np.full(4, -0.01)), [True, False])
+
+
+def test_an_lp_the_default_method_leaves_unsettled_is_retried(monkeypatch):
+    """HiGHS status 4 (numerical difficulties) on the default method: another method answers."""
+    import ompl_gcscert.polytope as poly
+
+    calls = []
+    real = poly.linprog
+
+    def flaky(*args, method="highs", **kw):
+        calls.append(method)
+        res = real(*args, method=method, **kw)
+        if method == "highs":
+            res.status, res.message = 4, "numerical difficulties (injected)"
+        return res
+
+    monkeypatch.setattr(poly, "linprog", flaky)
+    P = HPolytope.from_box(np.zeros(3), np.ones(3))
+    c, r = P.chebyshev()
+    assert calls[:2] == ["highs", "highs-ipm"]
+    np.testing.assert_allclose(c, 0.5, atol=1e-7)
+    assert r == pytest.approx(0.5, abs=1e-7)
