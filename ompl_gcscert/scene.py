@@ -516,6 +516,7 @@ class Scene:
         self._cull_joints = joints
         self._gj = np.array([jslot[ginfo[g].joint] for g in moving], dtype=np.int64)
         self._gc = np.array([ginfo[g].center for g in moving]).reshape(-1, 3)
+        self._gc1 = np.hstack([self._gc, np.ones((len(self._gc), 1))])  # homogeneous centres
         radius = np.array([info.radius for info in ginfo])
         a, b = self.pairs[:, 0], self.pairs[:, 1]
         # order each pair so that side a moves; a static side b is bounded by its world AABB
@@ -559,7 +560,7 @@ class Scene:
         pin.forwardKinematics(self.model, self.data, q)
         oMi = self.data.oMi
         H = np.array([oMi[j].homogeneous for j in self._cull_joints])
-        C = np.einsum("nij,nj->ni", H[self._gj, :3, :3], self._gc) + H[self._gj, :3, 3]
+        C = np.einsum("nij,nj->ni", H[self._gj, :3, :], self._gc1)
         diff = C[self._cull_ia] - np.clip(C[self._cull_iz], self._cull_lo, self._cull_hi)
         lb = np.sqrt(np.einsum("ij,ij->i", diff, diff))
         lb -= self._cull_r
@@ -728,19 +729,26 @@ class Scene:
         lb = self._sphere_bounds(q)
         # a non-positive bound says nothing about how deep a pair penetrates: compute those always
         keys = lb if weights is None else lb / weights
-        keys = np.where(lb > 0, keys, -np.inf)
-        order = np.argsort(keys)
+        keys[lb <= 0] = -np.inf
         pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
         gm, gd = self.geom_model, self.geom_data
-        best, best_k, n = math.inf, -1, 0
-        for k in order:
+        # the pair with the smallest bound first; its value caps which other pairs can matter,
+        # so only those few are sorted
+        k0 = int(np.argmin(keys))
+        d = pin.computeDistance(gm, gd, k0).min_distance - DISTANCE_MARGIN
+        best = d if weights is None or d <= 0 else d / weights[k0]
+        best_k, n = k0, 1
+        cand = np.flatnonzero(keys < best)
+        for k in cand[np.argsort(keys[cand])].tolist():
             if keys[k] >= best:
                 break
-            d = pin.computeDistance(gm, gd, int(k)).min_distance - DISTANCE_MARGIN
+            if k == k0:
+                continue
+            d = pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN
             n += 1
             val = d if weights is None or d <= 0 else d / weights[k]
             if val < best:
-                best, best_k = val, int(k)
+                best, best_k = val, k
         self.counters.clearance_queries += 1
         self.counters.pair_distances += n
         return best, best_k

@@ -31,6 +31,8 @@ from .params import PlannerParams, SolveReport, SolveStatus
 log = logging.getLogger("ompl_gcscert")
 
 START, GOAL = -1, -2  # node ids of the query's endpoints
+_DENSE_REGION = 512  # regions with at most this many round nodes cache their distance matrix
+_UNSET = object()
 
 
 @dataclass
@@ -224,17 +226,37 @@ class CertifiedEngine:
 
     # -- search ---------------------------------------------------------------------------------
 
-    def _search(self, nodes: np.ndarray, X: np.ndarray, regions: list[tuple[int, ...]], q_g_idx: int,
-                blocked: set[tuple[int, int]], ids: np.ndarray, cost_cap: float):
-        """A* from local node 0 to ``q_g_idx``; nodes sharing a region are joined (Euclidean cost).
-
-        Returns the local node path and the region of each edge, or None.
-        """
-        by_region: dict[int, list[int]] = {}
+    @staticmethod
+    def _round_graph(X: np.ndarray, regions: list[tuple[Any, ...]]) -> tuple[dict, dict]:
+        """The round's roadmap: sorted member nodes per region, and a lazy cache of each
+        region's member-to-member distances (the searches of one round share both)."""
+        by_region: dict[Any, list[int]] = {}
         for n, regs in enumerate(regions):
             for r in regs:
                 by_region.setdefault(r, []).append(n)
-        members = {r: np.array(v, dtype=np.int64) for r, v in by_region.items()}
+        return {r: np.array(v, dtype=np.int64) for r, v in by_region.items()}, {}
+
+    @staticmethod
+    def _region_distances(X: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        Xc = X[cand]
+        sq = np.einsum("ij,ij->i", Xc, Xc)
+        D2 = sq[:, None] + sq[None, :] - 2.0 * (Xc @ Xc.T)
+        D = np.sqrt(np.maximum(D2, 0.0))
+        # the Gram form loses digits for near points: recompute rows exactly where it matters
+        near = D < 1e-6 * (1.0 + np.sqrt(sq.max()))
+        if near.any():
+            i, j = np.nonzero(near)
+            D[i, j] = np.linalg.norm(Xc[i] - Xc[j], axis=1)
+        return D
+
+    def _search(self, nodes: np.ndarray, X: np.ndarray, regions: list[tuple[int, ...]], q_g_idx: int,
+                blocked: set[tuple[int, int]], ids: np.ndarray, cost_cap: float, graph: tuple[dict, dict] | None = None):
+        """A* from local node 0 to ``q_g_idx``; nodes sharing a region are joined (Euclidean cost).
+
+        ``graph`` is :meth:`_round_graph` of ``(X, regions)`` (built here when not given).
+        Returns the local node path and the region of each edge, or None.
+        """
+        members, dist = graph if graph is not None else self._round_graph(X, regions)
         goal = X[q_g_idx]
         h = np.linalg.norm(X - goal, axis=1)
         N = len(X)
@@ -261,10 +283,12 @@ class CertifiedEngine:
             closed[i] = True
             if i == q_g_idx:
                 break
-            xi = X[i]
             for r in regions[i]:
                 cand = members[r]
-                d = np.linalg.norm(X[cand] - xi, axis=1)
+                D = dist.get(r, _UNSET)
+                if D is _UNSET:
+                    D = dist[r] = self._region_distances(X, cand) if len(cand) <= _DENSE_REGION else None
+                d = D[int(np.searchsorted(cand, i))].copy() if D is not None else np.linalg.norm(X[cand] - X[i], axis=1)
                 for j, cst in special.get(i, ()):
                     pos = int(np.searchsorted(cand, j))
                     if pos < len(cand) and cand[pos] == j:
@@ -362,9 +386,10 @@ class CertifiedEngine:
             regs = self._attach_links(regs, links, linkg, len(all_ids))
             blocked = {k for k, e in self._edges.items() if not e.certified} | blocked_query
             certified_path = None
+            graph = self._round_graph(X, regs)
             while not ptc():
                 stats.searches += 1
-                found = self._search(np.arange(len(X)), X, regs, len(X) - 1, blocked, all_ids, best_cost)
+                found = self._search(np.arange(len(X)), X, regs, len(X) - 1, blocked, all_ids, best_cost, graph)
                 if found is None:
                     break
                 nodes, edge_regions = found
