@@ -676,3 +676,11 @@ def test_relaxation_with_integral_flows_is_the_restriction(floorplan, floorplan_
     sol = clarabel.DefaultSolver(prog.P, prog.q, A, b, cones, clarabel_settings()).solve()
     assert str(sol.status) == "Solved"
     assert close(sol.obj_val, opt, 1e-6), (sol.obj_val, opt)
+
+
+def test_relaxation_too_large_for_the_machine_is_refused_before_it_is_built(floorplan):
+    scene, lib = floorplan
+    qs, qg = scene.named(NAMED_PAIRS[0][0]), scene.named(NAMED_PAIRS[0][1])
+    r = gcs_relaxation(lib, qs, qg, GCSRelaxationParams(max_nonzeros=10))
+    assert r.status is ReferenceStatus.SOLVER_FAILED and "nonzeros" in r.reason and r.socps == 0
+    assert gcs_relaxation(lib, qs, qg, GCSRelaxationParams(max_nonzeros=0)).solved

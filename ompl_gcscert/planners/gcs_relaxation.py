@@ -103,6 +103,11 @@ class GCSRelaxationParams:
     direct_solve_method
         Clarabel's KKT solver for the relaxation (``"qdldl"`` single-threaded, ``"faer"``
         multithreaded supernodal, or ``"auto"``).
+    max_nonzeros
+        Refuse (status ``solver_failed``, said why) a relaxation whose constraint matrix would
+        hold more nonzeros than this, estimated from the kept edges before anything is built:
+        memory, not time, is what runs out first (the 62-region 7-D panda library has 2.4 M and
+        peaks at ~0.5 GB; the 252-region 14-D bimanual library would have ~136 M). 0 = no cap.
     """
 
     max_rounded_paths: int = 5
@@ -116,6 +121,7 @@ class GCSRelaxationParams:
     tol: float = DEFAULT_TOL
     active_set: bool = True
     direct_solve_method: str = "qdldl"
+    max_nonzeros: int = 20_000_000
 
     def __post_init__(self) -> None:
         if self.max_rounded_paths < 1 or self.max_rounding_trials < 1:
@@ -529,6 +535,19 @@ def gcs_relaxation(
             t0,
             time.perf_counter(),
         )
+
+    if params.max_nonzeros > 0:
+        nz = np.array([np.count_nonzero(P.A) + P.num_rows for P in library.regions], dtype=np.int64)
+        est = int(np.sum(2 * nz[edges[:, 0]] + nz[edges[:, 1]])) if len(edges) else 0
+        if est > params.max_nonzeros:
+            return no_solution(
+                ReferenceStatus.SOLVER_FAILED,
+                f"the relaxation would hold ~{est / 1e6:.0f} M nonzeros over {len(edges)} directed "
+                f"edges (max_nonzeros {params.max_nonzeros / 1e6:.0f} M): too large to build here",
+                d,
+                t0,
+                time.perf_counter(),
+            )
 
     tb = time.perf_counter()
     prog = build_relaxation(
