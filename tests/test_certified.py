@@ -288,3 +288,16 @@ def test_prescreen_rejects_only_segments_through_a_collision(scene):
     # off: the certificate alone decides, and it rejects the wall segment too
     off = CertifiedEngine(_library(scene), scene, PlannerParams(prescreen=0.0))
     assert not off._certify(*through_wall).certified and scene.counters.clearance_queries > q0
+
+
+def test_round_one_roadmap_shared_across_queries_changes_no_answer(scene):
+    lib = _library(scene)
+    shared = CertifiedEngine(lib, scene, PlannerParams())
+    fresh = CertifiedEngine(lib, scene, PlannerParams())
+    orig = fresh._round_graph
+    fresh._round_graph = lambda X, regs, ids=None, core_key=None: orig(X, regs, ids, None)
+    for qs, qg in QUERIES:
+        a, b = shared.solve(np.array(qs), np.array(qg)), fresh.solve(np.array(qs), np.array(qg))
+        assert a.certified and b.certified
+        np.testing.assert_array_equal(a.path, b.path)
+    assert shared._core and not fresh._core

@@ -85,6 +85,9 @@ class CertifiedEngine:
         self._ell: dict[int, float] = {}
         self._ell_query: tuple[bytes, bytes] | None = None
         self._ptc: Callable[[], bool] | None = None
+        # round-one roadmaps do not depend on the query: (budget, node ids) -> members, distances
+        self._core: dict[tuple[int, int, bytes], tuple[dict, dict]] = {}
+        self._merges = 0  # node region lists changed by duplicate crossings (invalidates _core)
 
     # -- sampling -------------------------------------------------------------------------------
 
@@ -143,6 +146,7 @@ class CertifiedEngine:
                     self._regions.append((F.u, F.v))
                 else:  # a duplicate crossing: it belongs to every region that produced it
                     self._regions[nid] = tuple(sorted(set(self._regions[nid]) | {F.u, F.v}))
+                    self._merges += 1
                 self._samples[k].append((int(idx), nid))
         return True
 
@@ -226,15 +230,36 @@ class CertifiedEngine:
 
     # -- search ---------------------------------------------------------------------------------
 
-    @staticmethod
-    def _round_graph(X: np.ndarray, regions: list[tuple[Any, ...]]) -> tuple[dict, dict]:
-        """The round's roadmap: sorted member nodes per region, and a lazy cache of each
-        region's member-to-member distances (the searches of one round share both)."""
-        by_region: dict[Any, list[int]] = {}
-        for n, regs in enumerate(regions):
-            for r in regs:
-                by_region.setdefault(r, []).append(n)
-        return {r: np.array(v, dtype=np.int64) for r, v in by_region.items()}, {}
+    def _round_graph(self, X: np.ndarray, regions: list[tuple[Any, ...]], ids: np.ndarray | None = None,
+                     core_key: tuple[int, int, bytes] | None = None) -> tuple[dict, dict, dict]:
+        """The round's roadmap: sorted member nodes per region, a lazy cache of each region's
+        member-to-member distances (the searches of one round share both), and node id -> local
+        index. With ``core_key`` the interface nodes' part (everything but the query's start, local
+        node 0, and goal, the last) is kept across queries under that key."""
+        local = {} if ids is None else {int(n): t for t, n in enumerate(ids)}
+        if core_key is None:
+            by_region: dict[Any, list[int]] = {}
+            for n, regs in enumerate(regions):
+                for r in regs:
+                    by_region.setdefault(r, []).append(n)
+            return {r: np.array(v, dtype=np.int64) for r, v in by_region.items()}, {}, local
+        hit = self._core.get(core_key)
+        if hit is None:
+            by_region = {}
+            for n, regs in enumerate(regions[1:-1]):
+                for r in regs:
+                    by_region.setdefault(r, []).append(n)
+            hit = self._core[core_key] = ({r: np.array(v, dtype=np.int64) for r, v in by_region.items()}, {})
+        core_members, core_dist = hit
+        n = len(regions)
+        members = {r: v + 1 for r, v in core_members.items()}
+        empty = np.zeros(0, dtype=np.int64)
+        for r in regions[0]:
+            members[r] = np.concatenate([[0], members.get(r, empty)]).astype(np.int64)
+        for r in regions[-1]:
+            members[r] = np.concatenate([members.get(r, empty), [n - 1]]).astype(np.int64)
+        ends = set(regions[0]) | set(regions[-1])
+        return members, _SharedDistances(core_dist, ends), local
 
     @staticmethod
     def _region_distances(X: np.ndarray, cand: np.ndarray) -> np.ndarray:
@@ -250,13 +275,13 @@ class CertifiedEngine:
         return D
 
     def _search(self, nodes: np.ndarray, X: np.ndarray, regions: list[tuple[int, ...]], q_g_idx: int,
-                blocked: set[tuple[int, int]], ids: np.ndarray, cost_cap: float, graph: tuple[dict, dict] | None = None):
+                blocked: set[tuple[int, int]], ids: np.ndarray, cost_cap: float, graph: tuple[dict, dict, dict] | None = None):
         """A* from local node 0 to ``q_g_idx``; nodes sharing a region are joined (Euclidean cost).
 
         ``graph`` is :meth:`_round_graph` of ``(X, regions)`` (built here when not given).
         Returns the local node path and the region of each edge, or None.
         """
-        members, dist = graph if graph is not None else self._round_graph(X, regions)
+        members, dist, local = graph if graph is not None else self._round_graph(X, regions, ids)
         goal = X[q_g_idx]
         h = np.linalg.norm(X - goal, axis=1)
         N = len(X)
@@ -267,7 +292,6 @@ class CertifiedEngine:
         g[0] = 0.0
         heap = [(h[0], 0)]
         # edges with a known non-straight cost: blacklisted (inf) or repaired (length with via points)
-        local = {int(n): t for t, n in enumerate(ids)}
         special: dict[int, list[tuple[int, float]]] = {}
         for (a, b), cst in [*((k, math.inf) for k in blocked), *((k, e.cost) for k, e in self._edges.items() if e.certified and e.via)]:
             la, lb_ = local.get(a), local.get(b)
@@ -386,7 +410,8 @@ class CertifiedEngine:
             regs = self._attach_links(regs, links, linkg, len(all_ids))
             blocked = {k for k, e in self._edges.items() if not e.certified} | blocked_query
             certified_path = None
-            graph = self._round_graph(X, regs)
+            shared = alive.all() and not math.isfinite(best_cost) and links == [] and linkg == []
+            graph = self._round_graph(X, regs, all_ids, (budget, self._merges, ids.tobytes()) if shared else None)
             while not ptc():
                 stats.searches += 1
                 found = self._search(np.arange(len(X)), X, regs, len(X) - 1, blocked, all_ids, best_cost, graph)
@@ -650,4 +675,23 @@ def _level(k: int, n: int) -> int:
             return lvl
         lo, hi = (lo, mid) if x < mid else (mid, hi)
         lvl += 1
+
+
+class _SharedDistances(dict):
+    """A round's region distance matrices: regions without the query's endpoints read and write
+    the cross-query cache ``core`` (their member sets are the same in every query)."""
+
+    def __init__(self, core: dict, ends: set) -> None:
+        super().__init__()
+        self._core, self._ends = core, ends
+
+    def get(self, r: Any, default: Any = None) -> Any:
+        if r not in self._ends and r in self._core:
+            return self._core[r]
+        return super().get(r, default)
+
+    def __setitem__(self, r: Any, D: Any) -> None:
+        if r not in self._ends:
+            self._core[r] = D
+        super().__setitem__(r, D)
 
