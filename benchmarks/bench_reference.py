@@ -200,6 +200,7 @@ def run_queries(
                 "regions": len(r.region_sequence),
                 "expansions": r.expansions,
                 "pruned": r.pruned,
+                "reason": r.reason,
             }
             if r.relaxation is not None:
                 row["relaxation_time"] = r.relaxation.solve_time
@@ -248,6 +249,8 @@ def run_queries(
         )
         if verify:
             print(f"  answers failing verify_path: {summary['colliding_answers']} of {len(solved)}")
+        for why in sorted({x["reason"] for x in rows if x["status"] == "solver_failed"}):
+            print(f"  not solved: {why}")
         if prof:
             s = io.StringIO()
             pstats.Stats(prof, stream=s).sort_stats("tottime").print_stats(8)
