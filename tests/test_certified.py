@@ -301,3 +301,27 @@ def test_round_one_roadmap_shared_across_queries_changes_no_answer(scene):
         assert a.certified and b.certified
         np.testing.assert_array_equal(a.path, b.path)
     assert shared._core and not fresh._core
+
+
+@pytest.mark.parametrize("scene_name, library", [("panda_shelf", "curated"), ("bimanual_shelf", "scaled")])
+def test_shipped_arm_libraries_every_returned_path_passes_verify_path(scene_name, library):
+    """Task queries on the shipped 7-DOF and 14-DOF libraries: answers the judge accepts."""
+    from ompl_gcscert.experiments import library_path, named_pairs
+
+    arm = load_scene(scene_name)
+    lib = RegionLibrary.load(library_path(scene_name, library), arm)
+    pairs = named_pairs(arm, lib)
+    assert len(pairs) >= 25
+    eng = CertifiedEngine(lib, arm, PlannerParams(stop_at_first=True))
+    answered = 0
+    for a, b in pairs[:: max(1, len(pairs) // 3)][:3]:
+        rep = eng.solve(arm.named(a), arm.named(b))
+        if rep.path is None:
+            assert rep.status in (SolveStatus.REFUSED, SolveStatus.TIMEOUT)
+            continue
+        answered += 1
+        v = verify_path(arm, rep.path, 2000)
+        assert v.certified and v.colliding_probes == 0, (a, b, v.summary())
+        np.testing.assert_allclose(rep.path[0], arm.named(a))
+        np.testing.assert_allclose(rep.path[-1], arm.named(b))
+    assert answered >= 2
