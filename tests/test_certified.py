@@ -325,3 +325,25 @@ def test_shipped_arm_libraries_every_returned_path_passes_verify_path(scene_name
         np.testing.assert_allclose(rep.path[0], arm.named(a))
         np.testing.assert_allclose(rep.path[-1], arm.named(b))
     assert answered >= 2
+
+
+def test_batched_overlap_samples_lie_in_both_regions_and_do_not_depend_on_history(scene):
+    lib = _library(scene)
+    overlaps = [k for k, F in enumerate(lib.interfaces) if F.kind == "overlap"]
+    assert len(overlaps) >= 3
+    a = CertifiedEngine(lib, scene, PlannerParams(seed=3))
+    a.ensure_samples(np.ones(len(lib.interfaces), dtype=bool), 6)
+    b = CertifiedEngine(lib, scene, PlannerParams(seed=3))
+    only = np.zeros(len(lib.interfaces), dtype=bool)
+    only[overlaps[1:3]] = True
+    b.ensure_samples(only, 3)
+    b.ensure_samples(only, 6)
+    for k in overlaps:
+        F, pool = lib.interfaces[k], a._pool[k]
+        assert len(pool) == 6
+        np.testing.assert_allclose(pool[0], F.center)  # "center": the centre first
+        assert len({tuple(np.round(x, 9)) for x in pool}) == 6
+        for x in pool:
+            assert lib.regions[F.u].contains(x, tol=1e-6) and lib.regions[F.v].contains(x, tol=1e-6)
+    for k in overlaps[1:3]:
+        np.testing.assert_array_equal(a._pool[k], b._pool[k])

@@ -33,6 +33,7 @@ log = logging.getLogger("ompl_gcscert")
 START, GOAL = -1, -2  # node ids of the query's endpoints
 _DENSE_REGION = 512  # regions with at most this many round nodes cache their distance matrix
 _UNSET = object()
+_BATCH_CHAINS = 20_000  # interface samples drawn per batch (bounds the direction arrays' memory)
 
 
 @dataclass
@@ -120,6 +121,7 @@ class CertifiedEngine:
         """
         scene = self.scene
         lo, hi = scene.bounds
+        self._fill_overlap_pools(alive, budget, ptc)
         for n, k in enumerate(np.flatnonzero(alive)):
             if ptc is not None and n % 16 == 0 and ptc():
                 return False
@@ -149,6 +151,91 @@ class CertifiedEngine:
                     self._merges += 1
                 self._samples[k].append((int(idx), nid))
         return True
+
+    def _fill_overlap_pools(self, alive: np.ndarray, budget: int, ptc: Callable[[], bool] | None) -> None:
+        """Draw the missing pool samples of alive full-dimensional overlaps all at once.
+
+        Per-polytope sampling costs an affine-hull LP and a Python hit-and-run loop per
+        interface (~8 ms each: a minute per round on the 7432 interfaces of the 14-D library).
+        An overlap ``P_u ∩ P_v`` of dimension d needs neither: its chains start at its Chebyshev
+        centre and take ``params.mixing`` isotropic hit-and-run steps whose chords come from the
+        two regions' rows, batched region by region over every chain. Chain ``j`` of interface
+        ``k`` draws from its own stream ``(seed, k, j)``, so samples do not depend on which other
+        interfaces are alive or on earlier queries. Only ``sampler`` ``center`` and ``area`` use
+        it; the first sample of ``center`` stays the centre.
+        """
+        mode = self.params.sampler
+        if mode not in ("center", "area"):
+            return
+        lib, d = self.library, self.scene.dim
+        todo: list[tuple[int, int]] = []  # (interface, pool position)
+        for k in np.flatnonzero(alive):
+            k = int(k)
+            F = lib.interfaces[k]
+            have = len(self._pool[k])
+            if have >= budget or F.kind != "overlap" or F.dim != d or not F.radius > 0:
+                continue
+            start = have
+            if mode == "center" and have == 0:
+                self._pool[k] = np.array(F.center, dtype=float)[None]
+                start = 1
+            todo.extend((k, j) for j in range(start, budget))
+        chunk = max(1, _BATCH_CHAINS)
+        for c0 in range(0, len(todo), chunk):
+            if ptc is not None and ptc():
+                return
+            part = todo[c0 : c0 + chunk]
+            X = self._overlap_chains(part)
+            lo, hi = self.scene.bounds
+            np.clip(X, lo, hi, out=X)
+            for (k, _j), x in zip(part, X):  # positions arrive in order per interface
+                pool = self._pool[k]
+                self._pool[k] = x[None] if len(pool) == 0 else np.vstack([pool, x[None]])
+
+    def _overlap_chains(self, part: list[tuple[int, int]]) -> np.ndarray:
+        """One hit-and-run sample per (interface, position) of ``part`` (see _fill_overlap_pools)."""
+        lib, p, d = self.library, self.params, self.scene.dim
+        N, mix = len(part), p.mixing
+        X = np.empty((N, d))
+        Z = np.empty((mix, N, d))
+        R = np.empty((mix, N))
+        side = ({}, {})  # region -> chain indices, for the interface's u and v
+        for c, (k, j) in enumerate(part):
+            F = lib.interfaces[k]
+            X[c] = F.center
+            g = np.random.default_rng([p.seed, 15485863, k, j])
+            Z[:, c] = g.standard_normal((mix, d))
+            R[:, c] = g.random(mix)
+            side[0].setdefault(F.u, []).append(c)
+            side[1].setdefault(F.v, []).append(c)
+        groups = []
+        for sd in side:
+            for r, ix in sd.items():
+                P, ix = lib.regions[r], np.array(ix)
+                S = np.maximum(P.b - X[ix] @ P.A.T, 0.0).astype(np.float32)  # slacks, kept
+                groups.append((P.A.T.astype(np.float32), ix, S))
+        # slacks and rates in float32 (a chord is exact to ~1e-7 of its length, as in the region
+        # generator's hit-and-run); positions in float64
+        t_hi, t_lo = np.empty(N, dtype=np.float32), np.empty(N, dtype=np.float32)
+        rates = [None] * len(groups)
+        Z = Z.astype(np.float32)
+        for s in range(mix):
+            U = Z[s]
+            t_hi.fill(np.inf)
+            t_lo.fill(-np.inf)
+            for g_i, (AT, ix, S) in enumerate(groups):
+                G = rates[g_i] = U[ix] @ AT
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    ratio = S / G
+                t_hi[ix] = np.minimum(t_hi[ix], np.where(G > 1e-14, ratio, np.inf).min(axis=1))
+                t_lo[ix] = np.maximum(t_lo[ix], np.where(G < -1e-14, ratio, -np.inf).max(axis=1))
+            ok = np.isfinite(t_hi) & np.isfinite(t_lo) & (t_hi >= t_lo)
+            t = np.where(ok, t_lo + (t_hi - t_lo) * R[s].astype(np.float32), np.float32(0.0))
+            X += t[:, None].astype(np.float64) * U
+            for (AT, ix, S), G in zip(groups, rates):
+                S -= t[ix, None] * G
+                np.maximum(S, 0.0, out=S)
+        return X
 
     def prepare(self) -> None:
         """Setup-time work: round-one samples of every interface and their validity checks."""

@@ -59,6 +59,9 @@ class PlannerParams:
         Return the first certified path (skip further rounds; the polish still runs).
     connect_k : int
         Nearest roadmap nodes tried when the start or goal lies outside every region.
+    mixing : int
+        Hit-and-run steps per uniform sample of a full-dimensional interface (the batched sampler
+        of ``center`` and ``area``; other interfaces use the polytope sampler's 50).
     lam : float
         Inward pull of the ``contour_in`` sampler (fraction of the way to the centre).
     seed : int
@@ -82,6 +85,7 @@ class PlannerParams:
     stop_at_first: bool = False
     connect_k: int = 5
     lam: float = 0.1
+    mixing: int = 20
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -91,7 +95,7 @@ class PlannerParams:
             raise ValueError(f"informed must be one of {INFORMED}, got {self.informed!r}")
         if self.certificate not in ("directional", "global"):
             raise ValueError(f"certificate must be 'directional' or 'global', got {self.certificate!r}")
-        for name in ("m0", "rounds", "repair_rounds", "connect_k", "polish_corridors"):
+        for name in ("m0", "rounds", "repair_rounds", "connect_k", "polish_corridors", "mixing"):
             if int(getattr(self, name)) < 1:
                 raise ValueError(f"{name} must be >= 1")
         if self.repair_trials < 0:
