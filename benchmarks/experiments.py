@@ -29,6 +29,8 @@ def main() -> None:
     ap.add_argument("--time", type=float, default=None)
     ap.add_argument("--limit", type=int, default=None, help="at most this many queries")
     ap.add_argument("--no-answers", action="store_true", help="contamination: skip the k-link reference answers")
+    ap.add_argument("--certified-time", type=float, default=None,
+                    help="head-to-head: seconds per CertifiedGCS run (default: --time)")
     ap.add_argument("--strict-scene", default="klink:k=7", help="remedies: scene of the stricter rebuild ('none' skips)")
     ap.add_argument("--strict-seeds", type=int, default=60, help="remedies: random seeds of the stricter rebuild")
     a = ap.parse_args()
@@ -39,7 +41,7 @@ def main() -> None:
         data = E.answer_failure(a.scene or "bimanual_shelf", a.library, out, timeout=a.time or 60.0, limit=a.limit)
     elif a.experiment == "head-to-head":
         data = E.head_to_head(a.scene or "bimanual_shelf", a.library, out, seeds=a.seeds, time_limit=a.time or 60.0,
-                              limit=a.limit, progress=Progress(1, "jobs"))
+                              limit=a.limit, progress=Progress(1, "jobs"), certified_time=a.certified_time)
     elif a.experiment == "sampling":
         data = E.sampling_planners(a.scene or "panda_shelf", a.library, out, runs=a.runs, time_limit=a.time or 10.0,
                                    limit=a.limit, progress=Progress(1, "jobs"))

@@ -215,8 +215,12 @@ def _bench_queries(scene: Any, lib: RegionLibrary, limit: int | None):
 
 def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None, out: Path = Path("results/head_to_head"), *,
                  seeds: Sequence[int] = (0, 1, 2), time_limit: float = 60.0, limit: int | None = None, executor=None,
-                 progress=None, drake_arms: Sequence[str] = ("DrakeGCS",)) -> dict[str, Any]:
+                 progress=None, drake_arms: Sequence[str] = ("DrakeGCS",),
+                 certified_time: float | None = None) -> dict[str, Any]:
     """CertifiedGCS (one run per seed) against GCS* on the task queries, in OMPL's Benchmark.
+
+    ``time_limit`` (s) bounds every reference run; ``certified_time`` (default: the same) bounds
+    CertifiedGCS's anytime runs (their time to the first certified answer is what is compared).
 
     ``drake_arms`` (``DrakeGCS``: corridor mode; ``DrakeGCS-full``: the whole library) also run
     Drake's GcsTrajectoryOptimization on the same queries; they are skipped with a one-line
@@ -232,7 +236,8 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
                         experiment="head-to-head", executor=executor, progress=progress)
     ours = []
     for s in seeds:
-        res = run_benchmark(scene_name, str(path), queries, ["CertifiedGCS"], time_limit=time_limit, out_dir=out / f"certified_s{s}",
+        res = run_benchmark(scene_name, str(path), queries, ["CertifiedGCS"], time_limit=certified_time or time_limit,
+                            out_dir=out / f"certified_s{s}",
                             experiment="head-to-head", executor=executor, progress=progress, planner_params={"seed": str(s)})
         ours.append(res.records)
     drake = {}
