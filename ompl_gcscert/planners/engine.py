@@ -89,6 +89,7 @@ class CertifiedEngine:
         # round-one roadmaps do not depend on the query: (budget, node ids) -> members, distances
         self._core: dict[tuple[int, int, bytes], tuple[dict, dict]] = {}
         self._merges = 0  # node region lists changed by duplicate crossings (invalidates _core)
+        self._nodes_cache: dict[tuple[int, int], tuple] = {}  # round_nodes with every interface alive
 
     # -- sampling -------------------------------------------------------------------------------
 
@@ -121,14 +122,16 @@ class CertifiedEngine:
         """
         scene = self.scene
         lo, hi = scene.bounds
-        self._fill_overlap_pools(alive, budget, ptc)
-        for n, k in enumerate(np.flatnonzero(alive)):
+        todo = np.flatnonzero(alive & (self._drawn < budget))  # what this budget adds
+        if not len(todo):
+            return True
+        grow = np.zeros_like(alive)
+        grow[todo] = True
+        self._fill_overlap_pools(grow, budget, ptc)
+        for n, k in enumerate(todo):
             if ptc is not None and n % 16 == 0 and ptc():
                 return False
             k = int(k)
-            need = budget - int(self._drawn[k])
-            if need <= 0:
-                continue
             pool = self._pool[k]
             if len(pool) < budget:
                 new = np.clip(self._draw(k, budget - len(pool)), lo, hi)
@@ -592,8 +595,17 @@ class CertifiedEngine:
         Returns node ids (stable across queries), their configurations (n, dim) and region tuples.
         Call :meth:`ensure_samples` for the budget first.
         """
-        ids = np.array(sorted({n for k in np.flatnonzero(alive) for i, n in self._samples[k] if i < budget}), dtype=np.int64)
-        X = np.array([self._X[n] for n in ids]).reshape(-1, self.scene.dim)
+        key = (budget, self._merges) if alive.all() else None
+        hit = self._nodes_cache.get(key) if key is not None else None
+        if hit is None:
+            ids = np.array(sorted({n for k in np.flatnonzero(alive) for i, n in self._samples[k] if i < budget}), dtype=np.int64)
+            X = np.array([self._X[n] for n in ids]).reshape(-1, self.scene.dim)
+            if key is not None:
+                self._nodes_cache = {key: (ids, X, [self._regions[n] for n in ids])}
+        else:
+            ids, X, regs = hit
+            if not math.isfinite(cap):
+                return ids, X, list(regs)
         if math.isfinite(cap) and len(ids):
             keep = np.linalg.norm(X - qs, axis=1) + np.linalg.norm(X - qg, axis=1) <= cap + 1e-12
             ids, X = ids[keep], X[keep]
