@@ -357,7 +357,8 @@ def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time
     md += [f"| {x['query']} | {x['reference_cost']:.4f} | {'valid' if x['reference_certified'] else ('collides' if x['reference_colliding'] else ('uncertified' if x['reference_solved'] else 'no answer'))} | "
            f"{x['certified_runs']}/{x['runs']} | {x['cost_median']:.4f} | {x['t_first_median']:.3f} |"
            + "".join(f" {x['drake'][a]['cost']:.4f} | {_judged(x['drake'][a])} |" for a in arms) for x in rows]
-    data = {"scene": scene_name, "summary": summary, "queries": rows, "planners": _planner_rows(rows)}
+    data = {"scene": scene_name, "summary": summary, "queries": rows, "planners": _planner_rows(rows),
+            "cost_ratio_label": "delivered cost / GCS* claimed cost (queries GCS* answered)"}
     data["files"] = {k: str(v) for k, v in _write(out, "head_to_head", data, "\n".join(md)).items()}
     return data
 
@@ -366,18 +367,15 @@ def _planner_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per-planner outcome counts over the queries, for ``figures.plot_head_to_head``.
 
     A query counts as *certified* for CertifiedGCS when any seed's run certified, *invalid* when
-    none did but some delivered a path that fails the judge, else *refused*. Cost ratios are over
-    the best certified cost of the query (ours or a valid reference answer); times in seconds.
+    none did but some delivered a path that fails the judge, else *refused*. The cost ratio is a
+    planner's delivered cost over GCS*'s claimed cost (its modeled optimum, valid or not), on the
+    queries GCS* answered; times in seconds.
     """
-    def best(x: dict[str, Any]) -> float:
-        ref = x["reference_cost"] if x["reference_certified"] else math.inf
-        drake = min((c["cost"] for c in x.get("drake", {}).values() if c["certified"]), default=math.inf)
-        return min(ref, drake, x["cost_median"] if x["certified_runs"] else math.inf)
-
     def med(v: Sequence[float]) -> float | None:
         v = [float(a) for a in v if math.isfinite(a)]
         return float(np.median(v)) if v else None
 
+    answered = [x for x in rows if x["reference_solved"] and math.isfinite(x["reference_cost"])]
     ref_ok = [x for x in rows if x["reference_certified"]]
     ours_ok = [x for x in rows if x["certified_runs"]]
     return [
@@ -385,18 +383,19 @@ def _planner_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
          "invalid": sum(x["reference_solved"] and not x["reference_certified"] for x in rows),
          "certified": len(ref_ok), "refused": sum(not x["reference_solved"] for x in rows),
          "t_first_median": med([x["reference_time"] for x in rows if x["reference_solved"]]),
-         "cost_ratio_median": med([x["reference_cost"] / best(x) for x in ref_ok])},
+         "cost_ratio_median": 1.0 if answered else None},
         {"name": "CertifiedGCS",
          "invalid": sum(not x["certified_runs"] and x["invalid_runs"] > 0 for x in rows),
          "certified": len(ours_ok), "refused": sum(not x["certified_runs"] and not x["invalid_runs"] for x in rows),
          "t_first_median": med([x["t_first_median"] for x in ours_ok]),
-         "cost_ratio_median": med([x["cost_median"] / best(x) for x in ours_ok])},
+         "cost_ratio_median": med([x["cost_median"] / x["reference_cost"] for x in answered if x["certified_runs"]])},
     ] + [
         {"name": arm,
          "invalid": sum(c["solved"] and not c["certified"] for c in cells),
          "certified": sum(c["certified"] for c in cells), "refused": sum(not c["solved"] for c in cells),
          "t_first_median": med([c["time"] for c in cells if c["solved"]]),
-         "cost_ratio_median": med([c["cost"] / best(x) for c, x in zip(cells, rows) if c["certified"]])}
+         "cost_ratio_median": med([c["cost"] / x["reference_cost"] for c, x in zip(cells, rows)
+                                   if c["solved"] and x in answered])}
         for arm in (rows[0].get("drake", {}) if rows else {})
         for cells in [[x["drake"][arm] for x in rows]]
     ]

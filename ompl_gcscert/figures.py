@@ -1561,7 +1561,8 @@ def plot_head_to_head(data: Mapping[str, Any], out_stem: str | os.PathLike) -> F
     """Head-to-head of planners, from the benchmark's JSON.
 
     ``data`` = ``{"planners": [{"name", "invalid", "certified", "refused", "t_first_median",
-    "cost_ratio_median"}, ...]}`` (counts of queries; seconds; cost over the best certified cost).
+    "cost_ratio_median"}, ...]}`` (counts of queries; seconds; a cost ratio, by default over the
+    best certified cost; an optional ``"cost_ratio_label"`` names the ratio on the axis).
     Panels: (a) outcomes per planner as stacked bars (invalid red, certified green, refused
     grey), (b) median time to first answer (log scale), (c) median cost ratio.
     """
@@ -1661,7 +1662,7 @@ def plot_head_to_head(data: Mapping[str, Any], out_stem: str | os.PathLike) -> F
     if len(finite):
         ax_c.set_xlim(c_lo, float(finite.max()) * 1.12 + 0.02)
     ax_c.set_title("(c) median cost ratio", fontsize=11)
-    ax_c.set_xlabel("cost / best certified cost")
+    ax_c.set_xlabel(str(data.get("cost_ratio_label", "cost / best certified cost")), fontsize=8)
     for ax in (ax_a, ax_b, ax_c):
         ax.set_yticks(y)
         ax.set_yticklabels(names if ax is ax_a else [""] * len(names), fontsize=8)

@@ -447,8 +447,10 @@ def test_head_to_head_report_feeds_the_plot(tmp_path):
     rows = {r["name"]: r for r in data["planners"]}
     assert (rows["GCS*"]["certified"], rows["GCS*"]["invalid"], rows["GCS*"]["refused"]) == (1, 1, 1)
     assert (rows["CertifiedGCS"]["certified"], rows["CertifiedGCS"]["invalid"], rows["CertifiedGCS"]["refused"]) == (2, 0, 1)
-    assert rows["GCS*"]["cost_ratio_median"] == pytest.approx(1.0)  # query a: 2.0 vs best 2.0
-    assert rows["CertifiedGCS"]["cost_ratio_median"] == pytest.approx((1.5 + 1.0) / 2)  # a: 3/2, b: 1
+    assert rows["GCS*"]["cost_ratio_median"] == pytest.approx(1.0)
+    # over GCS*'s claimed costs where it answered: a 3.0 / 2.0, b 1.5 / 1.0 (its answer is invalid)
+    assert rows["CertifiedGCS"]["cost_ratio_median"] == pytest.approx(1.5)
+    assert "GCS*" in data["cost_ratio_label"]
     assert rows["CertifiedGCS"]["t_first_median"] == pytest.approx(0.3)
     res = F.plot_head_to_head(json.loads(Path(data["files"]["json"]).read_text()), tmp_path / "h2h")
     assert res.png.is_file()
