@@ -267,7 +267,8 @@ def test_head_to_head_report_has_the_drake_rows(tmp_path):
     data = _head_to_head_report("floorplan2d", ["a", "b"], ref, ours, [0], 60.0, tmp_path, drake=drake)
     rows = {r["name"]: r for r in data["planners"]}
     assert (rows["DrakeGCS"]["certified"], rows["DrakeGCS"]["invalid"], rows["DrakeGCS"]["refused"]) == (1, 1, 0)
-    assert rows["DrakeGCS"]["cost_ratio_median"] == pytest.approx(1.1)
+    # delivered cost over GCS*'s claimed cost where GCS* answered: a 2.2 / 2.0, b 1.0 / 1.0
+    assert rows["DrakeGCS"]["cost_ratio_median"] == pytest.approx(1.05)
     assert data["summary"]["drake"]["DrakeGCS"]["cost_over_reference_median"] == pytest.approx(1.1)
     text = tmp_path.joinpath("head_to_head.md").read_text()
     assert "DrakeGCS cost" in text and "collides" in text
