@@ -43,7 +43,8 @@ import re
 import sqlite3
 import tempfile
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TypeAlias
@@ -763,6 +764,19 @@ def _create_views(conn: sqlite3.Connection) -> None:
     )
 
 
+@contextmanager
+def _transaction(conn: sqlite3.Connection) -> Iterator[None]:
+    """``BEGIN IMMEDIATE`` … ``COMMIT``; any exception (even KeyboardInterrupt) rolls back."""
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        yield
+        conn.execute("COMMIT")
+    except BaseException:
+        if conn.in_transaction:
+            conn.execute("ROLLBACK")
+        raise
+
+
 def _connect(path: StrPath) -> sqlite3.Connection:
     conn = sqlite3.connect(os.fspath(path), isolation_level=None)  # explicit transactions
     conn.execute("PRAGMA foreign_keys = ON")
@@ -796,17 +810,12 @@ def logs_to_sqlite(
     try:
         conn = _connect(work)
         try:
-            conn.execute("BEGIN IMMEDIATE")
-            for statement in _SCHEMA:
-                conn.execute(statement)
-            for log in logs:
-                _store_log(conn, log)
-            _create_views(conn)
-            conn.execute("COMMIT")
-        except BaseException:
-            if conn.in_transaction:
-                conn.execute("ROLLBACK")
-            raise
+            with _transaction(conn):
+                for statement in _SCHEMA:
+                    conn.execute(statement)
+                for log in logs:
+                    _store_log(conn, log)
+                _create_views(conn)
         finally:
             conn.close()
         if not append:
@@ -913,8 +922,7 @@ def insert_progress(
         tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         if not {"runs", "plannerConfigs", "progress"} <= tables:
             raise ValueError(f"{os.fspath(db_path)!r} is not a benchmark database")
-        conn.execute("BEGIN IMMEDIATE")
-        try:
+        with _transaction(conn):
             run_id = _find_run(conn, experiment_id, planner_name, run_index)
             _add_columns(conn, "progress", [(p.column, p.type) for p in props])
             others = [n for n in names if n.lower() != "time"]
@@ -925,10 +933,5 @@ def insert_progress(
             )
             sql = _insert("progress", ["runid", *names]) + f" ON CONFLICT (runid, time) {update}"
             conn.executemany(sql, [[run_id, *row] for row in typed_rows])
-            conn.execute("COMMIT")
-        except BaseException:
-            if conn.in_transaction:
-                conn.execute("ROLLBACK")
-            raise
     finally:
         conn.close()
