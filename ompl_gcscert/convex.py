@@ -107,6 +107,13 @@ class ConvexResult:
 # ---------------------------------------------------------------------------------------------
 
 
+
+def _stacked_csc(rows: list, cols: list, vals: list, shape: tuple[int, int]) -> sp.csc_matrix:
+    """CSC matrix from lists of COO triplet blocks (duplicates summed)."""
+    return sp.coo_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=shape
+    ).tocsc()
+
 def _ab(p: PolytopeLike) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(A, b)`` as float arrays of shapes ``(m, d)`` and ``(m,)`` from a polytope-like."""
     if hasattr(p, "A") and hasattr(p, "b"):
@@ -575,10 +582,7 @@ def _mvie_socp(A: np.ndarray, b: np.ndarray, st: clarabel.DefaultSettings):
     cols += [ow + np.arange(d), idx[np.arange(d), np.arange(d)]]
     vals += [-np.ones(d), -np.ones(d)]
     rhs = np.concatenate([rhs, np.tile([0.0, 1.0, 0.0], d)])
-    Am = sp.coo_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-        shape=(rhs.size, n),
-    ).tocsc()
+    Am = _stacked_csc(rows, cols, vals, (rhs.size, n))
     q = np.zeros(n)
     q[ow:] = -1.0
     cones = [clarabel.SecondOrderConeT(d + 1)] * m + [clarabel.ExponentialConeT()] * d
@@ -647,10 +651,7 @@ def _mvie_psd(A: np.ndarray, b: np.ndarray, st: clarabel.DefaultSettings):
     vals += [-np.ones(d), -np.ones(d)]
     rhs.append(np.tile([0.0, 1.0, 0.0], d))
     rhs = np.concatenate(rhs)
-    Am = sp.coo_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-        shape=(rhs.size, n),
-    ).tocsc()
+    Am = _stacked_csc(rows, cols, vals, (rhs.size, n))
     q = np.zeros(n)
     q[ow:] = -1.0
     cones = ([clarabel.SecondOrderConeT(d + 1)] * m + [clarabel.PSDTriangleConeT(N)]
