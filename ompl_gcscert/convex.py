@@ -107,12 +107,12 @@ class ConvexResult:
 # ---------------------------------------------------------------------------------------------
 
 
-
 def _stacked_csc(rows: list, cols: list, vals: list, shape: tuple[int, int]) -> sp.csc_matrix:
     """CSC matrix from lists of COO triplet blocks (duplicates summed)."""
     return sp.coo_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=shape
     ).tocsc()
+
 
 def _ab(p: PolytopeLike) -> tuple[np.ndarray, np.ndarray]:
     """Return ``(A, b)`` as float arrays of shapes ``(m, d)`` and ``(m,)`` from a polytope-like."""
