@@ -474,6 +474,8 @@ class CertifiedEngine:
         blocked_query: set[tuple[int, int]] = set()  # failed edges touching this query's endpoints
         corridors: dict[tuple, tuple[float, np.ndarray, list]] = {}  # certified paths by region sequence
         best_cost, best_path, best_seq, t_first = math.inf, None, (), math.inf
+        polished_keys: set[tuple] = set()  # corridors already polished in this query
+        pol_cost = math.inf
         rounds_run = 0
         reason = "no path through the region graph"
         for rnd in range(p.rounds):
@@ -532,10 +534,20 @@ class CertifiedEngine:
                 if key not in corridors or cost < corridors[key][0]:
                     corridors[key] = (cost, W, seq)
                 if cost < best_cost - 1e-12:
+                    first = best_path is None
                     best_cost, best_path, best_seq = cost, W, seq
                     now = time.perf_counter() - t0
                     t_first = min(t_first, now)
                     stats.anytime.append((now, cost))
+                    if first and p.polish and not p.stop_at_first and not ptc():
+                        # polish the first incumbent at once: later rounds can use the whole time
+                        # budget, and a time-limited run should still return a polished answer
+                        polished = self._polish(W, seq, stats)
+                        polished_keys.add(key)
+                        if polished is not None and polished[1] < best_cost - 1e-12:
+                            best_path, best_cost = polished
+                            pol_cost = min(pol_cost, best_cost)
+                            stats.anytime.append((time.perf_counter() - t0, best_cost))
                 if p.stop_at_first:
                     break
             if best_path is None:
@@ -563,14 +575,16 @@ class CertifiedEngine:
                     )
             return report(status, reason, rounds=rounds_run)
 
-        raw_cost, pol_cost = best_cost, math.inf
+        raw_cost = min((c for c, _, _ in corridors.values()), default=best_cost)
         final, final_seq = best_path, best_seq
         if p.polish:
             # every corridor a round certified, cheapest first: the best sampled path can lie in a
             # corridor whose optimum is worse than another corridor's
-            for _, (c_raw, W_c, seq_c) in sorted(corridors.items(), key=lambda kv: kv[1][0])[: p.polish_corridors]:
+            for key_c, (c_raw, W_c, seq_c) in sorted(corridors.items(), key=lambda kv: kv[1][0])[: p.polish_corridors]:
                 if ptc():
                     break
+                if key_c in polished_keys:
+                    continue
                 polished = self._polish(W_c, seq_c, stats)
                 if polished is None:
                     continue
