@@ -2,9 +2,26 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 _status = {"code": 0}
+
+
+@pytest.fixture
+def run_record():
+    """``run_record(query, arm, solved, certified, length, t=1.0)``: a judged benchmark run
+    (a path that is solved but not certified has probe-confirmed collisions)."""
+    from ompl_gcscert.bench import RunRecord
+
+    def make(q, arm, solved, certified, length, t=1.0):
+        r = RunRecord(q, arm, 0, solved=solved, certified=certified, length=length, time=t)
+        r.time_to_first_certified = t if certified else math.inf
+        r.colliding_probes = 0 if certified or not solved else 5
+        return r
+
+    return make
 
 
 def pytest_sessionfinish(session, exitstatus):  # noqa: D103

@@ -251,15 +251,10 @@ def test_bench_runs_the_drake_arms(scene, tmp_path):
     assert rows == [("geometric_DrakeGCS", "corridor", 5.0, 0.0), ("geometric_DrakeGCS-full", "full", 5.0, 8.0)]
 
 
-def test_head_to_head_report_has_the_drake_rows(tmp_path):
-    from ompl_gcscert.bench import RunRecord
+def test_head_to_head_report_has_the_drake_rows(tmp_path, run_record):
     from ompl_gcscert.experiments import _head_to_head_report
 
-    def rec(q, arm, solved, certified, length, t=1.0):
-        r = RunRecord(q, arm, 0, solved=solved, certified=certified, length=length, time=t)
-        r.time_to_first_certified = t if certified else math.inf
-        r.colliding_probes = 0 if certified or not solved else 5
-        return r
+    rec = run_record
 
     ref = [rec("a", "GCSStar", True, True, 2.0), rec("b", "GCSStar", True, False, 1.0)]
     ours = [[rec("a", "CertifiedGCS", True, True, 2.0), rec("b", "CertifiedGCS", True, True, 1.5)]]

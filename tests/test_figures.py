@@ -428,16 +428,11 @@ def test_cmd_figure_user_errors(tmp_path):
         cmd_figure(_figure_args(which="decomposition", out=tmp_path, scene="panda_shelf"))
 
 
-def test_head_to_head_report_feeds_the_plot(tmp_path):
+def test_head_to_head_report_feeds_the_plot(tmp_path, run_record):
     """The experiment's JSON carries the per-planner rows the plot reads, counted per query."""
-    from ompl_gcscert.bench import RunRecord
     from ompl_gcscert.experiments import _head_to_head_report
 
-    def rec(q, arm, solved, certified, length, t=1.0):
-        r = RunRecord(q, arm, 0, solved=solved, certified=certified, length=length, time=t)
-        r.time_to_first_certified = t if certified else math.inf
-        r.colliding_probes = 0 if certified or not solved else 5
-        return r
+    rec = run_record
 
     ref = [rec("a", "GCSStar", True, True, 2.0, 3.0), rec("b", "GCSStar", True, False, 1.0, 4.0),
            rec("c", "GCSStar", False, False, math.inf, 60.0)]
