@@ -515,28 +515,14 @@ class Scene:
         jslot = {j: n for n, j in enumerate(joints)}
         self._cull_joints = joints
         self._gj = np.array([jslot[ginfo[g].joint] for g in moving], dtype=np.int64)
-        self._gc = np.array([ginfo[g].center for g in moving]).reshape(-1, 3)
-        self._gc1 = np.hstack([self._gc, np.ones((len(self._gc), 1))])  # homogeneous centres
+        gc = np.array([ginfo[g].center for g in moving]).reshape(-1, 3)
+        self._gc1 = np.hstack([gc, np.ones((len(gc), 1))])  # homogeneous centres
         radius = np.array([info.radius for info in ginfo])
         a, b = self.pairs[:, 0], self.pairs[:, 1]
         # order each pair so that side a moves; a static side b is bounded by its world AABB
         swap = slot[a] < 0
         a, b = np.where(swap, b, a), np.where(swap, a, b)
         static_b = slot[b] < 0
-        self._mm = np.flatnonzero(~static_b)
-        self._ms = np.flatnonzero(static_b)
-        n_moving = len(moving)
-        statics = sorted({int(g) for g in b[self._ms]})
-        sslot = {g: n for n, g in enumerate(statics)}
-        # flat indices into the (moving x moving) and (moving x static) bound matrices
-        self._mm_flat = slot[a[self._mm]] * n_moving + slot[b[self._mm]]
-        self._mm_r = radius[a[self._mm]] + radius[b[self._mm]]
-        self._ms_flat = slot[a[self._ms]] * max(len(statics), 1) + np.array(
-            [sslot[int(g)] for g in b[self._ms]], dtype=np.int64
-        )
-        self._ms_r = radius[a[self._ms]]
-        self._st_lo = np.array([ginfo[g].points.min(axis=0) - ginfo[g].pad for g in statics]).reshape(-1, 3)
-        self._st_hi = np.array([ginfo[g].points.max(axis=0) + ginfo[g].pad for g in statics]).reshape(-1, 3)
         # one pass over all pairs: lb = |C[ia] - clip(C[iz], lo, hi)| - r, where a moving pair
         # has iz = its other sphere and an unbounded box, a static pair iz = ia and its AABB
         n = self.num_pairs
@@ -544,10 +530,10 @@ class Scene:
         self._cull_iz = np.where(static_b, slot[a], slot[b])
         self._cull_lo = np.full((n, 3), -np.inf)
         self._cull_hi = np.full((n, 3), np.inf)
-        if len(self._ms):
-            srow = np.array([sslot[int(g)] for g in b[self._ms]], dtype=np.int64)
-            self._cull_lo[self._ms] = self._st_lo[srow]
-            self._cull_hi[self._ms] = self._st_hi[srow]
+        for g in {int(g) for g in b[static_b]}:  # each static geometry's padded world AABB
+            rows = static_b & (b == g)
+            self._cull_lo[rows] = ginfo[g].points.min(axis=0) - ginfo[g].pad
+            self._cull_hi[rows] = ginfo[g].points.max(axis=0) + ginfo[g].pad
         self._cull_r = np.where(static_b, radius[a], radius[a] + radius[b])
 
     def _sphere_bounds(self, q: np.ndarray) -> np.ndarray:
