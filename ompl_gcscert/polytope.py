@@ -88,13 +88,8 @@ def _linprog(c: FloatArray, A_ub: FloatArray, b_ub: FloatArray, bounds: list) ->
     for method in ("highs-ipm", "highs-ds"):
         alt = linprog(c, A_ub=A_ub, b_ub=b_ub, bounds=bounds, method=method, options=_HIGHS_OPTIONS)
         if alt.status in (0, 2):
-            _LP_RETRIES[method] = _LP_RETRIES.get(method, 0) + 1
             return alt
     return res
-
-
-#: LPs that HiGHS's default method left unsettled and another method solved, by method.
-_LP_RETRIES: dict[str, int] = {}
 
 
 def _max_min_slack(
