@@ -87,7 +87,7 @@ class CertifiedEngine:
         self._ell_query: tuple[bytes, bytes] | None = None
         self._ptc: Callable[[], bool] | None = None
         # round-one roadmaps do not depend on the query: (budget, node ids) -> members, distances
-        self._core: dict[tuple[int, int, bytes], tuple[dict, dict]] = {}
+        self._core: dict[tuple[int, int, bytes], tuple[dict, dict]] = {}  # the newest key only
         self._merges = 0  # node region lists changed by duplicate crossings (invalidates _core)
         self._nodes_cache: dict[tuple[int, int], tuple] = {}  # round_nodes with every interface alive
 
@@ -125,9 +125,7 @@ class CertifiedEngine:
         todo = np.flatnonzero(alive & (self._drawn < budget))  # what this budget adds
         if not len(todo):
             return True
-        grow = np.zeros_like(alive)
-        grow[todo] = True
-        self._fill_overlap_pools(grow, budget, ptc)
+        self._fill_overlap_pools(todo, budget, ptc)
         for n, k in enumerate(todo):
             if ptc is not None and n % 16 == 0 and ptc():
                 return False
@@ -155,8 +153,8 @@ class CertifiedEngine:
                 self._samples[k].append((int(idx), nid))
         return True
 
-    def _fill_overlap_pools(self, alive: np.ndarray, budget: int, ptc: Callable[[], bool] | None) -> None:
-        """Draw the missing pool samples of alive full-dimensional overlaps all at once.
+    def _fill_overlap_pools(self, ks: np.ndarray, budget: int, ptc: Callable[[], bool] | None) -> None:
+        """Draw the missing pool samples of the full-dimensional overlaps among ``ks`` at once.
 
         Per-polytope sampling costs an affine-hull LP and a Python hit-and-run loop per
         interface (~8 ms each: a minute per round on the 7432 interfaces of the 14-D library).
@@ -172,7 +170,7 @@ class CertifiedEngine:
             return
         lib, d = self.library, self.scene.dim
         todo: list[tuple[int, int]] = []  # (interface, pool position)
-        for k in np.flatnonzero(alive):
+        for k in ks:
             k = int(k)
             F = lib.interfaces[k]
             have = len(self._pool[k])
@@ -183,17 +181,18 @@ class CertifiedEngine:
                 self._pool[k] = np.array(F.center, dtype=float)[None]
                 start = 1
             todo.extend((k, j) for j in range(start, budget))
-        chunk = max(1, _BATCH_CHAINS)
-        for c0 in range(0, len(todo), chunk):
+        lo, hi = self.scene.bounds
+        for c0 in range(0, len(todo), _BATCH_CHAINS):
             if ptc is not None and ptc():
                 return
-            part = todo[c0 : c0 + chunk]
-            X = self._overlap_chains(part)
-            lo, hi = self.scene.bounds
-            np.clip(X, lo, hi, out=X)
-            for (k, _j), x in zip(part, X):  # positions arrive in order per interface
+            part = todo[c0 : c0 + _BATCH_CHAINS]
+            X = np.clip(self._overlap_chains(part), lo, hi)
+            by_k: dict[int, list[int]] = {}  # positions arrive in order per interface
+            for c, (k, _j) in enumerate(part):
+                by_k.setdefault(k, []).append(c)
+            for k, rows in by_k.items():
                 pool = self._pool[k]
-                self._pool[k] = x[None] if len(pool) == 0 else np.vstack([pool, x[None]])
+                self._pool[k] = X[rows] if len(pool) == 0 else np.vstack([pool, X[rows]])
 
     def _overlap_chains(self, part: list[tuple[int, int]]) -> np.ndarray:
         """One hit-and-run sample per (interface, position) of ``part`` (see _fill_overlap_pools)."""
@@ -328,18 +327,11 @@ class CertifiedEngine:
         node 0, and goal, the last) is kept across queries under that key."""
         local = {} if ids is None else {int(n): t for t, n in enumerate(ids)}
         if core_key is None:
-            by_region: dict[Any, list[int]] = {}
-            for n, regs in enumerate(regions):
-                for r in regs:
-                    by_region.setdefault(r, []).append(n)
-            return {r: np.array(v, dtype=np.int64) for r, v in by_region.items()}, {}, local
+            return _members(regions), {}, local
         hit = self._core.get(core_key)
-        if hit is None:
-            by_region = {}
-            for n, regs in enumerate(regions[1:-1]):
-                for r in regs:
-                    by_region.setdefault(r, []).append(n)
-            hit = self._core[core_key] = ({r: np.array(v, dtype=np.int64) for r, v in by_region.items()}, {})
+        if hit is None:  # only the newest core is kept: older keys never come back
+            hit = (_members(regions[1:-1]), {})
+            self._core = {core_key: hit}
         core_members, core_dist = hit
         n = len(regions)
         members = {r: v + 1 for r, v in core_members.items()}
@@ -756,6 +748,15 @@ def _pull_inside(A: np.ndarray, b: np.ndarray, center: np.ndarray, z: np.ndarray
 def _length(W) -> float:
     W = np.asarray(W, dtype=float)
     return float(np.sum(np.linalg.norm(np.diff(W, axis=0), axis=1))) if len(W) > 1 else 0.0
+
+
+def _members(regions: list[tuple[Any, ...]]) -> dict[Any, np.ndarray]:
+    """Sorted local node indices per region, from each node's region tuple."""
+    by_region: dict[Any, list[int]] = {}
+    for n, regs in enumerate(regions):
+        for r in regs:
+            by_region.setdefault(r, []).append(n)
+    return {r: np.array(v, dtype=np.int64) for r, v in by_region.items()}
 
 
 def _dedupe(seq: list) -> list:
