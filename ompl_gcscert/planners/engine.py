@@ -536,10 +536,11 @@ class CertifiedEngine:
                         # budget, and a time-limited run should still return a polished answer
                         polished = self._polish(W, seq, stats)
                         polished_keys.add(key)
-                        if polished is not None and polished[1] < best_cost - 1e-12:
-                            best_path, best_cost = polished
-                            pol_cost = min(pol_cost, best_cost)
-                            stats.anytime.append((time.perf_counter() - t0, best_cost))
+                        if polished is not None:
+                            pol_cost = min(pol_cost, polished[1])  # as for the polishes at the end
+                            if polished[1] < best_cost - 1e-12:
+                                best_path, best_cost = polished
+                                stats.anytime.append((time.perf_counter() - t0, best_cost))
                 if p.stop_at_first:
                     break
             if best_path is None:
