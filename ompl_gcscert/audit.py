@@ -123,10 +123,11 @@ def audit_library(
     per_if = []
     touching = [[0, 0] for _ in library.regions]
     n_if = len(library.interfaces)
-    if_counts = _spread(samples, n_if)
     if 0 < samples < n_if:  # fewer samples than interfaces: one each on a random subset
         if_counts = np.zeros(n_if, dtype=int)
         if_counts[gen.choice(n_if, samples, replace=False)] = 1
+    else:
+        if_counts = _spread(samples, n_if)
     for k, (F, n) in enumerate(zip(library.interfaces, if_counts)):
         bad = 0
         if n:
