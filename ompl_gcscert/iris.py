@@ -447,7 +447,10 @@ class _HitAndRun:
         rng, K, Y, W, hi, lo = self.rng, self.K, self.Y, self._W, self._hi, self._lo
         d, m = self.GT.shape
         S = (self.h - Y @ self.GT).astype(np.float32)
-        np.maximum(S, 1e-30, out=S)
+        tiny = np.float32(1e-30)
+        low = np.empty(S.shape, dtype=bool)
+        np.less(S, tiny, out=low)
+        np.copyto(S, tiny, where=low)  # = np.maximum(S, tiny), which is ~4x slower in float32
         left = self.mixing
         while left > 0:
             nb = min(self._BLOCK, left)
@@ -466,7 +469,8 @@ class _HitAndRun:
                 Y += t[:, None] * Z[s]
                 g *= t[:, None]
                 S -= g
-                np.maximum(S, 1e-30, out=S)
+                np.less(S, tiny, out=low)
+                np.copyto(S, tiny, where=low)
             left -= nb
         self.time += time.perf_counter() - t0
         return Y.copy()
