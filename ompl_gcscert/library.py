@@ -29,6 +29,9 @@ FORMAT = "ompl_gcscert.region_library"
 FORMAT_VERSION = 1
 #: An intersection whose inscribed radius exceeds this (rad / m) is a volume overlap.
 OVERLAP_RADIUS = 1e-6
+#: An intersection whose interior-point Chebyshev radius is below minus this (rad / m) is empty;
+#: it is far beyond the solver's tolerance, so the exact LP is not asked.
+CLEARLY_EMPTY = 1e-4
 #: Bounding boxes closer than this (rad / m) are tested for intersection.
 BOX_SLACK = 1e-7
 
@@ -73,8 +76,14 @@ def _chebyshev_ipm(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, flo
     import scipy.sparse as sp
 
     m, d = A.shape
-    # variables (x, r): maximize r  s.t.  A x + r <= b,  r <= cap
-    G = sp.vstack([sp.hstack([sp.csc_matrix(A), sp.csc_matrix(np.ones((m, 1)))]), sp.csc_matrix(([1.0], ([0], [d])), shape=(1, d + 1))], format="csc")
+    # variables (x, r): maximize r  s.t.  A x + r <= b,  r <= cap; G = [[A, 1], [0, 1]] built
+    # column by column (the nonzeros of A, then the ones column), as scipy's stacking would
+    cols, rows = np.nonzero(A.T)
+    counts = np.bincount(cols, minlength=d)
+    indptr = np.concatenate([[0], np.cumsum(counts), [counts.sum() + m + 1]])
+    indices = np.concatenate([rows, np.arange(m + 1)])
+    data = np.concatenate([A[rows, cols], np.ones(m + 1)])
+    G = sp.csc_matrix((data, indices, indptr), shape=(m + 1, d + 1))
     h = np.concatenate([b, [1e3]])
     c = np.zeros(d + 1)
     c[-1] = -1.0
@@ -93,6 +102,8 @@ def _classify(P: HPolytope, d: int) -> tuple[str, int, np.ndarray | None, float]
     center, radius = _chebyshev_ipm(P.A, P.b)
     if center is not None and radius > 10 * OVERLAP_RADIUS:
         return "overlap", d, center, radius  # clearly a volume: one LP decides it
+    if center is not None and radius < -CLEARLY_EMPTY:
+        return "empty", -1, None, -np.inf  # clearly empty: the simplex LP would agree
     if P.is_empty():
         return "empty", -1, None, -np.inf
     center, radius = P.chebyshev()
