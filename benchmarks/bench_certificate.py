@@ -10,7 +10,8 @@ Printed from one run:
 1. queries per certified segment (global, the paper's φ/L chain) against the prediction
    length x L / mean clearance (mean of φ at 16 points along the segment), by quartile of the
    prediction, and the directional / global query ratio on the same segments (goal: ≥ 2x fewer);
-2. the query order: anchored (default) vs from a only vs alternating, certified and failing;
+2. the query order: anchored with the look-ahead (default) vs the plain anchored chain
+   (``lookahead=0``) vs from a only vs alternating, certified and failing;
 3. time per motion through OMPL (``si.checkMotion``) with the certificate validator vs
    OMPL's DiscreteMotionValidator on the same motions, timed interleaved, as ratios. Discrete
    at OMPL's default resolution (1 % of the space's extent) and at 0.01 rad (or m).
@@ -32,6 +33,8 @@ from ompl_gcscert.scene import Scene, load_scene
 from ompl_gcscert.validators import make_setup
 
 SCENES = ("floorplan2d", "klink", "panda_shelf", "bimanual_shelf")
+#: Query orders compared: "plain" is the anchored chain without the look-ahead.
+ORDERS = ("anchored", "plain", "a_only", "alternate")
 
 
 def segments(scene: Scene, n: int, rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -94,9 +97,10 @@ def run_scene(name: str, n: int, seed: int) -> dict:
     for a, b in segs:
         row = {"length": float(np.linalg.norm(b - a))}
         for mode in ("global", "directional"):
-            for ends in ("anchored", "a_only", "alternate"):
-                c = certify_segment(scene, a, b, mode=mode, ends=ends)
-                row[f"{mode}/{ends}"] = (c.certified, c.queries)
+            for order in ORDERS:
+                kw = {"ends": "anchored", "lookahead": 0.0} if order == "plain" else {"ends": order}
+                c = certify_segment(scene, a, b, mode=mode, **kw)
+                row[f"{mode}/{order}"] = (c.certified, c.queries)
         t = np.linspace(0.0, 1.0, 16)
         phi = np.array([scene.clearance(a + ti * (b - a), check=False) for ti in t])
         row["mean_clearance"] = float(phi.mean())
@@ -116,9 +120,9 @@ def run_scene(name: str, n: int, seed: int) -> dict:
         fail = [
             r
             for r in rows
-            if not any(r[f"{mode}/{e}"][0] for e in ("anchored", "a_only", "alternate"))
+            if not any(r[f"{mode}/{e}"][0] for e in ORDERS)
         ]
-        for ends in ("anchored", "a_only", "alternate"):
+        for ends in ORDERS:
             key = f"{mode}/{ends}"
             cert = [r for r in both if r[key][0]]
             res[f"{key}/certified"] = sum(r[key][0] for r in rows)
@@ -202,13 +206,13 @@ def main() -> None:
         "\n2. query order (mean queries; certified: segments both modes certify; failing: segments all orders fail)"
     )
     print(
-        f"{'scene':16s} {'mode':12s} {'anchored':>17s} {'a_only':>17s} {'alternate':>17s}   (certified / failing)"
+        f"{'scene':16s} {'mode':12s} " + "  ".join(f"{e:>16s}" for e in ORDERS) + "   (certified / failing)"
     )
     for r in results:
         for mode in ("global", "directional"):
             cells = "  ".join(
                 f"{r[f'{mode}/{e}/q_cert']:7.1f} / {r[f'{mode}/{e}/q_fail']:6.1f}"
-                for e in ("anchored", "a_only", "alternate")
+                for e in ORDERS
             )
             print(f"{r['scene']:16s} {mode:12s} {cells}")
 

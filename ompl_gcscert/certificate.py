@@ -20,22 +20,33 @@ Stall rule (what ``phi_min`` means)
     is the same floor expressed as a length, and since the directional stride is never shorter
     than φ/L a directional stall at ``q`` implies φ(q) < φ_min there (every directional stall is
     a global stall at the same point). The rule bounds the work by ``length·L/phi_min + 2``
-    queries and leaves a margin along the whole certified segment: every pair needs at least
+    queries (twice that with the look-ahead, whose missed queries each add one) and leaves a margin along the whole certified segment: every pair needs at least
     ``phi_min / (2L)`` more configuration-space travel along ``u`` before it could touch (global
     mode: φ ≥ phi_min/2 everywhere on the segment). Both endpoints are queried and must pass it.
 
 Query order ("both ends")
     Both endpoints have to be queried (the stall rule at ``b``), so ``b``'s ball is used: the
     default ``ends="anchored"`` queries ``a``, then ``b``, then advances from ``a`` until the
-    chain overlaps ``b``'s ball strictly. ``benchmarks/bench_certificate.py`` (150 random valid
-    segments per scene, directional mode) measured mean queries per certified / failing segment:
-    anchored 8.0 / 20.6 on panda_shelf and 17.3 / 31.4 on bimanual_shelf; advancing from ``a``
-    past ``b`` and querying ``b`` last 8.9 / 27.8 and 18.2 / 30.4 (one more per certified
-    segment: the overshoot; failures at a near-contact ``b`` are found late); alternating chains
-    from both ends 8.0 / 25.6 and 17.2 / 54.6 (nothing saved on certified segments, and both
-    chains crawl toward the obstacle on failing ones). So ``failure_t`` is the first stall along
-    ``a → b``, unless ``b`` itself fails its first query (then it is 1); ``last_valid_t``
-    refers to the chain from ``a``.
+    chain overlaps ``b``'s ball. ``benchmarks/bench_certificate.py`` (150 random valid segments
+    per scene, directional mode, look-ahead on) measured mean queries per certified / failing
+    segment: anchored 6.0 / 19.8 on panda_shelf and 11.5 / 31.4 on bimanual_shelf; advancing
+    from ``a`` past ``b`` and querying ``b`` last 6.6 / 24.9 and 12.1 / 30.4 (the overshoot;
+    failures at a near-contact ``b`` are found late); alternating chains from both ends 6.6 /
+    27.5 and 13.5 / 47.1 (both chains crawl toward the obstacle on failing segments). So
+    ``failure_t`` is where the chain from ``a`` first stalled or a query found a collision,
+    unless ``b`` itself fails its first query (then it is 1); ``last_valid_t`` refers to the
+    chain from ``a``.
+
+Look-ahead
+    A plain chain queries exactly at the frontier of the last ball, so half of each new ball
+    covers ground already proven. The chain from ``a`` queries ``lookahead`` (0.7) of the last
+    stride beyond the frontier instead (never past the middle of the gap to ``b``'s ball); when
+    that ball does not reach back over the frontier, the plain query at the frontier follows and
+    the missed ball joins if it can. A look-ahead query in collision proves the segment collides.
+    Neighbouring balls overlap by at least ``phi_min / L``, so the margin above holds at every
+    point. Same proof, fewer queries: 6.0 against 8.0 per certified panda_shelf segment and 11.5
+    against 17.3 on bimanual_shelf (same benchmark; failing segments 19.8 against 20.6 and 31.4
+    against 31.4).
 """
 
 from __future__ import annotations
@@ -62,6 +73,8 @@ __all__ = [
 
 #: Default stall floor φ_min (m), the paper's value.
 PHI_MIN = 2e-3
+#: Default look-ahead of the chain from ``a`` (share of the last stride; see ``certify_segment``).
+LOOKAHEAD = 0.7
 Mode = Literal["directional", "global"]
 _MODES = ("directional", "global")
 Ends = Literal["anchored", "alternate", "a_only"]
@@ -284,6 +297,7 @@ def certify_segment(
     phi_min: float = PHI_MIN,
     mode: Mode = "directional",
     ends: Ends = "anchored",
+    lookahead: float = LOOKAHEAD,
     check: bool = True,
 ) -> SegmentCertificate:
     """Prove the straight segment ``a → b`` collision-free, or report where the proof stalls.
@@ -308,6 +322,11 @@ def certify_segment(
         from ``a`` until the chain enters ``b``'s ball. ``"alternate"``: advance chains from both
         ends in turn. ``"a_only"``: advance from ``a`` past ``b``, then query ``b``. All three are
         equally sound; the options exist to reproduce the measurement in the module docstring.
+    lookahead : float
+        Where the chain from ``a`` queries next, beyond its frontier, as a share of the last
+        stride (0: at the frontier, the plain chain). A query whose ball does not reach back
+        over the frontier is followed by one at the frontier, so the proof is the same; only
+        the number of queries changes (see the module docstring).
     check : bool
         Validate the inputs (shape, finiteness; ``ValueError`` otherwise). Pass ``False`` on hot
         paths with arrays already checked.
@@ -319,6 +338,8 @@ def certify_segment(
     L = _resolve(scene, L, phi_min, mode)
     if ends not in _ENDS:
         raise ValueError(f"ends must be one of {_ENDS}, got {ends!r}")
+    if not (lookahead >= 0 and math.isfinite(lookahead)):
+        raise ValueError(f"lookahead must be a finite number >= 0, got {lookahead!r}")
     if check:
         a = scene.check_configuration(a, bounds=False)
         b = scene.check_configuration(b, bounds=False)
@@ -398,7 +419,29 @@ def certify_segment(
             return fail(1.0, b, phi, ta)
         fb = 1.0 - s / length
     from_b = False
-    while not fa > fb:  # the open balls must overlap strictly
+    reach = fa - ta  # stride (parameter units) of the latest point that set the frontier from a
+    # neighbouring balls must overlap by the stall floor's stride, so that every point of the
+    # segment keeps half of it in reserve (the margin of the stall rule)
+    need = stride_min / length
+    while not fa > fb + need:
+        island = None
+        gap = (fb - fa) if math.isfinite(fb) else (1.0 - fa)
+        if not from_b and lookahead > 0 and gap > 2 * need:
+            # query beyond the frontier by a share of the last stride, so that the new ball
+            # reaches back over the frontier instead of spending half of itself on ground
+            # already covered; never past the middle of the gap to b's ball
+            t = fa + min(lookahead * reach, 0.5 * gap)
+            q = a + t * delta
+            s, phi, ok = probe(q)
+            if s <= 0:  # a proven collision on the segment
+                return fail(t, q, phi, ta)
+            if ok and t - s / length < fa - need:
+                ta, fa, reach = t, t + s / length, s / length
+                if ends == "alternate":
+                    from_b = not from_b
+                continue
+            if ok:
+                island = (t, s / length)  # proven free, joined if the plain step reaches it
         if from_b:
             tb = fb
             q = a + tb * delta
@@ -417,7 +460,11 @@ def certify_segment(
             s, phi, ok = probe(q)
             if not ok:
                 return fail(t, q, phi, ta)
-            ta, fa = t, t + s / length
+            ta, fa, reach = t, t + s / length, s / length
+            if island is not None and fa > island[0] - island[1] + need:  # the missed ball joins
+                ta = island[0]
+                if island[0] + island[1] > fa:
+                    fa, reach = island[0] + island[1], island[1]
         if ends == "alternate":
             from_b = not from_b
     return SegmentCertificate(

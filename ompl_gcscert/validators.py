@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from .certificate import PHI_MIN, Mode, SegmentCertificate, _resolve, certify_segment
+from .certificate import LOOKAHEAD, PHI_MIN, Mode, SegmentCertificate, _resolve, certify_segment
 from .ompl import ob, og, ou
 
 if TYPE_CHECKING:
@@ -124,8 +124,9 @@ class CertificateMotionValidator(ob.MotionValidator):
         Space information of a ``RealVectorStateSpace`` of the scene's dimension.
     scene : Scene
         The oracle.
-    mode, phi_min, L
-        Passed to :func:`certify_segment` (directional strides, φ_min = 2 mm, the scene's L).
+    mode, phi_min, L, lookahead
+        Passed to :func:`certify_segment` (directional strides, φ_min = 2 mm, the scene's L,
+        look-ahead 0.7).
 
     Attributes
     ----------
@@ -145,12 +146,15 @@ class CertificateMotionValidator(ob.MotionValidator):
         mode: Mode = "directional",
         phi_min: float = PHI_MIN,
         L: float | None = None,
+        lookahead: float = LOOKAHEAD,
     ) -> None:
         super().__init__(si)
         self.scene = scene
         self._space = _check_dims(si, scene)
         self._read = _StateReader(self._space, scene.dim)
-        self._kw = {"mode": mode, "phi_min": phi_min, "L": L}
+        if not (lookahead >= 0 and math.isfinite(lookahead)):
+            raise ValueError(f"lookahead must be a finite number >= 0, got {lookahead!r}")
+        self._kw = {"mode": mode, "phi_min": phi_min, "L": L, "lookahead": lookahead}
         _resolve(scene, L, phi_min, mode)  # reject bad settings here, not inside a planner
         self.reset_counters()
 
@@ -214,6 +218,7 @@ def make_setup(
     mode: Mode = "directional",
     phi_min: float = PHI_MIN,
     L: float | None = None,
+    lookahead: float = LOOKAHEAD,
 ) -> Any:
     """An ``og.SimpleSetup`` for ``scene``: real-vector space, joint bounds, coal checker.
 
@@ -228,7 +233,7 @@ def make_setup(
         Discrete validator's step (rad or m): the longest valid segment fraction becomes
         ``resolution / space.getMaximumExtent()``. Default: OMPL's (1 % of the extent). With the
         certificate it only affects planners' own uses of the fraction, never the motion checks.
-    mode, phi_min, L
+    mode, phi_min, L, lookahead
         Certificate settings (see :func:`~ompl_gcscert.certificate.certify_segment`).
 
     Returns
@@ -256,7 +261,7 @@ def make_setup(
         si.setStateValidityCheckingResolution(resolution / space.getMaximumExtent())
     mv = None
     if validator == "certificate":
-        mv = CertificateMotionValidator(si, scene, mode=mode, phi_min=phi_min, L=L)
+        mv = CertificateMotionValidator(si, scene, mode=mode, phi_min=phi_min, L=L, lookahead=lookahead)
         si.setMotionValidator(mv)
     ss.gcscert = SetupObjects(scene, space, checker, mv, validator)
     return ss

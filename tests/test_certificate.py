@@ -174,28 +174,37 @@ def test_hand_checked_free_segment(floor):
     a, b = np.array([1.0, 1.0]), np.array([3.0, 1.0])
     phi = 0.8 - DISTANCE_MARGIN
     L = math.sqrt(2.0)
-    # global, anchored: a (frontier 0.8/√2 = 0.566 m), b (frontier 2 - 0.566 = 1.434 m),
-    # then a-chain points 0.566 → 1.131 and 1.131 → 1.697 > 1.434: 4 queries
-    c = certify_segment(floor, a, b, mode="global")
+    # global, anchored, plain chain: a (frontier 0.8/√2 = 0.566 m), b (frontier 2 - 0.566 =
+    # 1.434 m), then a-chain points 0.566 → 1.131 and 1.131 → 1.697 > 1.434: 4 queries
+    c = certify_segment(floor, a, b, mode="global", lookahead=0.0)
     assert c.certified and c.queries == 4 and c.reason == "certified"
     assert c.min_clearance == pytest.approx(phi, abs=1e-6)
     assert c.min_stride == pytest.approx(phi / L, abs=1e-6)
     assert c.length == pytest.approx(2.0) and c.last_valid_t == 1.0 and c.failure_t is None
     # a_only: 0, 0.566, 1.131, 1.697 (→ 2.263 > 2), then b itself: 5 queries
-    assert certify_segment(floor, a, b, mode="global", ends="a_only").queries == 5
+    assert certify_segment(floor, a, b, mode="global", ends="a_only", lookahead=0.0).queries == 5
+    # look-ahead 0.7: after a and b the next query goes to 0.566 + min(0.7 · 0.566, half the
+    # gap 0.434) = 0.962 m, whose ball [0.396, 1.528] joins both: 3 queries
+    c = certify_segment(floor, a, b, mode="global")
+    assert c.certified and c.queries == 3
+    assert certify_segment(floor, a, b, mode="global", ends="a_only").queries == 4
     # directional along x: every pair's rate is |u_x| + |u_y| = 1, stride 0.8 m:
     # a (→ 0.8), b (→ 1.2), 0.8 (→ 1.6 > 1.2): 3 queries; a_only: 0, 0.8, 1.6 (→ 2.4), b: 4
-    c = certify_segment(floor, a, b)
+    c = certify_segment(floor, a, b, lookahead=0.0)
     assert c.certified and c.queries == 3 and c.mode == "directional"
     assert c.min_stride == pytest.approx(phi, abs=1e-6)
-    assert certify_segment(floor, a, b, ends="a_only").queries == 4
-    assert certify_segment(floor, a, b, ends="alternate").queries == 3
+    assert certify_segment(floor, a, b, ends="a_only", lookahead=0.0).queries == 4
+    assert certify_segment(floor, a, b, ends="alternate", lookahead=0.0).queries == 3
+    # look-ahead: a (→ 0.8), b (→ 1.2), 0.8 + min(0.56, 0.2) = 1.0 (ball [0.2, 1.8]): 3
+    assert certify_segment(floor, a, b).queries == 3
+    with pytest.raises(ValueError, match="lookahead"):
+        certify_segment(floor, a, b, lookahead=-1.0)
 
 
 def test_hand_checked_wall_hit(floor):
     # (4, 1) -> (6, 1) runs into the wall x ∈ [4.9, 5.1]: contact when the disc centre is at 4.7
     a, b = np.array([4.0, 1.0]), np.array([6.0, 1.0])
-    c = certify_segment(floor, a, b, mode="global")
+    c = certify_segment(floor, a, b, mode="global", lookahead=0.0)
     assert not c.certified and c.reason == "stall"
     # the global chain converges geometrically on 4.7 and stalls once φ < φ_min
     x = c.failure_q[0]
@@ -205,12 +214,19 @@ def test_hand_checked_wall_hit(floor):
     assert 0 < c.failure_clearance < PHI_MIN
     assert 0 < c.last_valid_t < c.failure_t  # the previous point of the chain from a
     # directional: one stride of 0.7 m lands on the contact point itself
-    c = certify_segment(floor, a, b)
+    c = certify_segment(floor, a, b, lookahead=0.0)
     assert not c.certified and c.reason in ("stall", "collision")
     assert c.failure_q[0] == pytest.approx(4.7 - DISTANCE_MARGIN, abs=1e-6)
     assert abs(c.failure_clearance) < 1e-6
     assert c.last_valid_t == 0.0
     assert c.queries == 4  # a, b, the contact point, and φ there for the report
+    # with the look-ahead the third query lands beyond the contact, inside the wall's reach:
+    # a proven collision, reported where it was found (a at 0 m is all the chain proved)
+    for mode in ("global", "directional"):
+        c = certify_segment(floor, a, b, mode=mode)
+        assert not c.certified and c.reason == "collision" and c.queries == 3
+        assert 4.7 < c.failure_q[0] < 5.3 and c.failure_clearance < 0
+        assert c.last_valid_t == 0.0
 
 
 def test_stall_rule(floor):
@@ -408,10 +424,11 @@ def test_property_no_certified_floorplan_segment_collides(
 
 
 def test_directional_uses_fewer_queries(klink, panda):
+    # the two stride rules compared on the plain chain (the look-ahead helps both)
     rng = np.random.default_rng(5)
     for s, goal in ((klink, 2.0), (panda, 2.0)):
         segs = random_segments(s, 40 if s is klink else 25, rng, 1.0)
-        res = {m: [certify_segment(s, a, b, mode=m) for a, b in segs] for m in MODES}
+        res = {m: [certify_segment(s, a, b, mode=m, lookahead=0.0) for a, b in segs] for m in MODES}
         both = [
             i
             for i in range(len(segs))
@@ -421,6 +438,21 @@ def test_directional_uses_fewer_queries(klink, panda):
         qg = sum(res["global"][i].queries for i in both)
         qd = sum(res["directional"][i].queries for i in both)
         assert qg / qd >= goal, (s.name, qg, qd)
+
+
+def test_lookahead_saves_queries_on_certified_segments(panda):
+    rng = np.random.default_rng(12)
+    segs = random_segments(panda, 30, rng, 1.0)
+    plain = [certify_segment(panda, a, b, lookahead=0.0) for a, b in segs]
+    ahead = [certify_segment(panda, a, b) for a, b in segs]
+    both = [i for i in range(len(segs)) if plain[i].certified and ahead[i].certified]
+    assert len(both) > len(segs) // 2
+    assert sum(ahead[i].queries for i in both) <= 0.85 * sum(plain[i].queries for i in both)
+    lo, hi = panda.bounds
+    for (a, b), c in zip(segs, ahead):
+        if c.certified:  # dense probes agree (clipped: the last probe may round past a bound)
+            Q = np.clip(probe_points(a, b, 2000), lo, hi)
+            assert panda.is_valid_batch(Q, check=False).all()
 
 
 def test_directional_pads_with_L(klink):
@@ -472,8 +504,8 @@ def test_certify_path(floor):
     assert p.queries == sum(s.queries for s in p.segments)
     full = certify_path(floor, W, stop_at_first=False)
     assert len(full.segments) == 5 and full.first_failure == 2 and full.failing_segments == (2,)
-    ok = certify_path(floor, W[:2], mode="global")
-    assert ok.certified and ok.queries == 4 and ok.min_clearance == pytest.approx(0.8, abs=1e-4)
+    ok = certify_path(floor, W[:2], mode="global")  # 3 queries with the look-ahead (see above)
+    assert ok.certified and ok.queries == 3 and ok.min_clearance == pytest.approx(0.8, abs=1e-4)
     single = certify_path(floor, W[:1])
     assert single.certified and single.num_segments == 0
 

@@ -120,6 +120,19 @@ def test_same_seed_same_answer(scene):
     assert c.certified and not np.array_equal(a.path, c.path)
 
 
+def test_lookahead_keeps_the_answer_and_saves_queries(scene):
+    lib = _library(scene)
+    qs, qg = np.array([1.0, 1.0]), np.array([4.2, 9.5])
+    plain = CertifiedEngine(lib, scene, PlannerParams(lookahead=0.0, polish=False)).solve(qs, qg)
+    ahead = CertifiedEngine(lib, scene, PlannerParams(polish=False)).solve(qs, qg)
+    assert plain.certified and ahead.certified
+    assert ahead.cost == pytest.approx(plain.cost)
+    assert ahead.clearance_queries < plain.clearance_queries
+    assert PlannerParams().as_properties()["param lookahead REAL"] == "0.7"
+    with pytest.raises(ValueError, match="lookahead"):
+        PlannerParams(lookahead=-0.5)
+
+
 @pytest.mark.parametrize("sampler", ["center", "area", "contour", "contour_in"])
 def test_every_sampler_delivers_certified_paths(scene, sampler):
     lib = _library(scene)

@@ -281,6 +281,10 @@ def test_make_setup_configuration(panda):
         make_setup(panda, "discrete", resolution=-1.0)
     with pytest.raises(ValueError, match="Lipschitz"):
         make_setup(panda, L=0.1)
+    with pytest.raises(ValueError, match="lookahead"):
+        make_setup(panda, lookahead=float("nan"))
+    plain = make_setup(panda, lookahead=0.0).gcscert.motion_validator
+    assert plain._kw["lookahead"] == 0.0
 
 
 # ----------------------------------------------------------------------------------------------

@@ -253,7 +253,8 @@ class CertifiedEngine:
                 t, q = hit
                 return SegmentCertificate(False, 0, math.nan, t, q, math.nan, float(np.linalg.norm(b - a)),
                                           p.certificate, "collision", 0.0, math.nan)
-        return certify_segment(self.scene, a, b, L=self.L, phi_min=p.phi_min, mode=p.certificate, check=False)
+        return certify_segment(self.scene, a, b, L=self.L, phi_min=p.phi_min, mode=p.certificate,
+                               lookahead=p.lookahead, check=False)
 
     def _prescreen(self, a: np.ndarray, b: np.ndarray, step: float) -> tuple[float, np.ndarray] | None:
         """First colliding point of boolean checks along ``a → b`` (bisection order), or None."""

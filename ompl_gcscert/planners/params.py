@@ -8,6 +8,8 @@ from typing import Any
 
 import numpy as np
 
+from ..certificate import LOOKAHEAD
+
 SAMPLERS = ("center", "area", "contour", "contour_in")
 INFORMED = ("exact", "box", "off")
 
@@ -31,6 +33,9 @@ class PlannerParams:
         Lipschitz constant of clearance (m per rad); ``None`` uses the scene's sound bound.
     certificate : str
         ``directional`` (per-pair strides) or ``global`` (φ / L, the paper's).
+    lookahead : float
+        Beyond the paper: where the certificate's chain queries next, as a share of the last
+        stride beyond its frontier (0.7; 0 = the paper's plain chain). Same proof, fewer queries.
     repair_trials : int
         Via-point trials per dirty segment, spread over ``repair_rounds`` rounds of growing radius.
     repair_rounds : int
@@ -74,6 +79,7 @@ class PlannerParams:
     phi_min: float = 2e-3
     L: float | None = None
     certificate: str = "directional"
+    lookahead: float = LOOKAHEAD
     repair_trials: int = 15
     repair_rounds: int = 4
     repair_radius: float = 0.05
@@ -102,6 +108,8 @@ class PlannerParams:
             raise ValueError("repair_trials must be >= 0")
         if not self.phi_min > 0:
             raise ValueError("phi_min must be > 0")
+        if not (self.lookahead >= 0 and np.isfinite(self.lookahead)):
+            raise ValueError("lookahead must be a finite number >= 0 (0 = the plain chain)")
         if self.L is not None and not self.L > 0:
             raise ValueError("L must be > 0")
         if not 0 < self.lam <= 1:
