@@ -89,7 +89,7 @@ class CertifiedEngine:
         # round-one roadmaps do not depend on the query: (budget, node ids) -> members, distances
         self._core: dict[tuple[int, int, bytes], tuple[dict, dict]] = {}  # the newest key only
         self._merges = 0  # node region lists changed by duplicate crossings (invalidates _core)
-        self._nodes_cache: dict[tuple[int, int], tuple] = {}  # round_nodes with every interface alive
+        self._nodes_cache: dict[int, tuple] = {}  # round_nodes with every interface alive, by budget
 
     # -- sampling -------------------------------------------------------------------------------
 
@@ -603,15 +603,17 @@ class CertifiedEngine:
         Returns node ids (stable across queries), their configurations (n, dim) and region tuples.
         Call :meth:`ensure_samples` for the budget first.
         """
-        key = (budget, self._merges) if alive.all() else None
-        hit = self._nodes_cache.get(key) if key is not None else None
+        everyone = alive.all()
+        hit = self._nodes_cache.get(budget) if everyone else None
+        if hit is not None and hit[0] != self._merges:  # merged duplicates since: stale
+            hit = None
         if hit is None:
             ids = np.array(sorted({n for k in np.flatnonzero(alive) for i, n in self._samples[k] if i < budget}), dtype=np.int64)
             X = np.array([self._X[n] for n in ids]).reshape(-1, self.scene.dim)
-            if key is not None:
-                self._nodes_cache = {key: (ids, X, [self._regions[n] for n in ids])}
+            if everyone:  # one entry per round budget (a query's rounds use a few budgets)
+                self._nodes_cache[budget] = (self._merges, ids, X, [self._regions[n] for n in ids])
         else:
-            ids, X, regs = hit
+            _, ids, X, regs = hit
             if not math.isfinite(cap):
                 return ids, X, list(regs)
         if math.isfinite(cap) and len(ids):
