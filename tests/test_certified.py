@@ -360,3 +360,28 @@ def test_batched_overlap_samples_lie_in_both_regions_and_do_not_depend_on_histor
             assert lib.regions[F.u].contains(x, tol=1e-6) and lib.regions[F.v].contains(x, tol=1e-6)
     for k in overlaps[1:3]:
         np.testing.assert_array_equal(a._pool[k], b._pool[k])
+
+
+def test_time_running_out_mid_batch_drops_the_batch_and_changes_nothing_later(scene):
+    lib = _library(scene)
+    overlaps = [k for k, F in enumerate(lib.interfaces) if F.kind == "overlap"]
+    everyone = np.ones(len(lib.interfaces), dtype=bool)
+    eng = CertifiedEngine(lib, scene, PlannerParams(seed=3))
+    eng.ensure_samples(everyone, 2)
+    before = {k: len(eng._pool[k]) for k in overlaps}
+    fired = {"now": False}
+    inner = eng._overlap_chains
+
+    def late(part, ptc=None):  # the termination condition fires while the batch is drawn
+        fired["now"] = True
+        return inner(part, ptc)
+
+    eng._overlap_chains = late
+    assert not eng.ensure_samples(everyone, 8, lambda: fired["now"])
+    assert {k: len(eng._pool[k]) for k in overlaps} == before  # nothing half-kept
+    eng._overlap_chains = inner
+    assert eng.ensure_samples(everyone, 8)
+    fresh = CertifiedEngine(lib, scene, PlannerParams(seed=3))
+    fresh.ensure_samples(everyone, 8)
+    for k in overlaps:
+        np.testing.assert_array_equal(eng._pool[k], fresh._pool[k])

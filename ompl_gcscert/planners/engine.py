@@ -186,7 +186,10 @@ class CertifiedEngine:
             if ptc is not None and ptc():
                 return
             part = todo[c0 : c0 + _BATCH_CHAINS]
-            X = np.clip(self._overlap_chains(part), lo, hi)
+            X = self._overlap_chains(part, ptc)
+            if X is None:  # the time ran out mid-batch: its samples are dropped, not half-kept
+                return
+            X = np.clip(X, lo, hi)
             by_k: dict[int, list[int]] = {}  # positions arrive in order per interface
             for c, (k, _j) in enumerate(part):
                 by_k.setdefault(k, []).append(c)
@@ -194,8 +197,9 @@ class CertifiedEngine:
                 pool = self._pool[k]
                 self._pool[k] = X[rows] if len(pool) == 0 else np.vstack([pool, X[rows]])
 
-    def _overlap_chains(self, part: list[tuple[int, int]]) -> np.ndarray:
-        """One hit-and-run sample per (interface, position) of ``part`` (see _fill_overlap_pools)."""
+    def _overlap_chains(self, part: list[tuple[int, int]], ptc: Callable[[], bool] | None = None) -> np.ndarray | None:
+        """One hit-and-run sample per (interface, position) of ``part`` (see _fill_overlap_pools);
+        ``None`` when ``ptc`` fires first (asked every 1024 chains and every 64 region groups)."""
         lib, p, d = self.library, self.params, self.scene.dim
         N, mix = len(part), p.mixing
         X = np.empty((N, d))
@@ -203,6 +207,8 @@ class CertifiedEngine:
         R = np.empty((mix, N))
         side = ({}, {})  # region -> chain indices, for the interface's u and v
         for c, (k, j) in enumerate(part):
+            if ptc is not None and c % 1024 == 0 and ptc():
+                return None
             F = lib.interfaces[k]
             X[c] = F.center
             g = np.random.default_rng([p.seed, 15485863, k, j])
@@ -226,6 +232,8 @@ class CertifiedEngine:
             t_hi.fill(np.inf)
             t_lo.fill(-np.inf)
             for g_i, (AT, ix, S) in enumerate(groups):
+                if ptc is not None and g_i % 64 == 0 and ptc():
+                    return None
                 G = rates[g_i] = U[ix] @ AT
                 with np.errstate(divide="ignore", invalid="ignore"):
                     ratio = S / G
