@@ -1,7 +1,8 @@
 """Region generation speed: regions per minute, checks per second, where the time goes.
 
 Run: .venv/bin/python benchmarks/bench_iris.py [--regions 3] [--scenes panda_shelf bimanual_shelf]
-                                               [--drake] [--json results/bench_iris.json]
+                                               [--drake] [--variant KEY=VALUE ...]
+                                               [--json results/bench_iris.json]
 
 Per scene it grows ``--regions`` regions (random collision-free seeds, plus the first grasp if the
 scene names one) one after another in this process at the default GeneratorParams, then prints
@@ -11,7 +12,8 @@ between the collision oracle, hit-and-run sampling, the ellipsoid programs and t
 bookkeeping, bisection logic, LPs). It also times the oracle itself on the regions' samples:
 ``Scene.is_valid_batch`` (a Python loop) against the batched broadphase pool the generator uses.
 ``--drake`` also grows the same seeds with Drake's exact sampling budget
-(``failed_round_particles = num_particles``, ``mixing_steps = 50``) for comparison.
+(``failed_round_particles = num_particles``, ``mixing_steps = 50``) for comparison, and
+``--variant KEY=VALUE ...`` with any other generator settings (row ``variant``).
 Timings are wall-clock on a shared machine: compare numbers measured in one run.
 """
 
@@ -102,9 +104,17 @@ def main() -> None:
     ap.add_argument(
         "--drake", action="store_true", help="also grow with Drake's exact sampling budget"
     )
+    ap.add_argument(
+        "--variant", nargs="+", metavar="KEY=VALUE", default=None,
+        help="also grow the same seeds with these generator settings (e.g. failed_round_particles=150)",
+    )
     ap.add_argument("--contamination", type=int, default=2000, help="uniform samples per region")
     ap.add_argument("--json", type=Path, default=Path("results/bench_iris.json"))
     args = ap.parse_args()
+    try:
+        variant = GeneratorParams().with_strings(args.variant) if args.variant else None
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from None
     out = []
     for name in args.scenes:
         scene = load_scene(name)
@@ -116,6 +126,8 @@ def main() -> None:
         if args.drake:
             drake = GeneratorParams(failed_round_particles=1000, mixing_steps=50)
             runs.append(_run(scene, seeds, drake, "drake", args.contamination))
+        if variant is not None:
+            runs.append(_run(scene, seeds, variant, "variant", args.contamination))
         lo, hi = scene.bounds
         X = np.random.default_rng(1).uniform(lo, hi, (2000, scene.dim))
         loop, pool = _oracle_rates(scene, X)

@@ -31,6 +31,8 @@ def main() -> None:
     ap.add_argument("--no-answers", action="store_true", help="contamination: skip the k-link reference answers")
     ap.add_argument("--certified-time", type=float, default=None,
                     help="head-to-head: seconds per CertifiedGCS run (default: --time)")
+    ap.add_argument("--reuse-reference", action="store_true",
+                    help="head-to-head: run CertifiedGCS only, with the GCS* and Drake runs already in --out")
     ap.add_argument("--strict-scene", default="klink:k=7", help="remedies: scene of the stricter rebuild ('none' skips)")
     ap.add_argument("--strict-seeds", type=int, default=60, help="remedies: random seeds of the stricter rebuild")
     a = ap.parse_args()
@@ -40,8 +42,12 @@ def main() -> None:
     elif a.experiment == "answers":
         data = E.answer_failure(a.scene or "bimanual_shelf", a.library, out, timeout=a.time or 60.0, limit=a.limit)
     elif a.experiment == "head-to-head":
-        data = E.head_to_head(a.scene or "bimanual_shelf", a.library, out, seeds=a.seeds, time_limit=a.time or 60.0,
-                              limit=a.limit, progress=Progress(1, "jobs"), certified_time=a.certified_time)
+        try:
+            data = E.head_to_head(a.scene or "bimanual_shelf", a.library, out, seeds=a.seeds, time_limit=a.time or 60.0,
+                                  limit=a.limit, progress=Progress(1, "jobs"), certified_time=a.certified_time,
+                                  reuse_reference=a.reuse_reference)
+        except ValueError as exc:
+            raise SystemExit(f"error: {exc}") from None
     elif a.experiment == "sampling":
         data = E.sampling_planners(a.scene or "panda_shelf", a.library, out, runs=a.runs, time_limit=a.time or 10.0,
                                    limit=a.limit, progress=Progress(1, "jobs"))

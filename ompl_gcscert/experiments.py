@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -216,11 +217,13 @@ def _bench_queries(scene: Any, lib: RegionLibrary, limit: int | None):
 def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None, out: Path = Path("results/head_to_head"), *,
                  seeds: Sequence[int] = (0, 1, 2), time_limit: float = 60.0, limit: int | None = None, executor=None,
                  progress=None, drake_arms: Sequence[str] = ("DrakeGCS",),
-                 certified_time: float | None = None) -> dict[str, Any]:
+                 certified_time: float | None = None, reuse_reference: bool = False) -> dict[str, Any]:
     """CertifiedGCS (one run per seed) against GCS* on the task queries, in OMPL's Benchmark.
 
     ``time_limit`` (s) bounds every reference run; ``certified_time`` (default: the same) bounds
     CertifiedGCS's anytime runs (their time to the first certified answer is what is compared).
+    ``reuse_reference`` runs CertifiedGCS only and takes the GCS* and Drake runs a previous run
+    left in ``out`` (the reference planners do not change when ours does).
 
     ``drake_arms`` (``DrakeGCS``: corridor mode; ``DrakeGCS-full``: the whole library) also run
     Drake's GcsTrajectoryOptimization on the same queries; they are skipped with a one-line
@@ -232,6 +235,23 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
     path = library_path(scene_name, library or SHIPPED[scene_name])
     lib = RegionLibrary.load(path, scene)
     queries = _bench_queries(scene, lib, limit)
+    if reuse_reference:
+        stored = out / "reference" / "runs.json"
+        if not stored.is_file():
+            raise ValueError(f"--reuse-reference: no earlier GCS* runs in {stored}")
+        names = {r["query"] for r in json.loads(stored.read_text())}
+        missing = [q.name for q in queries if q.name not in names]
+        if missing:
+            raise ValueError(f"--reuse-reference: the stored GCS* runs lack {len(missing)} of the queries (e.g. {missing[0]})")
+        for stale in out.glob("certified_s*"):  # the report reads every seed directory
+            if int(stale.name.split("_s")[-1]) not in seeds:
+                shutil.rmtree(stale)
+        for s in seeds:
+            shutil.rmtree(out / f"certified_s{s}", ignore_errors=True)
+            run_benchmark(scene_name, str(path), queries, ["CertifiedGCS"], time_limit=certified_time or time_limit,
+                          out_dir=out / f"certified_s{s}", experiment="head-to-head", executor=executor,
+                          progress=progress, planner_params={"seed": str(s)})
+        return head_to_head_from_runs(out, scene_name)
     ref = run_benchmark(scene_name, str(path), queries, ["GCSStar"], time_limit=time_limit, out_dir=out / "reference",
                         experiment="head-to-head", executor=executor, progress=progress)
     ours = []

@@ -113,3 +113,15 @@ def test_a_thousand_runs_without_a_crash(library_file, tmp_path):
                         planner_params={"rounds": "2"})
     assert len(res.records) == 25 * 8 * 5 == 1000
     assert not [r for r in res.records if r.crashed or r.error]
+
+
+def test_head_to_head_reuse_needs_the_stored_reference_runs(tmp_path):
+    from ompl_gcscert.experiments import head_to_head
+
+    with pytest.raises(ValueError, match="no earlier GCS"):
+        head_to_head("panda_shelf", out=tmp_path, seeds=[0], limit=2, reuse_reference=True)
+    (tmp_path / "reference").mkdir()
+    (tmp_path / "reference" / "runs.json").write_text('[{"query": "not one of ours"}]')
+    with pytest.raises(ValueError, match="lack 2 of the queries"):
+        head_to_head("panda_shelf", out=tmp_path, seeds=[0], limit=2, reuse_reference=True)
+    assert not list(tmp_path.glob("certified_s*"))  # nothing run, nothing written

@@ -618,7 +618,9 @@ class CertifiedEngine:
         if hit is None:
             ids = np.array(sorted({n for k in np.flatnonzero(alive) for i, n in self._samples[k] if i < budget}), dtype=np.int64)
             X = np.array([self._X[n] for n in ids]).reshape(-1, self.scene.dim)
-            if everyone:  # one entry per round budget (a query's rounds use a few budgets)
+            if everyone:  # round one's entry (every query starts there) and the newest other
+                first = self.params.m0
+                self._nodes_cache = {b: v for b, v in self._nodes_cache.items() if b == first}
                 self._nodes_cache[budget] = (self._merges, ids, X, [self._regions[n] for n in ids])
         else:
             _, ids, X, regs = hit
