@@ -314,6 +314,15 @@ def test_round_one_roadmap_shared_across_queries_changes_no_answer(scene):
         assert a.certified and b.certified
         np.testing.assert_array_equal(a.path, b.path)
     assert shared._core and not fresh._core
+    # prepare() builds round one's core (members and every region's distances) before any query
+    ready = CertifiedEngine(lib, scene, PlannerParams())
+    ready.prepare()
+    ((key, (members, dist)),) = ready._core.items()
+    assert key[0] == 1 and members and set(dist) == set(members)
+    for qs, qg in QUERIES:
+        a = ready.solve(np.array(qs), np.array(qg))
+        np.testing.assert_array_equal(a.path, shared.solve(np.array(qs), np.array(qg)).path)
+    assert list(ready._core) == [key]  # the queries reused it
 
 
 @pytest.mark.parametrize("scene_name, library", [("panda_shelf", "curated"), ("bimanual_shelf", "scaled")])

@@ -248,8 +248,18 @@ class CertifiedEngine:
         return X
 
     def prepare(self) -> None:
-        """Setup-time work: round-one samples of every interface and their validity checks."""
-        self.ensure_samples(np.ones(len(self.library.interfaces), dtype=bool), self.params.m0)
+        """Setup-time work: round-one samples of every interface, their validity checks, and round
+        one's roadmap core (region members and distance matrices), which no query changes."""
+        everyone = np.ones(len(self.library.interfaces), dtype=bool)
+        m0 = self.params.m0
+        self.ensure_samples(everyone, m0)
+        none = np.zeros(self.scene.dim)
+        ids, X, regions = self.round_nodes(everyone, m0, none, none)
+        key = (m0, self._merges, ids.tobytes())  # as solve's round one builds it
+        if key not in self._core:
+            members = _members(regions)
+            dist = {r: self._region_distances(X, v) for r, v in members.items() if len(v) <= _DENSE_REGION}
+            self._core = {key: (members, dist)}
 
     # -- certificates --------------------------------------------------------------------------
 
