@@ -226,7 +226,11 @@ def test_last_valid_form_fills_state_and_fraction(floor):
     si.setMotionValidator(mv)
     ss.setStartAndGoalStates(state(space, [1.0, 1.0]), state(space, [9.0, 9.0]))
     ss.setPlanner(og.KPIECE1(si))
-    assert ss.solve(10.0)
+    for _ in range(4):  # a solve may need only a few rejected motions: gather enough of them
+        ss.clear()
+        assert ss.solve(10.0)
+        if len(records) > 5:
+            break
     assert len(records) > 5
     for a, b, t, q in records:
         assert 0.0 <= t < 1.0
