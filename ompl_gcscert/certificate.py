@@ -20,9 +20,10 @@ Stall rule (what ``phi_min`` means)
     is the same floor expressed as a length, and since the directional stride is never shorter
     than φ/L a directional stall at ``q`` implies φ(q) < φ_min there (every directional stall is
     a global stall at the same point). The rule bounds the work by ``length·L/phi_min + 2``
-    queries (twice that with the look-ahead, whose missed queries each add one) and leaves a margin along the whole certified segment: every pair needs at least
-    ``phi_min / (2L)`` more configuration-space travel along ``u`` before it could touch (global
-    mode: φ ≥ phi_min/2 everywhere on the segment). Both endpoints are queried and must pass it.
+    queries (twice that with the look-ahead, whose missed queries each add one) and leaves a
+    margin along the whole certified segment: every pair needs at least ``phi_min / (2L)`` more
+    configuration-space travel along ``u`` before it could touch (global mode: φ ≥ phi_min/2
+    everywhere on the segment). Both endpoints are queried and must pass it.
 
 Query order ("both ends")
     Both endpoints have to be queried (the stall rule at ``b``), so ``b``'s ball is used: the

@@ -214,3 +214,36 @@ def test_audit_with_more_interfaces_than_samples_draws_one_each_on_a_random_subs
     assert any(c == 1 for c in counts[n_if // 2 :])  # not just the first interfaces
     again = audit_library(lib, floor, samples=k, rng=4)
     assert [r.samples for r in again.per_interface] == counts
+
+
+def test_chebyshev_lp_matrix_and_the_clearly_empty_shortcut():
+    import clarabel
+    import scipy.sparse as sp
+
+    from ompl_gcscert.library import _chebyshev_ipm, _classify
+
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        A = rng.normal(size=(30, 6))
+        A[rng.random(A.shape) < 0.3] = 0.0  # explicit zeros must not become stored entries
+        A /= np.linalg.norm(A, axis=1, keepdims=True)
+        b = rng.uniform(0.1, 1.0, 30)
+        # the reference: the same LP stacked by scipy, as the matrix was built before
+        m, d = A.shape
+        G = sp.vstack([sp.hstack([sp.csc_matrix(A), sp.csc_matrix(np.ones((m, 1)))]),
+                       sp.csc_matrix(([1.0], ([0], [d])), shape=(1, d + 1))], format="csc")
+        c = np.zeros(d + 1)
+        c[-1] = -1.0
+        st = clarabel.DefaultSettings()
+        st.verbose = False
+        st.direct_solve_method = "qdldl"
+        ref = np.asarray(clarabel.DefaultSolver(sp.csc_matrix((d + 1, d + 1)), c, G, np.concatenate([b, [1e3]]),
+                                                [clarabel.NonnegativeConeT(m + 1)], st).solve().x)
+        x, r = _chebyshev_ipm(A, b)
+        np.testing.assert_array_equal(np.append(x, r), ref)  # bit for bit
+    # two boxes 0.5 apart: the interior-point radius is -0.25, so no simplex LP is asked
+    P = HPolytope.from_box([0.0, 0.0], [1.0, 1.0]).intersect(HPolytope.from_box([1.5, 0.0], [2.5, 1.0]))
+    assert _chebyshev_ipm(P.A, P.b)[1] == pytest.approx(-0.25, abs=1e-6)
+    assert _classify(P, 2)[0] == "empty" and "stage1" not in P._cache and P.is_empty()
+    touching = HPolytope.from_box([0.0, 0.0], [1.0, 1.0]).intersect(HPolytope.from_box([1.0, 0.0], [2.0, 1.0]))
+    assert _classify(touching, 2)[0] == "face"
