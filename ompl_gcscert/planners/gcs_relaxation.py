@@ -537,7 +537,7 @@ def gcs_relaxation(
         )
 
     if params.max_nonzeros > 0:
-        nz = np.array([np.count_nonzero(P.A) + P.num_rows for P in library.regions], dtype=np.int64)
+        nz = solver.region_nonzeros
         est = int(np.sum(2 * nz[edges[:, 0]] + nz[edges[:, 1]])) if len(edges) else 0
         if est > params.max_nonzeros:
             return no_solution(

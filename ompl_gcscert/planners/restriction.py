@@ -154,6 +154,7 @@ class RestrictionSolver:
             self._A.append(A)
             self._b.append(b)
             self._nz.append((r, c, A[r, c]))
+        self._region_nz = np.array([len(v) + len(b) for (_, _, v), b in zip(self._nz, self._b)], dtype=np.int64)
         self._settings = clarabel_settings(tol)
         self.active_set = bool(active_set)
         # rows of each region that have been violated by some solution (grows, kept for good)
@@ -172,6 +173,11 @@ class RestrictionSolver:
     def num_regions(self) -> int:
         """Number of regions."""
         return len(self._A)
+
+    @property
+    def region_nonzeros(self) -> np.ndarray:
+        """Per region, the nonzeros of its unit rows plus its row count (int64, one per region)."""
+        return self._region_nz
 
     def rows(self, u: int) -> tuple[np.ndarray, np.ndarray]:
         """Unit rows ``(A, b)`` of region ``u``."""
