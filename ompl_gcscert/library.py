@@ -368,6 +368,10 @@ class RegionLibrary:
         """Interfaces touching region ``u``."""
         return [self.interfaces[k] for k in self._adj[u]]
 
+    def interface_indices_of(self, u: int) -> list[int]:
+        """Indices into :attr:`interfaces` of the interfaces touching region ``u`` (a copy)."""
+        return list(self._adj[u])
+
     @property
     def components(self) -> np.ndarray:
         """Connected-component label of each region in the interface graph."""

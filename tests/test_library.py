@@ -54,6 +54,10 @@ def test_interfaces_are_classified_by_dimension():
     assert F13.radius == pytest.approx(0.25, abs=1e-7)
     assert list(lib.components) == [0, 0, 0, 0, 1]
     assert sorted(lib.neighbors(0)) == [1, 2]
+    for u in range(lib.num_regions):
+        ks = lib.interface_indices_of(u)
+        assert [lib.interfaces[k] for k in ks] == lib.interfaces_of(u)
+        assert all(u in (lib.interfaces[k].u, lib.interfaces[k].v) for k in ks)
 
 
 def test_edge_contact_in_3d_is_rejected():

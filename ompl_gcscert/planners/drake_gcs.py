@@ -158,10 +158,7 @@ def dijkstra_corridor(
     """
     F = library.interfaces
     centres = [np.asarray(f.center, dtype=float) for f in F]
-    adj: list[list[int]] = [[] for _ in library.regions]
-    for k, f in enumerate(F):
-        adj[f.u].append(k)
-        adj[f.v].append(k)
+    adj = [library.interface_indices_of(u) for u in range(len(library.regions))]
     goal_set = {int(r) for r in goal}
     START, END = -1, (-2, -2)
     dist: dict[tuple[int, int], float] = {}
