@@ -295,8 +295,9 @@ def _drake_cell(records, query: str) -> dict[str, Any]:
             "cost": r.length if r.solved else math.inf, "time": r.time, "error": r.error}
 
 
-def _judged(x: dict[str, Any]) -> str:
-    return "valid" if x["certified"] else ("collides" if x["colliding"] else ("uncertified" if x["solved"] else "no answer"))
+def _judged(certified: bool, colliding: bool, solved: bool) -> str:
+    """The judge's word for one delivered answer (or its absence)."""
+    return "valid" if certified else ("collides" if colliding else ("uncertified" if solved else "no answer"))
 
 
 def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time_limit, out, drake=None) -> dict[str, Any]:
@@ -374,9 +375,9 @@ def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time
     md += ["", "| query | GCS* cost | GCS* judged | certified runs | our median cost | first certified (s) |"
            + "".join(f" {a} cost | {a} judged |" for a in arms),
            "| --- | ---: | :---: | ---: | ---: | ---: |" + " ---: | :---: |" * len(arms)]
-    md += [f"| {x['query']} | {x['reference_cost']:.4f} | {'valid' if x['reference_certified'] else ('collides' if x['reference_colliding'] else ('uncertified' if x['reference_solved'] else 'no answer'))} | "
+    md += [f"| {x['query']} | {x['reference_cost']:.4f} | {_judged(x['reference_certified'], x['reference_colliding'], x['reference_solved'])} | "
            f"{x['certified_runs']}/{x['runs']} | {x['cost_median']:.4f} | {x['t_first_median']:.3f} |"
-           + "".join(f" {x['drake'][a]['cost']:.4f} | {_judged(x['drake'][a])} |" for a in arms) for x in rows]
+           + "".join(f" {x['drake'][a]['cost']:.4f} | {_judged(x['drake'][a]['certified'], x['drake'][a]['colliding'], x['drake'][a]['solved'])} |" for a in arms) for x in rows]
     data = {"scene": scene_name, "summary": summary, "queries": rows, "planners": _planner_rows(rows),
             "cost_ratio_label": "delivered cost / GCS* claimed cost (queries GCS* answered)"}
     data["files"] = {k: str(v) for k, v in _write(out, "head_to_head", data, "\n".join(md)).items()}
