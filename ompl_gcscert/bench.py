@@ -130,9 +130,14 @@ def drake_params(arm: str, time_limit: float | None = None) -> Any:
     return DrakeGCSParams(mode="full" if arm == "DrakeGCS-full" else "corridor", **extra)
 
 
+def _drake_arms_in(arms: Sequence[str]) -> list[str]:
+    """The arms of ``arms`` that run Drake."""
+    return [a for a in arms if a in ARMS and ARMS[a][0] in DRAKE_ARMS]
+
+
 def check_drake_arms(arms: Sequence[str]) -> None:
     """Raise ``ValueError`` when ``arms`` ask for Drake and pydrake is not importable."""
-    wanted = [a for a in arms if a in ARMS and ARMS[a][0] in DRAKE_ARMS]
+    wanted = _drake_arms_in(arms)
     if wanted:
         from .planners.drake_gcs import DRAKE_MISSING, drake_available
 
@@ -148,7 +153,7 @@ def available_arms(arms: Sequence[str]) -> list[str]:
     """
     from .planners.drake_gcs import drake_available
 
-    dropped = [a for a in arms if a in ARMS and ARMS[a][0] in DRAKE_ARMS]
+    dropped = _drake_arms_in(arms)
     if not dropped or drake_available():
         return list(arms)
     log.warning("pydrake is not installed: skipping %s (pip install 'ompl_gcscert[drake]')",
