@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ompl_gcscert.certificate import certify_segment, verify_path
+from ompl_gcscert.certify.certificate import certify_segment, verify_path
 from ompl_gcscert.ompl import ob, ou
 from ompl_gcscert.scene import Scene, load_scene
-from ompl_gcscert.validators import make_setup
+from ompl_gcscert.certify.validators import make_setup
 
 SCENES = ("floorplan2d", "klink", "panda_shelf", "bimanual_shelf")
 #: Query orders compared: "plain" is the anchored chain without the look-ahead.

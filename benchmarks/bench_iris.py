@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ompl_gcscert.iris import FastChecker, GeneratorParams, grow_region
+from ompl_gcscert.regions.generator import FastChecker, GeneratorParams, grow_region
 from ompl_gcscert.scene import load_scene
 
 

@@ -14,8 +14,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from ompl_gcscert.library import RegionLibrary
-from ompl_gcscert.polytope import HPolytope
+from ompl_gcscert.regions.library import RegionLibrary
+from ompl_gcscert.geometry.polytope import HPolytope
 
 
 def synthetic(n: int, d: int, rng: np.random.Generator) -> list[HPolytope]:

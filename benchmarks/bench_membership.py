@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from ompl_gcscert.polytope import HPolytope, stack_polytopes
+from ompl_gcscert.geometry.polytope import HPolytope, stack_polytopes
 
 
 def random_regions(

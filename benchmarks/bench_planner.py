@@ -15,8 +15,8 @@ import time
 
 import numpy as np
 
-from ompl_gcscert.experiments import SHIPPED, library_path, named_pairs
-from ompl_gcscert.library import RegionLibrary
+from ompl_gcscert.harness.experiments import SHIPPED, library_path, named_pairs
+from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.planners.engine import CertifiedEngine
 from ompl_gcscert.planners.params import PlannerParams
 from ompl_gcscert.scene import load_scene

@@ -38,11 +38,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ompl_gcscert.library import RegionLibrary
+from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.planners.gcs_relaxation import GCSRelaxationParams, gcs_relaxation
 from ompl_gcscert.planners.gcs_star import GCSStarParams, RegionSamples, gcs_star
 from ompl_gcscert.planners.restriction import RestrictionSolver
-from ompl_gcscert.polytope import HPolytope
+from ompl_gcscert.geometry.polytope import HPolytope
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "results"
@@ -168,7 +168,7 @@ def run_queries(
     verify = None
     if scene is not None:
         try:
-            from ompl_gcscert.certificate import verify_path as verify
+            from ompl_gcscert.certify.certificate import verify_path as verify
         except ImportError:  # pragma: no cover - the certificate module not there yet
             verify = None
     report: dict = {}
@@ -343,7 +343,7 @@ def relaxation_scale() -> dict:
 
 def grasp_queries(scene: object, lib: RegionLibrary) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """Pairs of grasp configurations the library connects, in the benchmark harness's order."""
-    from ompl_gcscert.bench import grasp_queries as bench_queries
+    from ompl_gcscert.harness.benchmark import grasp_queries as bench_queries
 
     return [(q.name, np.array(q.start), np.array(q.goal)) for q in bench_queries(scene, lib)]
 

@@ -13,7 +13,7 @@ import argparse
 import json
 from pathlib import Path
 
-from ompl_gcscert import experiments as E
+from ompl_gcscert.harness import experiments as E
 from ompl_gcscert.progress import Progress
 
 

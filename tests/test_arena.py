@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from ompl_gcscert.arena import (
+from ompl_gcscert.harness.arena import (
     ExperimentParameter,
     LogFormatError,
     Property,

@@ -8,9 +8,9 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from ompl_gcscert.bench import JobSpec, Query, _launch, run_benchmark, summarize
-from ompl_gcscert.library import RegionLibrary
-from ompl_gcscert.polytope import HPolytope
+from ompl_gcscert.harness.benchmark import JobSpec, Query, _launch, run_benchmark, summarize
+from ompl_gcscert.regions.library import RegionLibrary
+from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene
 
 FREE = [
@@ -116,7 +116,7 @@ def test_a_thousand_runs_without_a_crash(library_file, tmp_path):
 
 
 def test_head_to_head_reuse_needs_the_stored_reference_runs(tmp_path):
-    from ompl_gcscert.experiments import head_to_head
+    from ompl_gcscert.harness.experiments import head_to_head
 
     with pytest.raises(ValueError, match="no earlier GCS"):
         head_to_head("panda_shelf", out=tmp_path, seeds=[0], limit=2, reuse_reference=True)

@@ -1,4 +1,4 @@
-"""The continuous clearance certificate and the independent judge (ompl_gcscert.certificate).
+"""The continuous clearance certificate and the independent judge (ompl_gcscert.certify.certificate).
 
 Soundness is the claim that matters: no certified segment may touch an obstacle anywhere. It is
 checked by dense boolean probes through the scene's own ``is_valid_batch`` and, on the disc
@@ -15,7 +15,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from ompl_gcscert.certificate import (
+from ompl_gcscert.certify.certificate import (
     PHI_MIN,
     _binding_stride,
     certify_path,

@@ -7,16 +7,16 @@ import math
 import numpy as np
 import pytest
 
-from ompl_gcscert.certificate import verify_path
-from ompl_gcscert.convex import corridor_polish
-from ompl_gcscert.library import RegionLibrary
+from ompl_gcscert.certify.certificate import verify_path
+from ompl_gcscert.geometry.convex import corridor_polish
+from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.ompl import ob, ot
 from ompl_gcscert.planners.certified import CertifiedGCS
 from ompl_gcscert.planners.engine import CertifiedEngine
 from ompl_gcscert.planners.params import PlannerParams, SolveStatus
-from ompl_gcscert.polytope import HPolytope
+from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene
-from ompl_gcscert.validators import make_setup
+from ompl_gcscert.certify.validators import make_setup
 
 # free boxes of floorplan2d: the walls inflated by the disc radius (as squares, a superset of the
 # true C-obstacles), then eroded by 5 cm so that every modeled optimum keeps 5 cm of clearance
@@ -328,7 +328,7 @@ def test_round_one_roadmap_shared_across_queries_changes_no_answer(scene):
 @pytest.mark.parametrize("scene_name, library", [("panda_shelf", "curated"), ("bimanual_shelf", "scaled")])
 def test_shipped_arm_libraries_every_returned_path_passes_verify_path(scene_name, library):
     """Task queries on the shipped 7-DOF and 14-DOF libraries: answers the judge accepts."""
-    from ompl_gcscert.experiments import library_path, named_pairs
+    from ompl_gcscert.harness.experiments import library_path, named_pairs
 
     arm = load_scene(scene_name)
     lib = RegionLibrary.load(library_path(scene_name, library), arm)

@@ -7,13 +7,13 @@ import sys
 
 import pytest
 
-from ompl_gcscert.cli import COMMANDS, _load_commands
+from ompl_gcscert.cli.app import COMMANDS, _load_commands
 
 _load_commands()
 
 
 def _run(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    code = "from ompl_gcscert.cli import run; run()"
+    code = "from ompl_gcscert.cli.app import run; run()"
     return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=timeout)
 
 
@@ -53,8 +53,8 @@ def test_scene_command_prints_summary_and_timing():
 
 
 def test_audit_import_export_round_trip(tmp_path):
-    from ompl_gcscert.library import RegionLibrary, write_ab_file
-    from ompl_gcscert.polytope import HPolytope
+    from ompl_gcscert.regions.library import RegionLibrary, write_ab_file
+    from ompl_gcscert.geometry.polytope import HPolytope
 
     boxes = [HPolytope.from_box([0.3, 0.3], [4.6, 4.6]), HPolytope.from_box([4.0, 2.2], [6.0, 2.9])]
     ab = write_ab_file(tmp_path / "ab.npz", [P.A for P in boxes], [P.b for P in boxes])

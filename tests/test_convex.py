@@ -1,4 +1,4 @@
-"""Tests of the conic programs in ompl_gcscert.convex (hand-checked optima, brute force, SLSQP)."""
+"""Tests of the conic programs in ompl_gcscert.geometry.convex (hand-checked optima, brute force, SLSQP)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from ompl_gcscert import convex as cv
+from ompl_gcscert.geometry import convex as cv
 
 
 def box(lo, hi) -> tuple[np.ndarray, np.ndarray]:

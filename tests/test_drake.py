@@ -19,9 +19,10 @@ pytest.importorskip("pydrake")
 
 from test_reference import brute_force, free_boxes
 
-from ompl_gcscert.bench import Query, available_arms, run_benchmark
-from ompl_gcscert.certificate import verify_path
-from ompl_gcscert.library import RegionLibrary
+from ompl_gcscert.harness.benchmark import Query, run_benchmark
+from ompl_gcscert.planners.arms import available_arms
+from ompl_gcscert.certify.certificate import verify_path
+from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.planners.drake_gcs import (
     DrakeGCSParams,
     dijkstra_corridor,
@@ -31,7 +32,7 @@ from ompl_gcscert.planners.drake_gcs import (
 from ompl_gcscert.planners.gcs_relaxation import gcs_relaxation
 from ompl_gcscert.planners.gcs_star import gcs_star
 from ompl_gcscert.planners.reference_types import ReferenceStatus
-from ompl_gcscert.polytope import HPolytope
+from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene, scenes_dir
 
 NAMES = ["start", "goal", "room_sw", "room_se", "room_nw", "room_ne"]
@@ -188,7 +189,7 @@ def _query(ss, qs, qg):
 def test_simple_setup_solves_through_drake(scene, shipped):
     from ompl_gcscert.ompl import ob, ou
     from ompl_gcscert.planners.reference import DrakeGCS
-    from ompl_gcscert.validators import make_setup
+    from ompl_gcscert.certify.validators import make_setup
 
     ou.setLogLevel(ou.LOG_ERROR)
     ss = make_setup(scene)
@@ -210,7 +211,7 @@ def test_simple_setup_solves_through_drake(scene, shipped):
 def test_without_pydrake_setup_and_bench_say_so(scene, shipped, monkeypatch, caplog, tmp_path):
     import ompl_gcscert.planners.drake_gcs as dg
     import ompl_gcscert.planners.reference as ref
-    from ompl_gcscert.validators import make_setup
+    from ompl_gcscert.certify.validators import make_setup
 
     monkeypatch.setattr(ref, "drake_available", lambda: False)
     monkeypatch.setattr(dg, "drake_available", lambda: False)
@@ -252,7 +253,7 @@ def test_bench_runs_the_drake_arms(scene, tmp_path):
 
 
 def test_head_to_head_report_has_the_drake_rows(tmp_path, run_record):
-    from ompl_gcscert.experiments import _head_to_head_report
+    from ompl_gcscert.harness.experiments import _head_to_head_report
 
     rec = run_record
 

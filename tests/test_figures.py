@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ompl_gcscert import figures as F
-from ompl_gcscert.cli import UserError
-from ompl_gcscert.library import RegionLibrary
+from ompl_gcscert.viz import figures as F
+from ompl_gcscert.cli.app import UserError
+from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.planners.engine import CertifiedEngine
 from ompl_gcscert.planners.params import PlannerParams
-from ompl_gcscert.polytope import HPolytope
+from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene
 
 # a tiny floorplan2d library: the south-west room in two halves (a shared face at x = 2.5), the
@@ -121,7 +121,7 @@ def test_demo_library_is_exact_and_has_both_interface_kinds(scene):
 
 
 def test_modeled_optimum_matches_corridor_over_its_sequence(scene, tiny):
-    from ompl_gcscert.convex import corridor_polish
+    from ompl_gcscert.geometry.convex import corridor_polish
 
     W, cost, seq = F.modeled_optimum(tiny, QS, QG)
     assert W is not None and np.allclose(W[0], QS) and np.allclose(W[-1], QG)
@@ -228,7 +228,7 @@ def test_method_rejects_a_query_without_a_path(scene, tiny, tmp_path):
 
 
 def test_residual_library_makes_the_modeled_optimum_collide(scene, tiny):
-    from ompl_gcscert.certificate import verify_path
+    from ompl_gcscert.certify.certificate import verify_path
 
     W0, _, _ = F.modeled_optimum(tiny, FS, FG)
     assert verify_path(scene, W0, certify=False).colliding_probes == 0
@@ -383,7 +383,7 @@ def test_plot_head_to_head(tmp_path):
 
 
 def _figure_args(**kw):
-    from ompl_gcscert.visual_cli import configure_figure
+    from ompl_gcscert.cli.visual import configure_figure
 
     p = argparse.ArgumentParser()
     configure_figure(p)
@@ -394,7 +394,7 @@ def _figure_args(**kw):
 
 
 def test_cmd_figure_with_a_library_file(scene, tiny, tmp_path, capsys):
-    from ompl_gcscert.visual_cli import cmd_figure
+    from ompl_gcscert.cli.visual import cmd_figure
 
     path = tiny.save(tmp_path / "tiny.npz")
     assert (
@@ -416,7 +416,7 @@ def test_cmd_figure_with_a_library_file(scene, tiny, tmp_path, capsys):
 
 
 def test_cmd_figure_user_errors(tmp_path):
-    from ompl_gcscert.visual_cli import cmd_figure
+    from ompl_gcscert.cli.visual import cmd_figure
 
     with pytest.raises(UserError, match="--data"):
         cmd_figure(_figure_args(which="dimension-law", out=tmp_path))
@@ -430,7 +430,7 @@ def test_cmd_figure_user_errors(tmp_path):
 
 def test_head_to_head_report_feeds_the_plot(tmp_path, run_record):
     """The experiment's JSON carries the per-planner rows the plot reads, counted per query."""
-    from ompl_gcscert.experiments import _head_to_head_report
+    from ompl_gcscert.harness.experiments import _head_to_head_report
 
     rec = run_record
 

@@ -10,9 +10,9 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from ompl_gcscert.build import main as build_main
-from ompl_gcscert.build import seeds_from_specs
-from ompl_gcscert.iris import (
+from ompl_gcscert.cli.build_library import main as build_main
+from ompl_gcscert.cli.build_library import seeds_from_specs
+from ompl_gcscert.regions.generator import (
     FastChecker,
     GeneratorParams,
     RegionStatus,
@@ -21,7 +21,7 @@ from ompl_gcscert.iris import (
     grow_region,
     test_samples,
 )
-from ompl_gcscert.library import RegionLibrary
+from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.scene import load_scene
 
 #: small settings for library-level tests (a floorplan region in ~0.2 s)
@@ -306,7 +306,7 @@ def test_appending_seeds_reuses_the_grown_regions(floorplan, serial_library):
 
 
 def test_checkpoint_keeps_the_regions_for_a_rerun(floorplan, serial_library, tmp_path):
-    from ompl_gcscert.iris import RegionCheckpoint
+    from ompl_gcscert.regions.generator import RegionCheckpoint
 
     ck = tmp_path / "build.partial.npz"
     lib = grow_library(

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from ompl_gcscert.audit import audit_library
-from ompl_gcscert.library import RegionLibrary, _bbox_job, read_ab_file, write_ab_file
-from ompl_gcscert.polytope import HPolytope
+from ompl_gcscert.regions.audit import audit_library
+from ompl_gcscert.regions.library import RegionLibrary, _bbox_job, read_ab_file, write_ab_file
+from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene
 
 B = HPolytope.from_box
@@ -224,7 +224,7 @@ def test_chebyshev_lp_matrix_and_the_clearly_empty_shortcut():
     import clarabel
     import scipy.sparse as sp
 
-    from ompl_gcscert.library import _chebyshev_ipm, _classify
+    from ompl_gcscert.regions.library import _chebyshev_ipm, _classify
 
     rng = np.random.default_rng(4)
     for _ in range(5):

@@ -1,4 +1,4 @@
-"""Tests for ompl_gcscert.polytope against brute force on boxes, simplices and rotated copies."""
+"""Tests for ompl_gcscert.geometry.polytope against brute force on boxes, simplices and rotated copies."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from scipy import stats
 from scipy.spatial import ConvexHull, HalfspaceIntersection
 
-from ompl_gcscert.polytope import (
+from ompl_gcscert.geometry.polytope import (
     AffineHull,
     HPolytope,
     StackedPolytopes,
@@ -580,7 +580,7 @@ def test_pickle_roundtrip_keeps_rows_and_samples():
 
 def test_an_lp_the_default_method_leaves_unsettled_is_retried(monkeypatch):
     """HiGHS status 4 (numerical difficulties) on the default method: another method answers."""
-    import ompl_gcscert.polytope as poly
+    import ompl_gcscert.geometry.polytope as poly
 
     calls = []
     real = poly.linprog

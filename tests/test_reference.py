@@ -15,7 +15,7 @@ import tomllib
 import numpy as np
 import pytest
 
-from ompl_gcscert.library import RegionLibrary
+from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.planners.gcs_relaxation import (
     GCSRelaxationParams,
     build_relaxation,
@@ -25,7 +25,7 @@ from ompl_gcscert.planners.gcs_relaxation import (
 from ompl_gcscert.planners.gcs_star import GCSStarParams, gcs_star
 from ompl_gcscert.planners.reference_types import ReferenceStatus
 from ompl_gcscert.planners.restriction import RestrictionSolver
-from ompl_gcscert.polytope import HPolytope
+from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene, scenes_dir
 
 REL = 1e-6
@@ -407,7 +407,7 @@ def quiet_ompl():
 def test_ompl_solves_with_the_claimed_cost(floorplan, quiet_ompl, name):
     from ompl_gcscert.ompl import ob, og
     from ompl_gcscert.planners import reference
-    from ompl_gcscert.validators import make_setup
+    from ompl_gcscert.certify.validators import make_setup
 
     scene, lib = floorplan
     ss = make_setup(scene)
@@ -440,7 +440,7 @@ def test_ompl_solves_with_the_claimed_cost(floorplan, quiet_ompl, name):
 def test_ompl_start_outside_every_region(floorplan, quiet_ompl):
     from ompl_gcscert.ompl import ob
     from ompl_gcscert.planners.reference import GCSStar
-    from ompl_gcscert.validators import make_setup
+    from ompl_gcscert.certify.validators import make_setup
 
     scene, lib = floorplan
     ss = make_setup(scene)
@@ -500,10 +500,10 @@ def test_ompl_setup_rejects_other_dimension_or_scene(floorplan, quiet_ompl):
 
 
 def test_ompl_benchmark_logs_our_properties(floorplan, quiet_ompl, tmp_path):
-    from ompl_gcscert.arena import read_log
+    from ompl_gcscert.harness.arena import read_log
     from ompl_gcscert.ompl import ot
     from ompl_gcscert.planners.reference import GCSRelaxation, GCSStar
-    from ompl_gcscert.validators import make_setup
+    from ompl_gcscert.certify.validators import make_setup
 
     scene, lib = floorplan
     ss = make_setup(scene)
@@ -570,7 +570,7 @@ def test_ompl_termination_condition_stops_the_search(floorplan, quiet_ompl):
 @pytest.mark.slow
 def test_bimanual_reference_answers_face_verify_path():
     """Some GCS* task answers on the scaled 14-DOF library collide (count reported, not fixed)."""
-    from ompl_gcscert.certificate import verify_path
+    from ompl_gcscert.certify.certificate import verify_path
 
     scene = load_scene("bimanual_shelf")
     name = tomllib.loads((scenes_dir() / "bimanual_shelf.toml").read_text())["default_library"]
@@ -611,7 +611,7 @@ def test_spatial_two_cycle_cuts_keep_a_valid_tighter_bound(floorplan, floorplan_
 
 def test_active_rows_give_the_full_programs_optimum():
     """Restrictions over the rows that matter equal those over all rows (and convex.py's)."""
-    from ompl_gcscert.convex import region_path_restriction
+    from ompl_gcscert.geometry.convex import region_path_restriction
 
     rng = np.random.default_rng(5)
     d, k = 14, 5

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ompl_gcscert.cli import UserError
-from ompl_gcscert.replay import frame_poses, mesh_of_geometry, write_replay
+from ompl_gcscert.cli.app import UserError
+from ompl_gcscert.viz.replay import frame_poses, mesh_of_geometry, write_replay
 from ompl_gcscert.scene import load_scene
 
 NETWORK = (
@@ -203,7 +203,7 @@ def test_headless_chromium_renders_the_replay(replay, tmp_path):
 
 
 def _replay_args(argv):
-    from ompl_gcscert.visual_cli import configure_replay
+    from ompl_gcscert.cli.visual import configure_replay
 
     p = argparse.ArgumentParser()
     configure_replay(p)
@@ -211,9 +211,9 @@ def _replay_args(argv):
 
 
 def test_cmd_replay_end_to_end_on_a_tiny_library(panda, tmp_path, capsys):
-    from ompl_gcscert.library import RegionLibrary
-    from ompl_gcscert.polytope import HPolytope
-    from ompl_gcscert.visual_cli import cmd_replay
+    from ompl_gcscert.regions.library import RegionLibrary
+    from ompl_gcscert.geometry.polytope import HPolytope
+    from ompl_gcscert.cli.visual import cmd_replay
 
     home = panda.named("home")
     goal = home + np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
@@ -250,7 +250,7 @@ def test_cmd_replay_end_to_end_on_a_tiny_library(panda, tmp_path, capsys):
 
 
 def test_cmd_replay_user_errors(tmp_path):
-    from ompl_gcscert.visual_cli import cmd_replay
+    from ompl_gcscert.cli.visual import cmd_replay
 
     with pytest.raises(UserError, match="neither a named configuration"):
         cmd_replay(

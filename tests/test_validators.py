@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ompl_gcscert.certificate import certify_segment, verify_path
+from ompl_gcscert.certify.certificate import certify_segment, verify_path
 from ompl_gcscert.ompl import ob, og, ou
 from ompl_gcscert.scene import Scene, load_scene
-from ompl_gcscert.validators import (
+from ompl_gcscert.certify.validators import (
     CertificateMotionValidator,
     CoalValidityChecker,
     SetupObjects,

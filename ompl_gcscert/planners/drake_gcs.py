@@ -237,7 +237,7 @@ def drake_gcs(
     Parameters
     ----------
     library
-        A :class:`~ompl_gcscert.library.RegionLibrary`; its regions and interface graph are
+        A :class:`~ompl_gcscert.regions.library.RegionLibrary`; its regions and interface graph are
         handed to Drake as they are (nothing is collision-checked).
     q_s, q_g
         Start and goal configurations ``(d,)``.

@@ -23,9 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from ..certificate import SegmentCertificate, certify_segment
-from ..convex import corridor_polish, informed_bound
-from ..library import RegionLibrary
+from ..certify.certificate import SegmentCertificate, certify_segment
+from ..geometry.convex import corridor_polish, informed_bound
+from ..regions.library import RegionLibrary
 from .params import PlannerParams, SolveReport, SolveStatus
 
 log = logging.getLogger("ompl_gcscert")

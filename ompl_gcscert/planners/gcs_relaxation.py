@@ -48,7 +48,7 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from ..convex import ConvexStatus
+from ..geometry.convex import ConvexStatus
 from .reference_types import (
     ReferenceResult,
     ReferenceStatus,
@@ -491,7 +491,7 @@ def gcs_relaxation(
     Parameters
     ----------
     library
-        A :class:`~ompl_gcscert.library.RegionLibrary` (regions and interfaces are used as they
+        A :class:`~ompl_gcscert.regions.library.RegionLibrary` (regions and interfaces are used as they
         are; nothing is collision-checked).
     q_s, q_g
         Start and goal configurations ``(d,)``.

@@ -38,7 +38,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..convex import ConvexStatus
+from ..geometry.convex import ConvexStatus
 from .reference_types import (
     ReferenceResult,
     ReferenceStatus,
@@ -67,7 +67,7 @@ class GCSStarParams:
         ``"reaches_cheaper"`` (sampled, GCS*'s default) or ``"none"`` (exact A* over simple
         region paths).
     sample_mode
-        How the samples are drawn (:meth:`~ompl_gcscert.polytope.HPolytope.sample` mode):
+        How the samples are drawn (:meth:`~ompl_gcscert.geometry.polytope.HPolytope.sample` mode):
         ``"area"`` uniform by hit-and-run, or ``"center"`` the Chebyshev centre (K = 1).
     seed
         Seed of the sample points (region ``u`` draws from ``default_rng((seed, u))``).
@@ -145,7 +145,7 @@ def gcs_star(
     Parameters
     ----------
     library
-        A :class:`~ompl_gcscert.library.RegionLibrary`; its regions are trusted as they are.
+        A :class:`~ompl_gcscert.regions.library.RegionLibrary`; its regions are trusted as they are.
     q_s, q_g
         Start and goal configurations ``(d,)``.
     params

@@ -32,3 +32,8 @@ def path_from_waypoints(si: Any, waypoints: np.ndarray) -> Any:
             st[i] = float(v)
         path.append(st())
     return path
+
+
+def waypoints(path: Any, dim: int) -> np.ndarray:
+    """The states of an ``og.PathGeometric`` as an (n, dim) array."""
+    return np.array([[path.getState(i)[j] for j in range(dim)] for i in range(path.getStateCount())])

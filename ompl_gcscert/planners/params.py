@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..certificate import LOOKAHEAD
+from ..certify.certificate import LOOKAHEAD
 
 SAMPLERS = ("center", "area", "contour", "contour_in")
 INFORMED = ("exact", "box", "off")

@@ -1,6 +1,6 @@
 """Typed results of the reference planners (GCS*, the GCS relaxation, Drake's GCS), free of OMPL.
 
-Both references answer a query ``(q_s, q_g)`` on a :class:`~ompl_gcscert.library.RegionLibrary`
+Both references answer a query ``(q_s, q_g)`` on a :class:`~ompl_gcscert.regions.library.RegionLibrary`
 with the optimum of a convex program that *trusts the regions*: they never look at the scene's
 collision geometry.  A :class:`ReferenceResult` records what the planner claims (path, cost,
 region sequence) and what it cost to get there (SOCPs, solver time, expansions), so that the

@@ -10,7 +10,7 @@ once, it is a free point of ``X_i ∩ X_{i+1}``.  The end of the polyline is eit
 * a free knot of ``X_k`` followed by an unconstrained straight shortcut to ``end`` (the goal):
   GCS*'s admissible ``f = g + h`` of a region path that has not reached the goal yet.
 
-:class:`RestrictionSolver` is :func:`ompl_gcscert.convex.region_path_restriction` specialised for
+:class:`RestrictionSolver` is :func:`ompl_gcscert.geometry.convex.region_path_restriction` specialised for
 the search loops: the regions' unit rows and nonzero patterns are prepared once per library, one
 Clarabel settings object is reused, and the solver's own time is accounted apart from assembly, so
 that benchmarks can split Python overhead from solver time.  Lengths are in configuration units.
@@ -39,7 +39,7 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from ..convex import ConvexStatus
+from ..geometry.convex import ConvexStatus
 
 __all__ = ["Restriction", "RestrictionSolver", "clarabel_settings"]
 

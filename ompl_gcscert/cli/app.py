@@ -57,7 +57,7 @@ def _oracle_timing(scene, n: int, seed: int = 0) -> dict[str, float]:
 
 def cmd_scene(args: argparse.Namespace) -> int:
     """Print a scene summary and the oracle's cost per query."""
-    from .scene import load_scene
+    from ..scene import load_scene
 
     scene = load_scene(args.scene)
     print(scene.summary())
@@ -109,7 +109,7 @@ command("demo", "run the main job on the shipped default scene")(cmd_demo)
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered subcommand."""
-    from . import __version__
+    from .. import __version__
 
     p = argparse.ArgumentParser(
         prog="gcscert",
@@ -129,7 +129,7 @@ def _load_commands() -> None:
     """Import modules that register further subcommands."""
     import importlib
 
-    for mod in ("ompl_gcscert.commands",):
+    for mod in ("ompl_gcscert.cli.commands",):
         try:
             importlib.import_module(mod)
         except ModuleNotFoundError as exc:
@@ -158,7 +158,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def run() -> None:
     """Console-script entry: run :func:`main` and leave through ``os._exit``."""
-    from .ompl import hard_exit
+    from ..ompl import hard_exit
 
     try:
         rc = main()

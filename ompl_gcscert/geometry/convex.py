@@ -2,7 +2,7 @@
 
 Every program here is assembled directly as sparse triplets (no modelling layer) in Clarabel's
 form ``min ½ zᵀPz + qᵀz  s.t.  A z + s = b,  s ∈ K``, and works on plain arrays: a polytope is
-any object with ``.A`` and ``.b`` attributes (e.g. :class:`ompl_gcscert.polytope.HPolytope`) or a
+any object with ``.A`` and ``.b`` attributes (e.g. :class:`ompl_gcscert.geometry.polytope.HPolytope`) or a
 tuple ``(A, b)``, meaning ``{x : A x <= b}``.  Configurations are in the planner's configuration
 units (radians / metres), costs are Euclidean lengths in the same units, times are seconds.
 

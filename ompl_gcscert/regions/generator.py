@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from .polytope import HPolytope
+from ..geometry.polytope import HPolytope
 
 log = logging.getLogger("ompl_gcscert")
 
@@ -336,7 +336,7 @@ def _limit_blas_threads() -> None:
     if getattr(_limit_blas_threads, "done", False):
         return
     _limit_blas_threads.done = True  # type: ignore[attr-defined]
-    from .threads import apply_default
+    from ..threads import apply_default
 
     apply_default()
 
@@ -730,7 +730,7 @@ def grow_region(
             break
         t_e = time.perf_counter()
         try:
-            from .convex import max_volume_inscribed_ellipsoid
+            from ..geometry.convex import max_volume_inscribed_ellipsoid
 
             C, c_new = max_volume_inscribed_ellipsoid(P.A, P.b)
         except (ValueError, RuntimeError) as exc:
@@ -1018,7 +1018,7 @@ def grow_library(
     reuse: Any = None,
     checkpoint: str | os.PathLike | None = None,
 ) -> Any:
-    """Grow one region per seed and build their :class:`~ompl_gcscert.library.RegionLibrary`.
+    """Grow one region per seed and build their :class:`~ompl_gcscert.regions.library.RegionLibrary`.
 
     Region ``i`` draws its random numbers from child ``i`` of ``numpy.random.SeedSequence(seed)``
     and nothing else, so the same seeds give bit-identical regions serially, over local

@@ -4,8 +4,8 @@
 ``gcscert`` convention (``configure(parser)`` adds the options, ``cmd(args) -> int`` runs). The
 module also runs on its own::
 
-    python -m ompl_gcscert.visual_cli figure all --out docs/figures
-    python -m ompl_gcscert.visual_cli replay panda_shelf home:grasp_mid_centre --out replay.html
+    python -m ompl_gcscert.cli.visual figure all --out docs/figures
+    python -m ompl_gcscert.cli.visual replay panda_shelf home:grasp_mid_centre --out replay.html
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .cli import UserError
+from .app import UserError
 
 log = logging.getLogger("ompl_gcscert")
 
@@ -40,7 +40,7 @@ FAILURE_QUERY = "start:goal"
 
 def shipped_library_path(scene: Any) -> Path:
     """``scenes/<scene>/<default_library>.npz`` of a scene (the file need not exist)."""
-    from .scene import scenes_dir
+    from ..scene import scenes_dir
 
     name = ""
     if scene.source is not None and Path(scene.source).is_file():
@@ -51,7 +51,7 @@ def shipped_library_path(scene: Any) -> Path:
 
 def load_library(scene: Any, path: str | None, *, required: bool = True):
     """The library at ``path``, else the scene's shipped one; ``None`` if absent and not required."""
-    from .library import RegionLibrary
+    from ..regions.library import RegionLibrary
 
     p = Path(path) if path else shipped_library_path(scene)
     if not p.is_file():
@@ -151,7 +151,7 @@ def configure_figure(p: argparse.ArgumentParser) -> None:
 
 def cmd_figure(args: argparse.Namespace) -> int:
     """Draw the paper's figures on a planar scene, or a plot of the benchmark's data."""
-    from . import figures as F
+    from ..viz import figures as F
 
     out = Path(args.out)
     if args.which in PLOTS:
@@ -166,7 +166,7 @@ def cmd_figure(args: argparse.Namespace) -> int:
         print(_describe(res))
         return 0
 
-    from .scene import load_scene
+    from ..scene import load_scene
 
     scene = load_scene(args.scene)
     if scene.dim != 2:
@@ -234,7 +234,7 @@ def reference_answer(
 
     Returns ``(waypoints or None, description)``.
     """
-    from .planners.gcs_star import gcs_star
+    from ..planners.gcs_star import gcs_star
 
     res = gcs_star(library, qs, qg)
     if res.solved:
@@ -243,7 +243,7 @@ def reference_answer(
         "GCS* found no path (%s); using the corridor optimum of the certified path", res.reason
     )
     if region_sequence:
-        from .convex import corridor_polish
+        from ..geometry.convex import corridor_polish
 
         poly = corridor_polish([library.regions[r] for r in region_sequence], qs, qg)
         if poly.status == "optimal":
@@ -256,10 +256,10 @@ def reference_answer(
 
 def cmd_replay(args: argparse.Namespace) -> int:
     """Write an offline HTML replay of the reference and the certified answer to one query."""
-    from .planners.engine import CertifiedEngine
-    from .planners.params import PlannerParams
-    from .replay import write_replay
-    from .scene import load_scene
+    from ..planners.engine import CertifiedEngine
+    from ..planners.params import PlannerParams
+    from ..viz.replay import write_replay
+    from ..scene import load_scene
 
     scene = load_scene(args.scene)
     qs, qg = parse_query(scene, args.query)
@@ -304,8 +304,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m ompl_gcscert.visual_cli {figure,replay} ...``."""
-    p = argparse.ArgumentParser(prog="python -m ompl_gcscert.visual_cli")
+    """``python -m ompl_gcscert.cli.visual {figure,replay} ...``."""
+    p = argparse.ArgumentParser(prog="python -m ompl_gcscert.cli.visual")
     p.add_argument("-v", "--verbose", action="store_true")
     sub = p.add_subparsers(dest="command", required=True)
     configure_figure(sub.add_parser("figure", help="draw a figure"))

@@ -3,7 +3,7 @@
 * :class:`CoalValidityChecker` — ``isValid`` (bounds + coal collision check) and ``clearance``
   (φ in metres), so OMPL's clearance objectives and ``PathGeometric.clearance()`` work.
 * :class:`CertificateMotionValidator` — ``checkMotion`` by the continuous certificate of
-  :mod:`ompl_gcscert.certificate`: a motion is accepted only with a proof that covers it whole.
+  :mod:`ompl_gcscert.certify.certificate`: a motion is accepted only with a proof that covers it whole.
   Both call forms; the three-argument one fills the last valid state and its fraction.
 * :func:`make_setup` — an ``og.SimpleSetup`` on a ``RealVectorStateSpace`` with the scene's joint
   bounds, the coal checker and either validator.
@@ -30,10 +30,10 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from .certificate import LOOKAHEAD, PHI_MIN, Mode, SegmentCertificate, _resolve, certify_segment
-from .ompl import ob, og, ou
+from ..ompl import ob, og, ou
 
 if TYPE_CHECKING:
-    from .scene import Scene
+    from ..scene import Scene
 
 __all__ = ["CertificateMotionValidator", "CoalValidityChecker", "SetupObjects", "make_setup"]
 
@@ -113,7 +113,7 @@ class CoalValidityChecker(ob.StateValidityChecker):
 class CertificateMotionValidator(ob.MotionValidator):
     """Motion validity by the continuous clearance certificate (no resolution parameter).
 
-    A motion is valid only when :func:`~ompl_gcscert.certificate.certify_segment` certifies the
+    A motion is valid only when :func:`~ompl_gcscert.certify.certificate.certify_segment` certifies the
     straight segment between the two states, so every configuration on it is collision-free.
     Set it with ``si.setMotionValidator(mv)`` before ``setup()`` (AIT* caches the validator in
     ``setup``); keep your own reference, ``si.getMotionValidator()`` raises ``TypeError``.
@@ -234,7 +234,7 @@ def make_setup(
         ``resolution / space.getMaximumExtent()``. Default: OMPL's (1 % of the extent). With the
         certificate it only affects planners' own uses of the fraction, never the motion checks.
     mode, phi_min, L, lookahead
-        Certificate settings (see :func:`~ompl_gcscert.certificate.certify_segment`).
+        Certificate settings (see :func:`~ompl_gcscert.certify.certificate.certify_segment`).
 
     Returns
     -------

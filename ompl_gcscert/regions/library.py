@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .polytope import HPolytope, stack_polytopes
+from ..geometry.polytope import HPolytope, stack_polytopes
 
 log = logging.getLogger("ompl_gcscert")
 

@@ -13,7 +13,7 @@ a path collides show the robot in red (the colliding bodies bright red) and are 
 each view's timeline.
 
 :func:`write_replay` is the low-level entry (paths given as waypoints); the ``gcscert replay``
-command (:mod:`ompl_gcscert.visual_cli`) plans the two answers first.
+command (:mod:`ompl_gcscert.cli.visual`) plans the two answers first.
 """
 
 from __future__ import annotations
@@ -223,8 +223,8 @@ def _probe_intervals(
     scene: Any, W: np.ndarray, probes: int
 ) -> tuple[tuple[tuple[float, float], ...], float]:
     """Colliding stretches (arc-length intervals) and the deepest penetration (m) of a path,
-    from :func:`~ompl_gcscert.certificate.verify_path`'s dense probes (no certificate)."""
-    from .certificate import verify_path
+    from :func:`~ompl_gcscert.certify.certificate.verify_path`'s dense probes (no certificate)."""
+    from ..certify.certificate import verify_path
 
     v = verify_path(scene, W, probes=probes, certify=False)
     return tuple(v.collision_intervals), float(v.max_penetration)
@@ -257,7 +257,7 @@ def write_replay(
         The HTML file to write.
     colliding : mapping of str to sequence of (float, float), optional
         Colliding stretches per path as arc-length intervals (configuration units), e.g. a
-        :class:`~ompl_gcscert.certificate.PathVerdict`'s ``collision_intervals``; paths not
+        :class:`~ompl_gcscert.certify.certificate.PathVerdict`'s ``collision_intervals``; paths not
         given here are probed with ``probes`` dense checks (``verify_path`` without the
         certificate). Frames are also checked one by one, so a frame in collision is red even
         between probes.

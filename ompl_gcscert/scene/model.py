@@ -40,7 +40,7 @@ def scenes_dir() -> Path:
     env = os.environ.get(SCENES_ENV)
     if env:
         return Path(env)
-    return Path(__file__).resolve().parent.parent / "scenes"
+    return Path(__file__).resolve().parents[2] / "scenes"
 
 
 def robot_data_share() -> Path:

@@ -60,7 +60,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 if TYPE_CHECKING:
-    from .scene import Scene
+    from ..scene import Scene
 
 __all__ = [
     "PHI_MIN",

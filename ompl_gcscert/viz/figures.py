@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from .library import RegionLibrary
-from .polytope import HPolytope
+from ..regions.library import RegionLibrary
+from ..geometry.polytope import HPolytope
 
 __all__ = [
     "GID",
@@ -316,7 +316,7 @@ def modeled_optimum(
     optimum m(U) itself; slower on dense graphs). Returns ``(waypoints, cost, region_sequence)``,
     or ``(None, inf, ())`` when GCS* finds no path within ``timeout`` seconds.
     """
-    from .planners.gcs_star import GCSStarParams, gcs_star
+    from ..planners.gcs_star import GCSStarParams, gcs_star
 
     params = GCSStarParams(timeout=timeout, domination="none" if exact else "reaches_cheaper")
     res = gcs_star(library, qs, qg, params)
@@ -417,15 +417,15 @@ def residual_library(
     within 0.5 m by the optimum, is turned about either end so that the wedge is ``depth`` thick
     (m) at the point of the path nearest to it (``depth=None`` tries :data:`WEDGE_DEPTHS`), and
     the corridor optimum of the sequence through the grown region is judged by
-    :func:`~ompl_gcscert.certificate.verify_path`; the thinnest wedge that makes it collide (the
+    :func:`~ompl_gcscert.certify.certificate.verify_path`; the thinnest wedge that makes it collide (the
     deepest penetration among equals) is kept. Without a query, or with ``region``/``row``, the
     longest facet backing onto an obstacle is turned by ``depth`` (default 0.12 m) at its far
     end. ``region_meta[i]["residual"]`` and ``meta["residual_region"]`` mark the grown region.
 
     Raises ``ValueError`` when no facet backs onto an obstacle or no wedge captures the optimum.
     """
-    from .certificate import verify_path
-    from .convex import corridor_polish
+    from ..certify.certificate import verify_path
+    from ..geometry.convex import corridor_polish
 
     _require_planar(scene, library)
     lo, hi = _bounds_box(scene)
@@ -1067,8 +1067,8 @@ def figure_method(
     """
     from matplotlib.collections import LineCollection
 
-    from .planners.engine import CertifiedEngine
-    from .planners.params import PlannerParams
+    from ..planners.engine import CertifiedEngine
+    from ..planners.params import PlannerParams
 
     _require_planar(scene, library)
     if next_round < 2:
@@ -1275,7 +1275,7 @@ def figure_failure(
     ``library ∖ free`` is estimated on a grid of ``resolution`` (m; five times finer in the
     close-up) and drawn red. The reference optimum is the modeled optimum m(U)
     (:func:`modeled_optimum`), the answer a GCS planner returns, judged by
-    :func:`~ompl_gcscert.certificate.verify_path`; the certified path comes from
+    :func:`~ompl_gcscert.certify.certificate.verify_path`; the certified path comes from
     :class:`~ompl_gcscert.planners.engine.CertifiedEngine` and is drawn with its certificate balls
     (:func:`certificate_balls`). The legend prints both costs, the reference's penetration depth
     and the ball count; panel (b) zooms on where the reference collides (else on the residual).
@@ -1283,9 +1283,9 @@ def figure_failure(
     from matplotlib.colors import to_rgba
     from matplotlib.patches import Circle, Rectangle
 
-    from .certificate import verify_path
-    from .planners.engine import CertifiedEngine
-    from .planners.params import PlannerParams
+    from ..certify.certificate import verify_path
+    from ..planners.engine import CertifiedEngine
+    from ..planners.params import PlannerParams
 
     _require_planar(scene, library)
     qs = scene.check_configuration(qs)

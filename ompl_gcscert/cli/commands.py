@@ -7,19 +7,19 @@ import json
 import time
 from pathlib import Path
 
-from .cli import UserError, command
+from .app import UserError, command
 
 
 def _library_path(arg: str) -> tuple[Path, str | None]:
     """A library argument: a path, or ``SCENE/NAME`` / ``SCENE`` for a shipped library."""
-    from .scene import scenes_dir
+    from ..scene import scenes_dir
 
     p = Path(arg)
     if p.suffix == ".npz" or p.exists():
         return p, None
     scene, _, name = arg.partition("/")
     if not name:
-        from .scene import load_scene
+        from ..scene import load_scene
 
         name = load_scene(scene)._spec.get("default_library", "")
         if not name:
@@ -33,8 +33,8 @@ def _library_path(arg: str) -> tuple[Path, str | None]:
 
 def load_library_and_scene(arg: str, scene_arg: str | None = None):
     """Load a library (path or SCENE/NAME) and its scene, checking they belong together."""
-    from .library import RegionLibrary
-    from .scene import load_scene
+    from ..regions.library import RegionLibrary
+    from ..scene import load_scene
 
     path, scene_name = _library_path(arg)
     if scene_arg is None:
@@ -66,7 +66,7 @@ def _configure_audit(p: argparse.ArgumentParser) -> None:
 
 def cmd_audit(args: argparse.Namespace) -> int:
     """Audit a region library: interface contamination and the volume statistic against the oracle."""
-    from .audit import audit_library, write_report
+    from ..regions.audit import audit_library, write_report
 
     if args.samples < 0:
         raise UserError("--samples must be >= 0")
@@ -97,8 +97,8 @@ def _configure_import(p: argparse.ArgumentParser) -> None:
 
 def cmd_import(args: argparse.Namespace) -> int:
     """Turn a plain .npz of (A, b) regions into a validated region library of a scene."""
-    from .library import RegionLibrary, read_ab_file
-    from .scene import load_scene
+    from ..regions.library import RegionLibrary, read_ab_file
+    from ..scene import load_scene
 
     scene = load_scene(args.scene)
     As, bs = read_ab_file(args.source)
@@ -119,7 +119,7 @@ def _configure_export(p: argparse.ArgumentParser) -> None:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Write a library's regions as a plain .npz of (A, b) pairs (for Drake's HPolyhedron)."""
-    from .library import RegionLibrary, write_ab_file
+    from ..regions.library import RegionLibrary, write_ab_file
 
     path, _ = _library_path(args.library)
     lib = RegionLibrary.load(path)
@@ -164,7 +164,7 @@ def _params(items) -> dict[str, str]:
 
 
 def _configure_plan(p: argparse.ArgumentParser) -> None:
-    from .bench import ARMS
+    from ..planners.arms import ARMS
 
     p.add_argument("scene", help="scene name or TOML path")
     p.add_argument("start", help="named configuration or comma-separated joint values")
@@ -179,11 +179,12 @@ def _configure_plan(p: argparse.ArgumentParser) -> None:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     """Plan one query with any planner arm and judge the answer with verify_path."""
-    from .bench import ARMS, GCS_PLANNERS, _make_planner, _waypoints
-    from .certificate import verify_path
-    from .ompl import ob, ou
-    from .scene import load_scene
-    from .validators import make_setup
+    from ..planners.arms import ARMS, GCS_PLANNERS, make_planner
+    from ..planners.ompl_io import waypoints
+    from ..certify.certificate import verify_path
+    from ..ompl import ob, ou
+    from ..scene import load_scene
+    from ..certify.validators import make_setup
 
     scene = load_scene(args.scene)
     qs, qg = parse_configuration(scene, args.start), parse_configuration(scene, args.goal)
@@ -196,7 +197,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     ou.RNG.setSeed(args.seed)
     ou.setLogLevel(ou.LOG_INFO if args.verbose else ou.LOG_WARN)
     ss = make_setup(scene, validator=validator)
-    planner = _make_planner(name, ss.getSpaceInformation(), lib, scene, _params(args.param))
+    planner = make_planner(name, ss.getSpaceInformation(), lib, scene, _params(args.param))
     ss.setPlanner(planner)
     a, b = ob.State(ss.getStateSpace()), ob.State(ss.getStateSpace())
     for i in range(scene.dim):
@@ -212,7 +213,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if not ss.haveExactSolutionPath():
         print("  no path")
         return 1
-    W = _waypoints(ss.getSolutionPath(), scene.dim)
+    W = waypoints(ss.getSolutionPath(), scene.dim)
     verdict = verify_path(scene, W)
     print(f"  judge: {verdict.summary()}")
     if args.out:
@@ -235,7 +236,7 @@ command("plan", "plan one query with a planner arm and verify the answer")(cmd_p
 
 
 def _configure_benchmark(p: argparse.ArgumentParser) -> None:
-    from .bench import ARMS
+    from ..planners.arms import ARMS
 
     p.add_argument("scene", help="scene name or TOML path")
     p.add_argument("--library", help="region library: path or SCENE/NAME (default: the scene's default library)")
@@ -253,7 +254,7 @@ def _configure_benchmark(p: argparse.ArgumentParser) -> None:
 
 
 def _queries(scene, lib, spec: str, limit):
-    from .bench import Query, grasp_queries
+    from ..harness.benchmark import Query, grasp_queries
 
     if spec == "grasp":
         qs = grasp_queries(scene, lib)
@@ -279,9 +280,10 @@ def run_benchmark_command(args: argparse.Namespace, *, title: str = "benchmark")
     """Shared by ``benchmark`` and ``demo``: run, print the table, say where the files are."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from .bench import ARMS, GCS_PLANNERS, run_benchmark, summary_table
-    from .progress import Progress
-    from .scene import load_scene
+    from ..harness.benchmark import run_benchmark, summary_table
+    from ..planners.arms import ARMS, GCS_PLANNERS
+    from ..progress import Progress
+    from ..scene import load_scene
 
     scene = load_scene(args.scene)
     arms = [a.strip() for a in args.planners.split(",") if a.strip()]
@@ -318,14 +320,14 @@ command("benchmark", "run planners head to head in OMPL's Benchmark, judge every
 
 
 # ----------------------------------------------------------------------------------------------
-# library generation (ompl_gcscert.build)
+# library generation (ompl_gcscert.cli.build_library)
 
-from .build import cmd_build_library, configure_build_library  # noqa: E402
+from .build_library import cmd_build_library, configure_build_library  # noqa: E402
 
 cmd_build_library.configure = configure_build_library
 command("build-library", "grow a region library for a scene (IRIS-ZO style)")(cmd_build_library)
 
-from .visual_cli import cmd_figure, cmd_replay, configure_figure, configure_replay  # noqa: E402
+from .visual import cmd_figure, cmd_replay, configure_figure, configure_replay  # noqa: E402
 
 cmd_figure.configure = configure_figure
 command("figure", "draw the method's figures on floorplan2d, or plot experiment data")(cmd_figure)

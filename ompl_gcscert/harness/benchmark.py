@@ -2,7 +2,7 @@
 
 A benchmark is a set of *jobs*, one per (query, planner arm). Each job runs ``ot.Benchmark`` on
 one ``SimpleSetup`` with the scene's coal checker in a fresh process (``python -m
-ompl_gcscert.bench --job SPEC``) that ends with ``os._exit``: BIT*/AIT* crash at interpreter exit
+ompl_gcscert.harness.benchmark --job SPEC``) that ends with ``os._exit``: BIT*/AIT* crash at interpreter exit
 and a crashing planner must cost one failed job, never the benchmark. Jobs fan out over any
 ``concurrent.futures.Executor`` (default: local processes, one per core).
 
@@ -32,30 +32,10 @@ from typing import Any
 
 import numpy as np
 
+from ..planners.arms import ARMS, DRAKE_ARMS, EDGE_RESOLUTION, GCS_PLANNERS, check_drake_arms, drake_params, make_planner
+from ..planners.ompl_io import waypoints
+
 log = logging.getLogger("ompl_gcscert")
-
-#: The planner arms a benchmark can run: (planner, motion validator of the setup).
-ARMS: dict[str, tuple[str, str]] = {
-    "CertifiedGCS": ("CertifiedGCS", "certificate"),
-    "GCSStar": ("GCSStar", "certificate"),
-    "GCSRelaxation": ("GCSRelaxation", "certificate"),
-    "RRTConnect": ("RRTConnect", "discrete"),
-    "RRTConnect+cert": ("RRTConnect", "certificate"),
-    "BITstar": ("BITstar", "discrete"),
-    "BITstar+cert": ("BITstar", "certificate"),
-    "AITstar": ("AITstar", "discrete"),
-    "AITstar+cert": ("AITstar", "certificate"),
-    "DrakeGCS": ("DrakeGCS", "certificate"),
-    "DrakeGCS-full": ("DrakeGCS-full", "certificate"),
-}
-GCS_PLANNERS = ("CertifiedGCS", "GCSStar", "GCSRelaxation", "DrakeGCS", "DrakeGCS-full")
-#: Arms that run Drake's GcsTrajectoryOptimization (need pydrake, the ``[drake]`` extra): on the
-#: Dijkstra corridor, and on the full library (time-limited, memory-capped in the job process).
-DRAKE_ARMS = ("DrakeGCS", "DrakeGCS-full")
-#: RRT-Connect as in the paper: 0.35 rad extension, 0.03 rad discrete edge resolution.
-RRT_RANGE = 0.35
-EDGE_RESOLUTION = 0.03
-
 
 @dataclass(frozen=True)
 class Query:
@@ -112,55 +92,6 @@ class RunRecord:
     anytime: list[tuple[float, float]] = field(default_factory=list)
 
 
-# ----------------------------------------------------------------------------------------------
-# Drake arms
-
-
-def drake_params(arm: str, time_limit: float | None = None) -> Any:
-    """The :class:`~ompl_gcscert.planners.drake_gcs.DrakeGCSParams` of a Drake arm.
-
-    ``DrakeGCS`` runs on the Dijkstra corridor, ``DrakeGCS-full`` on the whole library; a
-    ``time_limit`` (the run's) replaces the default 60 s.
-    """
-    from .planners.drake_gcs import DrakeGCSParams
-
-    if arm not in DRAKE_ARMS:
-        raise ValueError(f"{arm!r} is not a Drake arm ({', '.join(DRAKE_ARMS)})")
-    extra = {"time_limit": float(time_limit)} if time_limit else {}
-    return DrakeGCSParams(mode="full" if arm == "DrakeGCS-full" else "corridor", **extra)
-
-
-def _drake_arms_in(arms: Sequence[str]) -> list[str]:
-    """The arms of ``arms`` that run Drake."""
-    return [a for a in arms if a in ARMS and ARMS[a][0] in DRAKE_ARMS]
-
-
-def check_drake_arms(arms: Sequence[str]) -> None:
-    """Raise ``ValueError`` when ``arms`` ask for Drake and pydrake is not importable."""
-    wanted = _drake_arms_in(arms)
-    if wanted:
-        from .planners.drake_gcs import DRAKE_MISSING, drake_available
-
-        if not drake_available():
-            raise ValueError(f"planner arm(s) {', '.join(wanted)}: {DRAKE_MISSING}")
-
-
-def available_arms(arms: Sequence[str]) -> list[str]:
-    """``arms`` without the Drake arms when pydrake is missing (one-line notice), else as given.
-
-    For default arm lists; an explicit request for a Drake arm goes through
-    :func:`check_drake_arms` and fails instead.
-    """
-    from .planners.drake_gcs import drake_available
-
-    dropped = _drake_arms_in(arms)
-    if not dropped or drake_available():
-        return list(arms)
-    log.warning("pydrake is not installed: skipping %s (pip install 'ompl_gcscert[drake]')",
-                ", ".join(dropped))
-    return [a for a in arms if a not in dropped]
-
-
 def _limit_memory(gb: float) -> None:
     """Cap this process's address space at ``gb`` GiB (``RLIMIT_AS``; 0: leave it)."""
     import resource
@@ -187,41 +118,13 @@ def _memory_limit_gb() -> float:
 # inside a job process
 
 
-def _make_planner(name: str, si: Any, library: Any, scene: Any, params: dict[str, str],
-                  time_limit: float | None = None):
-    from .ompl import og
-
-    if name in DRAKE_ARMS:
-        check_drake_arms([name])
-        from .planners.reference import DrakeGCS
-
-        return DrakeGCS(si, library, scene, drake_params(name, time_limit))
-    if name == "CertifiedGCS":
-        from .planners.certified import CertifiedGCS
-        from .planners.params import PlannerParams
-
-        return CertifiedGCS(si, library, scene, PlannerParams.from_strings(params))
-    if name in ("GCSStar", "GCSRelaxation"):
-        from .planners import reference
-
-        return getattr(reference, name)(si, library, scene)
-    planner = getattr(og, name)(si)
-    if name == "RRTConnect":
-        planner.setRange(RRT_RANGE)
-    return planner
-
-
-def _waypoints(path: Any, dim: int) -> np.ndarray:
-    return np.array([[path.getState(i)[j] for j in range(dim)] for i in range(path.getStateCount())])
-
-
 def run_job(spec: JobSpec) -> list[RunRecord]:
     """Run one job in this process: ``ot.Benchmark`` with a judging post-run event."""
-    from .certificate import verify_path
-    from .library import RegionLibrary
-    from .ompl import ob, og, ot, ou
-    from .scene import load_scene
-    from .validators import make_setup
+    from ..certify.certificate import verify_path
+    from ..regions.library import RegionLibrary
+    from ..ompl import ob, og, ot, ou
+    from ..scene import load_scene
+    from ..certify.validators import make_setup
 
     planner_name, validator = ARMS[spec.arm]
     scene = load_scene(spec.scene)
@@ -239,7 +142,7 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
         dp = drake_params(planner_name, spec.time_limit)
         if dp.mode == "full":  # a full-graph solve can take many GB: fail as one run instead
             _limit_memory(dp.memory_limit_gb)
-    planner = _make_planner(planner_name, si, library, scene, spec.planner_params, spec.time_limit)
+    planner = make_planner(planner_name, si, library, scene, spec.planner_params, spec.time_limit)
     is_gcs = planner_name in GCS_PLANNERS
     bench = ot.Benchmark(ss, spec.experiment)
     bench.addPlanner(planner)
@@ -260,14 +163,14 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
             rec.solved = bool(pdef.hasExactSolution())
             if rec.solved:
                 path = pdef.getSolutionPath()
-                raw = _waypoints(path, scene.dim)
+                raw = waypoints(path, scene.dim)
                 v_raw = verify_path(scene, raw, spec.probes)
                 rec.raw_certified = v_raw.certified
                 verdict = v_raw
                 if not is_gcs:  # what a SimpleSetup user gets: OMPL's simplified path
                     simp = og.PathGeometric(path)
                     og.PathSimplifier(si).simplify(simp, 1.0)
-                    verdict = verify_path(scene, _waypoints(simp, scene.dim), spec.probes)
+                    verdict = verify_path(scene, waypoints(simp, scene.dim), spec.probes)
                 rec.length = verdict.length
                 rec.certified = verdict.certified
                 rec.colliding_probes = verdict.colliding_probes
@@ -322,7 +225,7 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
 
 def _job_main(spec_path: str) -> None:
     """Entry of a job process: run, write the records as JSON, leave with os._exit."""
-    from .ompl import hard_exit
+    from ..ompl import hard_exit
 
     rc = 0
     try:
@@ -361,7 +264,7 @@ def _launch(spec: JobSpec, timeout: float) -> list[RunRecord]:
     err = ""
     try:
         proc = subprocess.run(
-            [sys.executable, "-m", "ompl_gcscert.bench", "--job", str(spec_path)],
+            [sys.executable, "-m", "ompl_gcscert.harness.benchmark", "--job", str(spec_path)],
             check=False, capture_output=True, text=True, timeout=timeout,
         )
         if proc.returncode != 0:
@@ -645,8 +548,8 @@ def grasp_queries(scene: Any, library: Any = None, *, prefix: str = "grasp", lim
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """``python -m ompl_gcscert.bench --job SPEC`` (the job process)."""
-    ap = argparse.ArgumentParser(prog="python -m ompl_gcscert.bench")
+    """``python -m ompl_gcscert.harness.benchmark --job SPEC`` (the job process)."""
+    ap = argparse.ArgumentParser(prog="python -m ompl_gcscert.harness.benchmark")
     ap.add_argument("--job", required=True, help="job specification (JSON)")
     args = ap.parse_args(argv)
     _job_main(args.job)

@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from .audit import audit_library
-from .certificate import verify_path
-from .library import RegionLibrary
-from .scene import load_scene, scenes_dir
+from ..regions.audit import audit_library
+from ..certify.certificate import verify_path
+from ..regions.library import RegionLibrary
+from ..scene import load_scene, scenes_dir
 
 SHIPPED = {"floorplan2d": "floorplan2d", "panda_shelf": "curated", "bimanual_shelf": "scaled"}
 KLINK = (2, 3, 5, 7, 10, 14)
@@ -92,7 +92,7 @@ class AnswerVerdict:
 def judge_reference(scene: Any, library: RegionLibrary, pairs: Sequence[tuple[str, str]], *, probes: int = 2000,
                     timeout: float = 60.0) -> list[AnswerVerdict]:
     """GCS* on each pair, its answer judged by ``verify_path``."""
-    from .planners.gcs_star import gcs_star
+    from ..planners.gcs_star import gcs_star
 
     out = []
     for a, b in pairs:
@@ -208,7 +208,7 @@ def answer_failure(scene_name: str = "bimanual_shelf", library: str | None = Non
 
 
 def _bench_queries(scene: Any, lib: RegionLibrary, limit: int | None):
-    from .bench import grasp_queries
+    from .benchmark import grasp_queries
 
     qs = grasp_queries(scene, lib)
     return qs[:limit] if limit else qs
@@ -229,7 +229,8 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
     Drake's GcsTrajectoryOptimization on the same queries; they are skipped with a one-line
     notice when pydrake is not installed, and ``()`` skips them.
     """
-    from .bench import available_arms, run_benchmark
+    from ..planners.arms import available_arms
+    from .benchmark import run_benchmark
 
     scene = load_scene(scene_name)
     path = library_path(scene_name, library or SHIPPED[scene_name])
@@ -271,7 +272,8 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
 
 def head_to_head_from_runs(out: Path = Path("results/head_to_head"), scene_name: str = "bimanual_shelf") -> dict[str, Any]:
     """Rebuild the head-to-head report from the ``runs.json`` files a previous run wrote."""
-    from .bench import DRAKE_ARMS, _record_from_json
+    from ..planners.arms import DRAKE_ARMS
+    from .benchmark import _record_from_json
 
     def load(d: Path):
         return [_record_from_json(r) for r in json.loads((d / "runs.json").read_text())]
@@ -426,7 +428,7 @@ def sampling_planners(scene_name: str = "panda_shelf", library: str | None = Non
                       arms: Sequence[str] = ("CertifiedGCS", "RRTConnect", "RRTConnect+cert", "BITstar", "BITstar+cert", "AITstar", "AITstar+cert"),
                       runs: int = 5, time_limit: float = 10.0, limit: int | None = None, executor=None, progress=None) -> dict[str, Any]:
     """Share of delivered paths that certify, time to first certified, cost ratio to ours."""
-    from .bench import first_certified_times, run_benchmark, summary_table
+    from .benchmark import first_certified_times, run_benchmark, summary_table
 
     scene = load_scene(scene_name)
     path = library_path(scene_name, library or SHIPPED[scene_name])
@@ -504,7 +506,7 @@ def remedies(scene_name: str = "panda_shelf", library: str | None = None, out: P
 
 def _strict_contract(scene_name: str, n_seeds: int, samples: int, seed: int) -> list[dict[str, Any]]:
     """Default vs ε = 0.1 %, δ = 1 % with the test enforced as a gate (unfinished regions dropped)."""
-    from .iris import GeneratorParams, grow_library
+    from ..regions.generator import GeneratorParams, grow_library
 
     scene = load_scene(scene_name)
     lo, hi = scene.bounds

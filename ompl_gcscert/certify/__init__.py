@@ -1,0 +1,1 @@
+"""Certificate layer: the continuous clearance certificate and the OMPL validators built on it."""

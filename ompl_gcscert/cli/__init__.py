@@ -1,0 +1,5 @@
+"""The ``gcscert`` command line."""
+
+from .app import main, run
+
+__all__ = ["main", "run"]

@@ -1,0 +1,1 @@
+"""Geometry layer: H-polytopes and their samplers, the conic programs (Clarabel)."""

@@ -1,0 +1,5 @@
+"""Scene layer: ``load_scene`` → :class:`Scene` (robot model, obstacles, the collision oracle)."""
+
+from .model import DISTANCE_MARGIN, GeometryInfo, OracleCounters, Scene, estimate_lipschitz, load_scene, scenes_dir
+
+__all__ = ["DISTANCE_MARGIN", "GeometryInfo", "OracleCounters", "Scene", "estimate_lipschitz", "load_scene", "scenes_dir"]
