@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import enum
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
 
-from ..certify.certificate import LOOKAHEAD
+from ..certify.certificate import LOOKAHEAD, PHI_MIN
+from ..options import settings_from_strings
 
 SAMPLERS = ("center", "area", "contour", "contour_in")
 INFORMED = ("exact", "box", "off")
@@ -76,7 +77,7 @@ class PlannerParams:
     sampler: str = "center"
     m0: int = 1
     rounds: int = 8
-    phi_min: float = 2e-3
+    phi_min: float = PHI_MIN
     L: float | None = None
     certificate: str = "directional"
     lookahead: float = LOOKAHEAD
@@ -122,26 +123,7 @@ class PlannerParams:
     @classmethod
     def from_strings(cls, items: dict[str, str]) -> PlannerParams:
         """Build from ``name -> text`` pairs (the CLI's ``--param name=value``)."""
-        kinds = {f.name: f.type for f in fields(cls)}
-        out: dict[str, Any] = {}
-        for k, v in items.items():
-            if k not in kinds:
-                raise ValueError(f"unknown planner parameter {k!r}; known: {', '.join(sorted(kinds))}")
-            t = str(kinds[k])
-            try:
-                if "bool" in t:
-                    if v.lower() not in ("1", "0", "true", "false", "yes", "no", "on", "off"):
-                        raise ValueError
-                    out[k] = v.lower() in ("1", "true", "yes", "on")
-                elif "int" in t:
-                    out[k] = int(v)
-                elif "float" in t:
-                    out[k] = None if v.lower() == "none" else float(v)
-                else:
-                    out[k] = v
-            except ValueError:
-                raise ValueError(f"planner parameter {k}={v!r} is not a valid {t}") from None
-        return cls(**out)
+        return cls(**settings_from_strings(cls, items, "planner parameter"))
 
     def as_properties(self) -> dict[str, str]:
         """``"param <name> <TYPE>" -> value`` for OMPL benchmark logs."""

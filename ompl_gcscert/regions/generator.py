@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from ..geometry.polytope import HPolytope
+from ..options import parse_assignments, settings_from_strings
 
 log = logging.getLogger("ompl_gcscert")
 
@@ -182,32 +183,8 @@ class GeneratorParams:
 
     def with_strings(self, items: Sequence[str]) -> GeneratorParams:
         """A copy with ``key=value`` strings applied (the command line's ``--params``)."""
-        types = {f.name: f.type for f in dataclasses.fields(self)}
-        changes: dict[str, Any] = {}
-        for item in items:
-            key, eq, raw = item.partition("=")
-            key = key.strip().replace("-", "_")
-            if not eq:
-                raise ValueError(f"generator parameter {item!r} must be key=value")
-            if key not in types:
-                raise ValueError(
-                    f"unknown generator parameter {key!r}; known: {', '.join(self.names())}"
-                )
-            kind = types[key] if isinstance(types[key], str) else types[key].__name__
-            raw = raw.strip()
-            try:
-                if kind == "bool":
-                    if raw.lower() not in ("true", "false", "1", "0", "yes", "no"):
-                        raise ValueError
-                    changes[key] = raw.lower() in ("true", "1", "yes")
-                elif kind == "int":
-                    changes[key] = int(raw)
-                else:
-                    changes[key] = float(raw)
-            except ValueError:
-                raise ValueError(
-                    f"generator parameter {key}: cannot read {raw!r} as {kind}"
-                ) from None
+        pairs = parse_assignments(items, "generator parameter")
+        changes = settings_from_strings(type(self), pairs, "generator parameter")
         return self.replace(**changes)
 
     def test_delta(self, iteration: int, round_: int) -> float:
