@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from ompl_gcscert.harness.experiments import SHIPPED, library_path, named_pairs
+from ompl_gcscert.harness.experiments import named_pairs
 from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.planners.engine import CertifiedEngine
 from ompl_gcscert.planners.params import PlannerParams
@@ -24,7 +24,7 @@ from ompl_gcscert.scene import load_scene
 
 def run(scene_name: str, limit: int | None, time_limit: float = 10.0, variants=("exact", "box", "off")) -> None:
     scene = load_scene(scene_name)
-    lib = RegionLibrary.load(library_path(scene_name, SHIPPED[scene_name]), scene)
+    lib = RegionLibrary.load(scene.default_library, scene)
     pairs = named_pairs(scene, lib)[:limit] if limit else named_pairs(scene, lib)
     print(f"\n{scene_name}: {lib.num_regions} regions, {len(lib.interfaces)} interfaces, {len(pairs)} task queries")
     rows = {}

@@ -328,10 +328,10 @@ def test_round_one_roadmap_shared_across_queries_changes_no_answer(scene):
 @pytest.mark.parametrize("scene_name, library", [("panda_shelf", "curated"), ("bimanual_shelf", "scaled")])
 def test_shipped_arm_libraries_every_returned_path_passes_verify_path(scene_name, library):
     """Task queries on the shipped 7-DOF and 14-DOF libraries: answers the judge accepts."""
-    from ompl_gcscert.harness.experiments import library_path, named_pairs
+    from ompl_gcscert.harness.experiments import named_pairs
 
     arm = load_scene(scene_name)
-    lib = RegionLibrary.load(library_path(scene_name, library), arm)
+    lib = RegionLibrary.load(arm.library_dir / f"{library}.npz", arm)
     pairs = named_pairs(arm, lib)
     assert len(pairs) >= 25
     eng = CertifiedEngine(lib, arm, PlannerParams(stop_at_first=True))

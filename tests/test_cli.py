@@ -7,9 +7,8 @@ import sys
 
 import pytest
 
-from ompl_gcscert.cli.app import COMMANDS, _load_commands
+from ompl_gcscert.cli.app import COMMANDS
 
-_load_commands()
 
 
 def _run(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from ompl_gcscert.viz import figures as F
-from ompl_gcscert.cli.app import UserError
+from ompl_gcscert.cli.common import UserError
 from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.planners.engine import CertifiedEngine
 from ompl_gcscert.planners.params import PlannerParams

@@ -10,8 +10,8 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from ompl_gcscert.cli.build_library import main as build_main
-from ompl_gcscert.cli.build_library import seeds_from_specs
+from ompl_gcscert.cli.app import main as gcscert_main
+from ompl_gcscert.regions.seeds import seeds_from_specs
 from ompl_gcscert.regions.generator import (
     FastChecker,
     GeneratorParams,
@@ -359,8 +359,9 @@ def test_seed_specs(floorplan):
 
 def test_build_library_command_writes_a_loadable_library(floorplan, tmp_path, capsys):
     out = tmp_path / "fp.npz"
-    rc = build_main(
+    rc = gcscert_main(
         [
+            "build-library",
             "floorplan2d",
             "--seeds",
             "named:room_s*",
@@ -388,10 +389,10 @@ def test_build_library_command_writes_a_loadable_library(floorplan, tmp_path, ca
 
 def test_build_library_user_errors(tmp_path, capsys):
     assert (
-        build_main(["floorplan2d", "--seeds", "at:5.0,1.0", "--out", str(tmp_path / "x.npz")]) == 2
+        gcscert_main(["build-library", "floorplan2d", "--seeds", "at:5.0,1.0", "--out", str(tmp_path / "x.npz")]) == 2
     )
     assert "collision" in capsys.readouterr().err
     assert (
-        build_main(["floorplan2d", "--params", "epsilon=2", "--out", str(tmp_path / "x.npz")]) == 2
+        gcscert_main(["build-library", "floorplan2d", "--params", "epsilon=2", "--out", str(tmp_path / "x.npz")]) == 2
     )
     assert "epsilon" in capsys.readouterr().err

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ompl_gcscert.cli.app import UserError
+from ompl_gcscert.cli.common import UserError
 from ompl_gcscert.viz.replay import frame_poses, mesh_of_geometry, write_replay
 from ompl_gcscert.scene import load_scene
 

@@ -13,8 +13,9 @@ from pathlib import Path
 from typing import Any
 
 from ..regions.seeds import seeds_from_specs
+from .common import Command
 
-__all__ = ["cmd_build_library", "configure_build_library", "main"]
+__all__ = ["COMMANDS", "cmd_build_library", "configure_build_library"]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -33,12 +34,12 @@ def configure_build_library(p: argparse.ArgumentParser) -> None:
         "(default: named)",
     )
     p.add_argument(
-        "--name", help="library name (default: the scene's default_library, else the scene name)"
+        "--name", help="library name (default: the scene's default_library, else the scene's file name)"
     )
     p.add_argument(
         "--out",
         type=Path,
-        help="output .npz (default: scenes/<scene>/<name>.npz; a .json header goes beside it)",
+        help="output .npz (default: <scene folder>/<scene>/<name>.npz beside the scene's TOML; a .json header goes beside it)",
     )
     p.add_argument(
         "--jobs",
@@ -76,19 +77,6 @@ def configure_build_library(p: argparse.ArgumentParser) -> None:
         "are taken from it (appending seeds grows only the new ones)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-
-
-def _default_name(scene: Any) -> str:
-    import tomllib
-
-    if scene.source is not None:
-        try:
-            spec = tomllib.loads(Path(scene.source).read_text())
-            if spec.get("default_library"):
-                return str(spec["default_library"])
-        except (OSError, tomllib.TOMLDecodeError):
-            pass
-    return Path(scene.source).stem if scene.source is not None else scene.name.split(":")[0]
 
 
 def _command_line(args: argparse.Namespace) -> str:
@@ -145,20 +133,18 @@ def _executor(args: argparse.Namespace):
 
 
 def cmd_build_library(args: argparse.Namespace) -> int:
-    """Grow a region library (IRIS-ZO style) for a scene and write it under scenes/."""
+    """Grow a region library (IRIS-ZO style) for a scene and write it beside the scene's file."""
     from ..regions.generator import GeneratorParams, grow_library
-    from ..scene import load_scene, scenes_dir
+    from ..scene import load_scene
 
     scene = load_scene(args.scene)
     params = GeneratorParams().with_strings(args.params)
     specs = args.seeds or ["named"]
     Q, names, skipped = seeds_from_specs(scene, specs, args.seed)
-    name = args.name or _default_name(scene)
-    if not name or "/" in name:
-        raise ValueError(f"library name {name!r} must be a plain file name")
-    base = Path(scene.source).stem if scene.source is not None else scene.name.split(":")[0]
-    out = args.out or (scenes_dir() / base / f"{name}.npz")
-    out = Path(out)
+    if args.name is not None and (not args.name or "/" in args.name):
+        raise ValueError(f"library name {args.name!r} must be a plain file name")
+    out = Path(args.out) if args.out else (scene.library_dir / f"{args.name}.npz" if args.name else scene.default_library)
+    name = args.name or out.stem
     if out.suffix != ".npz":
         out = out.with_suffix(".npz")
     for spec, n in skipped.items():
@@ -265,26 +251,5 @@ def _unique(names: list[str]) -> list[str]:
     return out
 
 
-cmd_build_library.configure = configure_build_library  # type: ignore[attr-defined]
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m ompl_gcscert.cli.build_library SCENE ...`` (the same as ``gcscert build-library``)."""
-    import logging
-
-    p = argparse.ArgumentParser(prog="gcscert build-library", description=cmd_build_library.__doc__)
-    p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
-    configure_build_library(p)
-    args = p.parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s"
-    )
-    try:
-        return cmd_build_library(args)
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"gcscert build-library: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+COMMANDS = (Command("build-library", "grow a region library for a scene (IRIS-ZO style)", configure_build_library,
+                    cmd_build_library),)

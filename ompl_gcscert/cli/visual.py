@@ -1,11 +1,7 @@
-"""Command-line entries of the figures and the replay: ``gcscert figure`` and ``gcscert replay``.
+"""``gcscert figure`` and ``gcscert replay``: the method's figures, experiment plots, the 3-D replay.
 
-``configure_figure`` / ``cmd_figure`` and ``configure_replay`` / ``cmd_replay`` follow the
-``gcscert`` convention (``configure(parser)`` adds the options, ``cmd(args) -> int`` runs). The
-module also runs on its own::
-
-    python -m ompl_gcscert.cli.visual figure all --out docs/figures
-    python -m ompl_gcscert.cli.visual replay panda_shelf home:grasp_mid_centre --out replay.html
+    gcscert figure all --out docs/figures
+    gcscert replay panda_shelf home:grasp_mid_centre --out replay.html
 """
 
 from __future__ import annotations
@@ -14,16 +10,14 @@ import argparse
 import json
 import logging
 import math
-import sys
 import time
-import tomllib
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .app import UserError
+from .common import Command, UserError, parse_query
 
 log = logging.getLogger("ompl_gcscert")
 
@@ -34,64 +28,14 @@ METHOD_QUERY = "9.3,4.3:9.3,6.0"
 FAILURE_QUERY = "start:goal"
 
 
-# ----------------------------------------------------------------------------------------------
-# shared helpers
+def _library(scene: Any, path: str | None, *, required: bool = True):
+    """The library at ``path``, else the scene's default one (``None`` if absent and not required)."""
+    from ..regions.shipped import scene_library
 
-
-def shipped_library_path(scene: Any) -> Path:
-    """``scenes/<scene>/<default_library>.npz`` of a scene (the file need not exist)."""
-    from ..scene import scenes_dir
-
-    name = ""
-    if scene.source is not None and Path(scene.source).is_file():
-        name = str(tomllib.loads(Path(scene.source).read_text()).get("default_library", ""))
-    base = Path(scene.source).stem if scene.source is not None else scene.name.split(":")[0]
-    return scenes_dir() / base / f"{name or base}.npz"
-
-
-def load_library(scene: Any, path: str | None, *, required: bool = True):
-    """The library at ``path``, else the scene's shipped one; ``None`` if absent and not required."""
-    from ..regions.library import RegionLibrary
-
-    p = Path(path) if path else shipped_library_path(scene)
-    if not p.is_file():
-        if path or required:
-            where = f"{p}" if path else f"the scene's shipped library {p}"
-            raise UserError(
-                f"no region library for scene {scene.name!r}: {where} does not exist; pass --library PATH"
-            )
-        return None
     try:
-        return RegionLibrary.load(p, scene)
-    except (ValueError, KeyError, OSError) as exc:
-        raise UserError(f"{p}: {exc}") from None
-
-
-def parse_query(scene: Any, text: str) -> tuple[np.ndarray, np.ndarray]:
-    """``"A:B"`` → two configurations; each side a named configuration or comma-separated numbers."""
-    parts = text.split(":")
-    if len(parts) != 2 or not all(parts):
-        raise UserError(
-            f"query {text!r} must be A:B (two named configurations, or comma-separated coordinates)"
-        )
-    out = []
-    for part in parts:
-        part = part.strip()
-        if part in scene.named_configurations:
-            out.append(scene.named(part))
-            continue
-        try:
-            q = np.array([float(v) for v in part.split(",")])
-        except ValueError:
-            known = ", ".join(sorted(scene.named_configurations)) or "none"
-            raise UserError(
-                f"{part!r} is neither a named configuration of {scene.name!r} ({known}) nor coordinates"
-            ) from None
-        try:
-            out.append(scene.check_configuration(q))
-        except ValueError as exc:
-            raise UserError(f"query {part!r}: {exc}") from None
-    return out[0], out[1]
+        return scene_library(scene, path, required=required)
+    except FileNotFoundError as exc:
+        raise UserError(str(exc)) from None
 
 
 def _describe(res: Any) -> str:
@@ -173,11 +117,11 @@ def cmd_figure(args: argparse.Namespace) -> int:
         raise UserError(
             f"the figures need a planar scene; {scene.name!r} has dimension {scene.dim}"
         )
-    library = load_library(scene, args.library, required=False)
+    library = _library(scene, args.library, required=False)
     if library is None:
         library = F.demo_library(scene)
         print(
-            f"no shipped library at {shipped_library_path(scene)}: using the built-in demo boxes ({library.num_regions} regions)"
+            f"no library at {scene.default_library}: using the built-in demo boxes ({library.num_regions} regions)"
         )
     which = FIGURES if args.which == "all" else (args.which,)
     for name in which:
@@ -257,20 +201,15 @@ def reference_answer(
 def cmd_replay(args: argparse.Namespace) -> int:
     """Write an offline HTML replay of the reference and the certified answer to one query."""
     from ..planners.engine import CertifiedEngine
+    from ..options import parse_assignments
     from ..planners.params import PlannerParams
     from ..viz.replay import write_replay
     from ..scene import load_scene
 
     scene = load_scene(args.scene)
     qs, qg = parse_query(scene, args.query)
-    library = load_library(scene, args.library)
-    items = {}
-    for item in args.param:
-        key, eq, val = item.partition("=")
-        if not eq:
-            raise UserError(f"--param {item!r} must be NAME=VALUE")
-        items[key.strip()] = val.strip()
-    params = PlannerParams.from_strings(items)
+    library = _library(scene, args.library)
+    params = PlannerParams.from_strings(parse_assignments(args.param, "--param"))
     deadline = time.perf_counter() + args.time_limit
     rep = CertifiedEngine(library, scene, params).solve(
         qs, qg, ptc=lambda: time.perf_counter() > deadline
@@ -299,27 +238,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
-# ----------------------------------------------------------------------------------------------
-# stand-alone entry
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m ompl_gcscert.cli.visual {figure,replay} ...``."""
-    p = argparse.ArgumentParser(prog="python -m ompl_gcscert.cli.visual")
-    p.add_argument("-v", "--verbose", action="store_true")
-    sub = p.add_subparsers(dest="command", required=True)
-    configure_figure(sub.add_parser("figure", help="draw a figure"))
-    configure_replay(sub.add_parser("replay", help="write an HTML replay"))
-    args = p.parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s"
-    )
-    try:
-        return cmd_figure(args) if args.command == "figure" else cmd_replay(args)
-    except (UserError, ValueError, FileNotFoundError) as exc:
-        print(f"{args.command}: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+COMMANDS = (
+    Command("figure", "draw the method's figures on floorplan2d, or plot experiment data", configure_figure, cmd_figure),
+    Command("replay", "write an offline 3-D HTML replay of the reference and certified answers", configure_replay,
+            cmd_replay),
+)

@@ -26,21 +26,12 @@ import numpy as np
 from ..regions.audit import audit_library
 from ..certify.certificate import verify_path
 from ..regions.library import RegionLibrary
-from ..scene import load_scene, scenes_dir
+from ..regions.shipped import scene_library
+from ..scene import load_scene
 
-SHIPPED = {"floorplan2d": "floorplan2d", "panda_shelf": "curated", "bimanual_shelf": "scaled"}
+#: Scenes whose default libraries ship with the package (the contamination experiment audits them).
+SHIPPED_SCENES = ("floorplan2d", "panda_shelf", "bimanual_shelf")
 KLINK = (2, 3, 5, 7, 10, 14)
-
-
-def library_path(scene: str, name: str) -> Path:
-    """Path of a shipped library ``scenes/<scene>/<name>.npz``."""
-    return scenes_dir() / scene / f"{name}.npz"
-
-
-def klink_library(k: int) -> tuple[Any, RegionLibrary]:
-    """The shipped k-link scene and library (``scenes/klink/k<k>.npz``)."""
-    scene = load_scene("klink", k=k)
-    return scene, RegionLibrary.load(library_path("klink", f"k{k}"), scene)
 
 
 def _write(out: Path, stem: str, data: dict[str, Any], markdown: str) -> dict[str, Path]:
@@ -134,12 +125,12 @@ def contamination(out: Path = Path("results/contamination"), *, samples: int = 2
                   answers: bool = True, seed: int = 0) -> dict[str, Any]:
     """Interface vs volume statistics per shipped library, and the k-link dimension series."""
     rows = []
-    for scene_name, lib_name in SHIPPED.items():
-        path = library_path(scene_name, lib_name)
-        if not path.is_file():
-            continue
+    for scene_name in SHIPPED_SCENES:
         scene = load_scene(scene_name)
-        lib = RegionLibrary.load(path, scene)
+        lib = scene_library(scene, required=False)
+        if lib is None:
+            continue
+        lib_name = lib.path.stem
         rep = audit_library(lib, scene, samples, rng=seed)
         rows.append({"scene": scene_name, "library": lib_name, "dim": scene.dim, "regions": lib.num_regions,
                      "interfaces": len(lib.interfaces), "interface_contamination": rep.interface_contamination,
@@ -147,9 +138,10 @@ def contamination(out: Path = Path("results/contamination"), *, samples: int = 2
                      "volume_contamination": rep.volume_contamination})
     series = []
     for k in klink:
-        if not library_path("klink", f"k{k}").is_file():
+        scene = load_scene("klink", k=k)
+        lib = scene_library(scene, required=False)
+        if lib is None:
             continue
-        scene, lib = klink_library(k)
         rep = audit_library(lib, scene, samples, rng=seed)
         row = {"k": k, "regions": lib.num_regions, "interfaces": len(lib.interfaces),
                "interface_contamination": rep.interface_contamination, "volume_contamination": rep.volume_contamination}
@@ -182,7 +174,7 @@ def answer_failure(scene_name: str = "bimanual_shelf", library: str | None = Non
                    limit: int | None = None) -> dict[str, Any]:
     """GCS* answers on the task queries (grasp pairs the library connects; the first ``limit``), judged."""
     scene = load_scene(scene_name)
-    lib = RegionLibrary.load(library_path(scene_name, library or SHIPPED[scene_name]), scene)
+    lib = scene_library(scene, library)
     pairs = named_pairs(scene, lib)
     total = len(pairs)
     pairs = pairs[:limit] if limit else pairs
@@ -233,8 +225,8 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
     from .benchmark import run_benchmark
 
     scene = load_scene(scene_name)
-    path = library_path(scene_name, library or SHIPPED[scene_name])
-    lib = RegionLibrary.load(path, scene)
+    lib = scene_library(scene, library)
+    path = lib.path
     queries = _bench_queries(scene, lib, limit)
     if reuse_reference:
         stored = out / "reference" / "runs.json"
@@ -431,8 +423,8 @@ def sampling_planners(scene_name: str = "panda_shelf", library: str | None = Non
     from .benchmark import first_certified_times, run_benchmark, summary_table
 
     scene = load_scene(scene_name)
-    path = library_path(scene_name, library or SHIPPED[scene_name])
-    lib = RegionLibrary.load(path, scene)
+    lib = scene_library(scene, library)
+    path = lib.path
     queries = _bench_queries(scene, lib, limit)
     res = run_benchmark(scene_name, str(path), queries, list(arms), runs=runs, time_limit=time_limit, out_dir=out,
                         experiment="sampling", executor=executor, progress=progress)
@@ -473,7 +465,7 @@ def remedies(scene_name: str = "panda_shelf", library: str | None = None, out: P
              strict_scene: str | None = "klink:k=7", strict_seeds: int = 60, seed: int = 0) -> dict[str, Any]:
     """Erosion sweep (contamination vs connected task queries) and a stricter-contract rebuild."""
     scene = load_scene(scene_name)
-    lib = RegionLibrary.load(library_path(scene_name, library or SHIPPED[scene_name]), scene)
+    lib = scene_library(scene, library)
     pairs = [(a, b) for i, a in enumerate(sorted(k for k in scene.named_configurations if k.startswith("grasp")))
              for b in sorted(k for k in scene.named_configurations if k.startswith("grasp"))[i + 1 :]]
     sweep = []

@@ -12,7 +12,6 @@ import hashlib
 import json
 import math
 import os
-import sys
 import time
 import tomllib
 from collections.abc import Mapping
@@ -23,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from . import robots as _robots
+from .spec import find_scene_file, parse_scene_name, resolve_path, robot_data_share, scene_error, substitute, vector
 
-SCENES_ENV = "GCSCERT_SCENES"
 #: Subtracted from every computed distance (m) so that GJK's tolerance never makes a reported
 #: clearance larger than the true one.
 DISTANCE_MARGIN = 1e-5
@@ -33,23 +32,6 @@ GJK_TOLERANCE = 1e-8
 #: Below this many pairs, computing all of them in C++ beats culling them from Python.
 ALL_PAIRS_BELOW = 100
 _SHAPES = ("box", "cylinder", "sphere", "capsule", "mesh")
-
-
-def scenes_dir() -> Path:
-    """Directory of the shipped scenes (``$GCSCERT_SCENES`` overrides it)."""
-    env = os.environ.get(SCENES_ENV)
-    if env:
-        return Path(env)
-    return Path(__file__).resolve().parents[2] / "scenes"
-
-
-def robot_data_share() -> Path:
-    """The ``share`` folder holding example-robot-data (package root for ``package://`` URIs)."""
-    for entry in sys.path:
-        cand = Path(entry) / "cmeel.prefix" / "share"
-        if (cand / "example-robot-data").is_dir():
-            return cand
-    raise FileNotFoundError("example-robot-data is not installed (pip install example-robot-data)")
 
 
 @dataclass
@@ -86,89 +68,20 @@ class GeometryInfo:
     pad: float = 0.0  # geometry is inside the union of balls of radius pad around conv(points)
 
 
-# ----------------------------------------------------------------------------------------------
-# scene files
-
-
-def _err(source: str, msg: str) -> ValueError:
-    return ValueError(f"{source}: {msg}")
-
-
-def _vec(source: str, value: Any, n: int, what: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise _err(source, f"{what} must be a list of {n} numbers") from None
-    if arr.size != n or not np.all(np.isfinite(arr)):
-        raise _err(source, f"{what} must be {n} finite numbers, got {value!r}")
-    return arr
-
-
-def _resolve_path(uri: str, base: Path) -> Path:
-    if uri.startswith("erd:"):
-        return robot_data_share() / "example-robot-data" / "robots" / uri[4:]
-    p = Path(uri)
-    return p if p.is_absolute() else (base / p)
-
-
-def _find_scene_file(name_or_path: str | os.PathLike) -> Path:
-    p = Path(name_or_path)
-    if p.suffix == ".toml" or p.exists():
-        if not p.is_file():
-            raise FileNotFoundError(f"scene file not found: {p}")
-        return p
-    cand = scenes_dir() / f"{p.name}.toml"
-    if cand.is_file():
-        return cand
-    known = sorted(f.stem for f in scenes_dir().glob("*.toml"))
-    raise FileNotFoundError(f"unknown scene {str(name_or_path)!r}; shipped scenes: {', '.join(known)}")
-
-
-def _parse_override(name: str) -> tuple[str, dict[str, Any]]:
-    """``"klink:k=7"`` → ``("klink", {"k": 7})``."""
-    if ":" not in name or os.path.exists(name):
-        return name, {}
-    base, _, rest = name.partition(":")
-    out: dict[str, Any] = {}
-    for item in filter(None, rest.split(",")):
-        key, eq, val = item.partition("=")
-        if not eq:
-            raise ValueError(f"scene override {item!r} must be key=value")
-        try:
-            out[key.strip()] = json.loads(val)
-        except json.JSONDecodeError:
-            out[key.strip()] = val
-    return base, out
-
-
 def load_scene(name_or_path: str | os.PathLike, **overrides: Any) -> Scene:
     """Load a scene by shipped name (``"panda_shelf"``, ``"klink:k=7"``) or by TOML path.
 
     Overrides replace the scene's ``[parameters]`` (e.g. ``k`` for the k-link arm).
     """
     name = str(name_or_path)
-    name, inline = _parse_override(name)
+    name, inline = parse_scene_name(name)
     inline.update(overrides)
-    path = _find_scene_file(name)
+    path = find_scene_file(name)
     try:
         spec = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: malformed TOML: {exc}") from None
     return Scene(spec, source=path, overrides=inline)
-
-
-def _substitute(value: Any, params: Mapping[str, Any]) -> Any:
-    """Replace ``"$name"`` strings by scene parameters, recursively."""
-    if isinstance(value, str) and value.startswith("$"):
-        key = value[1:]
-        if key not in params:
-            raise KeyError(key)
-        return params[key]
-    if isinstance(value, list):
-        return [_substitute(v, params) for v in value]
-    if isinstance(value, dict):
-        return {k: _substitute(v, params) for k, v in value.items()}
-    return value
 
 
 # ----------------------------------------------------------------------------------------------
@@ -191,20 +104,20 @@ class Scene:
         self._overrides = dict(overrides or {})
         base = self.source.parent if self.source else Path.cwd()
         if not isinstance(spec, Mapping):
-            raise _err(src, "scene must be a table")
+            raise scene_error(src, "scene must be a table")
         params = dict(spec.get("parameters", {}))
         unknown = set(self._overrides) - set(params)
         if unknown:
-            raise _err(src, f"unknown scene parameter(s) {sorted(unknown)}; known: {sorted(params)}")
+            raise scene_error(src, f"unknown scene parameter(s) {sorted(unknown)}; known: {sorted(params)}")
         params.update(self._overrides)
         for key, rng in spec.get("parameter_ranges", {}).items():
             lo, hi = rng
             if key in params and not lo <= params[key] <= hi:
-                raise _err(src, f"parameter {key}={params[key]} outside [{lo}, {hi}]")
+                raise scene_error(src, f"parameter {key}={params[key]} outside [{lo}, {hi}]")
         try:
-            spec = _substitute({k: v for k, v in spec.items() if k != "parameters"}, params)
+            spec = substitute({k: v for k, v in spec.items() if k != "parameters"}, params)
         except KeyError as exc:
-            raise _err(src, f"undefined parameter ${exc.args[0]}") from None
+            raise scene_error(src, f"undefined parameter ${exc.args[0]}") from None
         self.parameters = params
         self.name = str(spec.get("name", self.source.stem if self.source else "scene"))
         if self._overrides:
@@ -225,24 +138,24 @@ class Scene:
         if isinstance(robots, Mapping):
             robots = [robots]
         if not robots:
-            raise _err(src, "needs at least one [[robot]]")
+            raise scene_error(src, "needs at least one [[robot]]")
         roots, srdfs, locked, pkg_dirs, hash_parts = [], [], {}, [], []
         for n, r in enumerate(robots):
             where = f"robot {n + 1}"
             prefix = str(r.get("prefix", ""))
             urdf = r.get("urdf")
             if not isinstance(urdf, str):
-                raise _err(src, f"{where}: 'urdf' (a path, erd:<path> or generated:<kind>) is required")
+                raise scene_error(src, f"{where}: 'urdf' (a path, erd:<path> or generated:<kind>) is required")
             if urdf.startswith("generated:"):
                 kind = urdf.split(":", 1)[1]
                 if kind not in _robots.GENERATORS:
-                    raise _err(src, f"{where}: unknown generated robot {kind!r}; known: {sorted(_robots.GENERATORS)}")
+                    raise scene_error(src, f"{where}: unknown generated robot {kind!r}; known: {sorted(_robots.GENERATORS)}")
                 try:
                     text = _robots.GENERATORS[kind](r.get("params", {}))
                 except (TypeError, ValueError) as exc:
-                    raise _err(src, f"{where}: {exc}") from None
+                    raise scene_error(src, f"{where}: {exc}") from None
             else:
-                path = _resolve_path(urdf, base)
+                path = resolve_path(urdf, base)
                 if not path.is_file():
                     raise FileNotFoundError(f"{src}: {where}: URDF not found: {path}")
                 text = path.read_text()
@@ -250,19 +163,19 @@ class Scene:
             try:
                 root = _robots.prefix_urdf(text, prefix)
             except Exception as exc:  # noqa: BLE001 - XML errors of any kind are the user's file
-                raise _err(src, f"{where}: cannot parse URDF: {exc}") from None
-            xyz = tuple(_vec(src, r.get("base_xyz", [0, 0, 0]), 3, f"{where}: base_xyz"))
-            rpy = tuple(_vec(src, r.get("base_rpy", [0, 0, 0]), 3, f"{where}: base_rpy"))
+                raise scene_error(src, f"{where}: cannot parse URDF: {exc}") from None
+            xyz = tuple(vector(src, r.get("base_xyz", [0, 0, 0]), 3, f"{where}: base_xyz"))
+            rpy = tuple(vector(src, r.get("base_rpy", [0, 0, 0]), 3, f"{where}: base_rpy"))
             roots.append((root, _robots.root_link(root), xyz, rpy))
             if r.get("srdf"):
-                spath = _resolve_path(str(r["srdf"]), base)
+                spath = resolve_path(str(r["srdf"]), base)
                 if not spath.is_file():
                     raise FileNotFoundError(f"{src}: {where}: SRDF not found: {spath}")
                 srdfs.append(_robots.prefix_srdf(spath.read_text(), prefix))
             for jname, val in dict(r.get("locked", {})).items():
                 locked[prefix + jname] = float(val)
             for d in r.get("package_dirs", []):
-                pkg_dirs.append(str(_resolve_path(d, base)))
+                pkg_dirs.append(str(resolve_path(d, base)))
         if any("package://" in t for t in hash_parts):
             pkg_dirs.append(str(robot_data_share()))
         urdf_text = _robots.combine_urdfs(roots)
@@ -270,7 +183,7 @@ class Scene:
             model = pin.buildModelFromXML(urdf_text)
             gmodel = pin.buildGeomFromUrdfString(model, urdf_text, pin.COLLISION, package_dirs=pkg_dirs)
         except (RuntimeError, ValueError) as exc:
-            raise _err(src, f"pinocchio could not build the robot: {exc}") from None
+            raise scene_error(src, f"pinocchio could not build the robot: {exc}") from None
 
         # lock joints
         if locked:
@@ -278,16 +191,16 @@ class Scene:
             ids = []
             for jname, val in locked.items():
                 if not model.existJointName(jname):
-                    raise _err(src, f"locked joint {jname!r} is not in the robot")
+                    raise scene_error(src, f"locked joint {jname!r} is not in the robot")
                 jid = model.getJointId(jname)
                 if model.joints[jid].nq != 1:
-                    raise _err(src, f"locked joint {jname!r} must have one coordinate")
+                    raise scene_error(src, f"locked joint {jname!r} must have one coordinate")
                 q_ref[model.joints[jid].idx_q] = val
                 ids.append(jid)
             model, gmodel = pin.buildReducedModel(model, gmodel, ids, q_ref)
         for jid in range(1, model.njoints):
             if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
-                raise _err(src, f"joint {model.names[jid]!r} is not a 1-DOF revolute/prismatic joint")
+                raise scene_error(src, f"joint {model.names[jid]!r} is not a 1-DOF revolute/prismatic joint")
 
         kinds: dict[int, str] = {}
         for gid, go in enumerate(gmodel.geometryObjects):
@@ -303,8 +216,8 @@ class Scene:
                 where = f"{kind_key} {ob_spec.get('name', n + 1)}"
                 shape = self._make_shape(ob_spec, src, where, base)
                 local = pin.SE3(
-                    pin.rpy.rpyToMatrix(*_vec(src, ob_spec.get("rpy", [0, 0, 0]), 3, f"{where}: rpy")),
-                    _vec(src, ob_spec.get("xyz", [0, 0, 0]), 3, f"{where}: xyz"),
+                    pin.rpy.rpyToMatrix(*vector(src, ob_spec.get("rpy", [0, 0, 0]), 3, f"{where}: rpy")),
+                    vector(src, ob_spec.get("xyz", [0, 0, 0]), 3, f"{where}: xyz"),
                 )
                 name = str(ob_spec.get("name", f"{kind_key}{n}"))
                 if kind == "obstacle":
@@ -312,7 +225,7 @@ class Scene:
                 else:
                     link = ob_spec.get("link")
                     if not isinstance(link, str) or not model.existFrame(link):
-                        raise _err(src, f"{where}: attached to unknown link {link!r}")
+                        raise scene_error(src, f"{where}: attached to unknown link {link!r}")
                     fid = model.getFrameId(link)
                     frame = model.frames[fid]
                     go = pin.GeometryObject(name, frame.parentJoint, fid, frame.placement * local, shape)
@@ -336,7 +249,7 @@ class Scene:
         for a, b in keep:
             gmodel.addCollisionPair(pin.CollisionPair(a, b))
         if not keep:
-            raise _err(src, "the scene has no collision pairs to check")
+            raise scene_error(src, "the scene has no collision pairs to check")
 
         self.model = model
         self.geom_model = gmodel
@@ -360,11 +273,11 @@ class Scene:
         hi = np.array(model.upperPositionLimit, dtype=float)
         for jname, (blo, bhi) in dict(spec.get("bounds", {})).items():
             if jname not in self.joint_names:
-                raise _err(src, f"bounds for unknown joint {jname!r}; joints: {self.joint_names}")
+                raise scene_error(src, f"bounds for unknown joint {jname!r}; joints: {self.joint_names}")
             i = self.joint_names.index(jname)
             lo[i], hi[i] = float(blo), float(bhi)
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)):
-            raise _err(src, f"joint bounds must be finite and increasing: {lo}, {hi}")
+            raise scene_error(src, f"joint bounds must be finite and increasing: {lo}, {hi}")
         self._lower, self._upper = lo, hi
         self._lower.flags.writeable = False
         self._upper.flags.writeable = False
@@ -379,26 +292,26 @@ class Scene:
                 try:
                     base_angle, bend = float(values["base"]), float(values["bend"])
                 except (KeyError, TypeError, ValueError):
-                    raise _err(src, f"named configuration {cname!r}: table form needs base and bend") from None
+                    raise scene_error(src, f"named configuration {cname!r}: table form needs base and bend") from None
                 values = [base_angle] + [bend / max(self.dim - 1, 1)] * (self.dim - 1)
-            q = _vec(src, values, self.dim, f"named configuration {cname!r}")
+            q = vector(src, values, self.dim, f"named configuration {cname!r}")
             named[cname] = q
         self._named = named
         bad = [n for n, q in named.items() if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9)]
         if bad:
-            raise _err(src, f"named configurations outside the joint bounds: {bad}")
+            raise scene_error(src, f"named configurations outside the joint bounds: {bad}")
 
     def _make_shape(self, spec: Mapping[str, Any], src: str, where: str, base: Path):
         import coal
 
         shape = spec.get("shape")
         if shape not in _SHAPES:
-            raise _err(src, f"{where}: shape must be one of {_SHAPES}, got {shape!r}")
+            raise scene_error(src, f"{where}: shape must be one of {_SHAPES}, got {shape!r}")
         try:
             if shape == "box":
-                size = _vec(src, spec.get("size"), 3, f"{where}: size")
+                size = vector(src, spec.get("size"), 3, f"{where}: size")
                 if np.any(size <= 0):
-                    raise _err(src, f"{where}: box sizes must be > 0")
+                    raise scene_error(src, f"{where}: box sizes must be > 0")
                 return coal.Box(*size)
             if shape == "sphere":
                 return coal.Sphere(self._positive(src, where, spec, "radius"))
@@ -411,11 +324,11 @@ class Scene:
                     self._positive(src, where, spec, "radius"), self._positive(src, where, spec, "length")
                 )
         except KeyError:
-            raise _err(src, f"{where}: missing size parameters") from None
-        path = _resolve_path(str(spec.get("path", "")), base)
+            raise scene_error(src, f"{where}: missing size parameters") from None
+        path = resolve_path(str(spec.get("path", "")), base)
         if not path.is_file():
             raise FileNotFoundError(f"{src}: {where}: mesh not found: {path}")
-        scale = _vec(src, spec.get("scale", [1, 1, 1]), 3, f"{where}: scale")
+        scale = vector(src, spec.get("scale", [1, 1, 1]), 3, f"{where}: scale")
         loader = coal.MeshLoader()
         mesh = loader.load(str(path), scale)
         mesh.buildConvexHull(True, "Qt")
@@ -425,10 +338,10 @@ class Scene:
     @staticmethod
     def _positive(src: str, where: str, spec: Mapping[str, Any], key: str) -> float:
         if key not in spec:
-            raise _err(src, f"{where}: missing {key!r}")
+            raise scene_error(src, f"{where}: missing {key!r}")
         v = float(spec[key])
         if not v > 0 or not math.isfinite(v):
-            raise _err(src, f"{where}: {key} must be > 0")
+            raise scene_error(src, f"{where}: {key} must be > 0")
         return v
 
     def _geometry_info(self, gid: int) -> GeometryInfo:
@@ -558,6 +471,32 @@ class Scene:
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint bounds ``(lower, upper)`` (rad or m)."""
         return self._lower, self._upper
+
+    @property
+    def library_dir(self) -> Path | None:
+        """Folder of this scene's region libraries: ``<folder of the TOML>/<its stem>/``.
+
+        ``None`` for a scene built from a spec in memory.
+        """
+        if self.source is None:
+            return None
+        return self.source.parent / self.source.stem
+
+    @property
+    def default_library(self) -> Path | None:
+        """The region library the scene names (``default_library = "name"`` in its TOML).
+
+        A plain name means ``library_dir / "<name>.npz"``; a relative path (``"libs/x.npz"``)
+        is taken from the TOML's folder. Without the key it is ``library_dir / "<stem>.npz"``.
+        ``None`` for a scene built in memory. The file need not exist.
+        """
+        if self.source is None:
+            return None
+        name = str(self._spec.get("default_library", "") or self.source.stem)
+        if "/" in name or name.endswith(".npz"):
+            path = Path(name)
+            return path if path.is_absolute() else self.source.parent / path
+        return self.library_dir / f"{name}.npz"
 
     @property
     def named_configurations(self) -> dict[str, np.ndarray]:

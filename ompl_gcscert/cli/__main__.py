@@ -1,0 +1,5 @@
+"""``python -m ompl_gcscert.cli ARGS`` is ``gcscert ARGS``."""
+
+from .app import run
+
+run()

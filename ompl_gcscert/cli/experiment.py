@@ -1,0 +1,78 @@
+"""``gcscert experiment NAME``: the paper's experiments on our scenes, each writing JSON + markdown.
+
+    gcscert experiment contamination
+    gcscert experiment answers --scene bimanual_shelf [--limit N --time 60]
+    gcscert experiment head-to-head --scene bimanual_shelf --seeds 0 1 2
+    gcscert experiment sampling --scene panda_shelf --runs 5 --time 10
+    gcscert experiment remedies --scene panda_shelf [--strict-scene klink:k=5 --strict-seeds 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from .common import Command
+
+__all__ = ["COMMANDS", "EXPERIMENTS", "cmd_experiment"]
+
+#: Experiment name → what it measures (``--help``).
+EXPERIMENTS = {
+    "contamination": "interface contamination of the shipped libraries and the k-link dimension law",
+    "answers": "GCS* answers on a library's grasp queries, judged by verify_path",
+    "head-to-head": "CertifiedGCS against GCS* (and Drake's GCS) on a scene's task queries",
+    "sampling": "share of certified answers of the sampling planners beside CertifiedGCS",
+    "remedies": "library-level remedies: uniform erosion and a stricter acceptance contract",
+}
+
+
+def configure_experiment(p: argparse.ArgumentParser) -> None:
+    """Options of ``gcscert experiment``."""
+    p.add_argument("name", choices=list(EXPERIMENTS), help="; ".join(f"{k}: {v}" for k, v in EXPERIMENTS.items()))
+    p.add_argument("--scene", default=None, help="scene (default: the experiment's own)")
+    p.add_argument("--library", default=None, help="library name of the scene (default: its default library)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default results/<name>)")
+    p.add_argument("--samples", type=int, default=2000, help="audit samples (default 2000)")
+    p.add_argument("--seeds", type=int, nargs="*", default=[0, 1, 2], help="head-to-head: planner seeds")
+    p.add_argument("--runs", type=int, default=5, help="sampling: runs per query and planner")
+    p.add_argument("--time", type=float, default=None, help="time limit per run in s (default: the experiment's)")
+    p.add_argument("--limit", type=int, default=None, help="at most this many queries")
+    p.add_argument("--no-answers", action="store_true", help="contamination: skip the k-link reference answers")
+    p.add_argument("--certified-time", type=float, default=None,
+                   help="head-to-head: seconds per CertifiedGCS run (default: --time)")
+    p.add_argument("--reuse-reference", action="store_true",
+                   help="head-to-head: run CertifiedGCS only, with the GCS* and Drake runs already in --out")
+    p.add_argument("--strict-scene", default="klink:k=7", help="remedies: scene of the stricter rebuild ('none' skips)")
+    p.add_argument("--strict-seeds", type=int, default=60, help="remedies: random seeds of the stricter rebuild")
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    """Run one of the paper's experiments; print its table and where its JSON and markdown are."""
+    from ..harness import experiments as E
+    from ..progress import Progress
+
+    out = args.out or Path("results") / args.name.replace("-", "_")
+    if args.name == "contamination":
+        data = E.contamination(out, samples=args.samples, answers=not args.no_answers)
+    elif args.name == "answers":
+        data = E.answer_failure(args.scene or "bimanual_shelf", args.library, out, timeout=args.time or 60.0,
+                                limit=args.limit)
+    elif args.name == "head-to-head":
+        data = E.head_to_head(args.scene or "bimanual_shelf", args.library, out, seeds=args.seeds,
+                              time_limit=args.time or 60.0, limit=args.limit, progress=Progress(1, "jobs"),
+                              certified_time=args.certified_time, reuse_reference=args.reuse_reference)
+    elif args.name == "sampling":
+        data = E.sampling_planners(args.scene or "panda_shelf", args.library, out, runs=args.runs,
+                                   time_limit=args.time or 10.0, limit=args.limit, progress=Progress(1, "jobs"))
+    else:
+        data = E.remedies(args.scene or "panda_shelf", args.library, out, samples=args.samples,
+                          strict_scene=None if args.strict_scene == "none" else args.strict_scene,
+                          strict_seeds=args.strict_seeds)
+    print(Path(data["files"]["markdown"]).read_text())
+    print(json.dumps(data["files"]))
+    return 0
+
+
+COMMANDS = (Command("experiment", "run one of the paper's experiments (JSON + markdown under results/)",
+                    configure_experiment, cmd_experiment),)
