@@ -8,7 +8,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from ompl_gcscert.harness.benchmark import JobSpec, Query, _launch, run_benchmark, summarize
+from ompl_gcscert.harness.benchmark import JobSpec, Query, launch_job, run_benchmark, summarize
 from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene
@@ -82,7 +82,7 @@ def test_a_crashing_job_is_a_failed_run_not_a_dead_benchmark(library_file, tmp_p
     (out / "logs").mkdir()
     spec = JobSpec("floorplan2d", library_file, QUERIES[0], "CertifiedGCS", 2, 1.0, 1, str(out), "crash",
                    planner_params={"sampler": "no-such-sampler"})
-    recs = _launch(spec, timeout=120)
+    recs = launch_job(spec, timeout=120)
     assert len(recs) == 2 and all(r.crashed and r.error for r in recs)
     # and inside run_benchmark the other jobs still report
     res = run_benchmark("floorplan2d", library_file, QUERIES[:1], ["CertifiedGCS", "RRTConnect"], runs=1, time_limit=1.0,

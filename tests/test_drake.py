@@ -253,14 +253,14 @@ def test_bench_runs_the_drake_arms(scene, tmp_path):
 
 
 def test_head_to_head_report_has_the_drake_rows(tmp_path, run_record):
-    from ompl_gcscert.harness.experiments import _head_to_head_report
+    from ompl_gcscert.harness.experiments import head_to_head_report
 
     rec = run_record
 
     ref = [rec("a", "GCSStar", True, True, 2.0), rec("b", "GCSStar", True, False, 1.0)]
     ours = [[rec("a", "CertifiedGCS", True, True, 2.0), rec("b", "CertifiedGCS", True, True, 1.5)]]
     drake = {"DrakeGCS": [rec("a", "DrakeGCS", True, True, 2.2, 0.5), rec("b", "DrakeGCS", True, False, 1.0, 0.5)]}
-    data = _head_to_head_report("floorplan2d", ["a", "b"], ref, ours, [0], 60.0, tmp_path, drake=drake)
+    data = head_to_head_report("floorplan2d", ["a", "b"], ref, ours, [0], 60.0, tmp_path, drake=drake)
     rows = {r["name"]: r for r in data["planners"]}
     assert (rows["DrakeGCS"]["certified"], rows["DrakeGCS"]["invalid"], rows["DrakeGCS"]["refused"]) == (1, 1, 0)
     # delivered cost over GCS*'s claimed cost where GCS* answered: a 2.2 / 2.0, b 1.0 / 1.0

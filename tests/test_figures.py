@@ -430,7 +430,7 @@ def test_cmd_figure_user_errors(tmp_path):
 
 def test_head_to_head_report_feeds_the_plot(tmp_path, run_record):
     """The experiment's JSON carries the per-planner rows the plot reads, counted per query."""
-    from ompl_gcscert.harness.experiments import _head_to_head_report
+    from ompl_gcscert.harness.experiments import head_to_head_report
 
     rec = run_record
 
@@ -438,7 +438,7 @@ def test_head_to_head_report_feeds_the_plot(tmp_path, run_record):
            rec("c", "GCSStar", False, False, math.inf, 60.0)]
     ours = [[rec("a", "CertifiedGCS", True, True, 3.0, 0.2), rec("b", "CertifiedGCS", True, True, 1.5, 0.4),
              rec("c", "CertifiedGCS", False, False, math.inf)]]
-    data = _head_to_head_report("floorplan2d", ["a", "b", "c"], ref, ours, [0], 60.0, tmp_path)
+    data = head_to_head_report("floorplan2d", ["a", "b", "c"], ref, ours, [0], 60.0, tmp_path)
     rows = {r["name"]: r for r in data["planners"]}
     assert (rows["GCS*"]["certified"], rows["GCS*"]["invalid"], rows["GCS*"]["refused"]) == (1, 1, 1)
     assert (rows["CertifiedGCS"]["certified"], rows["CertifiedGCS"]["invalid"], rows["CertifiedGCS"]["refused"]) == (2, 0, 1)

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from ompl_gcscert.regions.audit import audit_library
-from ompl_gcscert.regions.library import RegionLibrary, _bbox_job, read_ab_file, write_ab_file
+from ompl_gcscert.regions.interfaces import outer_box
+from ompl_gcscert.regions.library import RegionLibrary, read_ab_file, write_ab_file
 from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene
 
@@ -99,7 +100,7 @@ def test_block_lp_bounding_box_is_an_outer_bound():
         A /= np.linalg.norm(A, axis=1, keepdims=True)
         b = A @ c + rng.uniform(0.1, 0.5, 20)
         P = HPolytope(np.vstack([A, np.eye(d), -np.eye(d)]), np.concatenate([b, np.ones(d) * 3, np.ones(d) * 3]))
-        lo, hi = _bbox_job((P.A, P.b))
+        lo, hi = outer_box((P.A, P.b))
         elo, ehi = P.bounding_box()
         assert np.all(lo <= elo) and np.all(hi >= ehi)
         np.testing.assert_allclose(lo, elo, atol=1e-4)
@@ -224,7 +225,7 @@ def test_chebyshev_lp_matrix_and_the_clearly_empty_shortcut():
     import clarabel
     import scipy.sparse as sp
 
-    from ompl_gcscert.regions.library import _chebyshev_ipm, _classify
+    from ompl_gcscert.regions.interfaces import chebyshev_ipm, classify_intersection
 
     rng = np.random.default_rng(4)
     for _ in range(5):
@@ -243,11 +244,11 @@ def test_chebyshev_lp_matrix_and_the_clearly_empty_shortcut():
         st.direct_solve_method = "qdldl"
         ref = np.asarray(clarabel.DefaultSolver(sp.csc_matrix((d + 1, d + 1)), c, G, np.concatenate([b, [1e3]]),
                                                 [clarabel.NonnegativeConeT(m + 1)], st).solve().x)
-        x, r = _chebyshev_ipm(A, b)
+        x, r = chebyshev_ipm(A, b)
         np.testing.assert_array_equal(np.append(x, r), ref)  # bit for bit
     # two boxes 0.5 apart: the interior-point radius is -0.25, so no simplex LP is asked
     P = HPolytope.from_box([0.0, 0.0], [1.0, 1.0]).intersect(HPolytope.from_box([1.5, 0.0], [2.5, 1.0]))
-    assert _chebyshev_ipm(P.A, P.b)[1] == pytest.approx(-0.25, abs=1e-6)
-    assert _classify(P, 2)[0] == "empty" and "stage1" not in P._cache and P.is_empty()
+    assert chebyshev_ipm(P.A, P.b)[1] == pytest.approx(-0.25, abs=1e-6)
+    assert classify_intersection(P, 2)[0] == "empty" and "stage1" not in P._cache and P.is_empty()
     touching = HPolytope.from_box([0.0, 0.0], [1.0, 1.0]).intersect(HPolytope.from_box([1.0, 0.0], [2.0, 1.0]))
-    assert _classify(touching, 2)[0] == "face"
+    assert classify_intersection(touching, 2)[0] == "face"

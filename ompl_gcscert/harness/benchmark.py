@@ -254,7 +254,7 @@ def _spec_from_json(d: dict[str, Any]) -> JobSpec:
 # in the parent
 
 
-def _launch(spec: JobSpec, timeout: float) -> list[RunRecord]:
+def launch_job(spec: JobSpec, timeout: float) -> list[RunRecord]:
     """Run ``spec`` in a fresh process; a crash or a hang becomes failed run records."""
     out = Path(spec.out_dir)
     spec_path = out / "jobs" / f"{spec.stem}.spec.json"
@@ -272,11 +272,12 @@ def _launch(spec: JobSpec, timeout: float) -> list[RunRecord]:
     except subprocess.TimeoutExpired:
         err = f"job exceeded {timeout:.0f} s"
     if result.is_file() and not err:
-        return [_record_from_json(r) for r in json.loads(result.read_text())]
+        return [record_from_json(r) for r in json.loads(result.read_text())]
     return [RunRecord(spec.query.name, spec.arm, i, crashed=True, error=err or "no result") for i in range(spec.runs)]
 
 
-def _record_from_json(d: dict[str, Any]) -> RunRecord:
+def record_from_json(d: dict[str, Any]) -> RunRecord:
+    """A :class:`RunRecord` from its JSON form (a job's result file or ``runs.json``)."""
     d["anytime"] = [tuple(x) for x in d.get("anytime", [])]
     return RunRecord(**d)
 
@@ -331,7 +332,7 @@ def run_benchmark(
     own = executor is None
     executor = executor or ThreadPoolExecutor(max_workers=os.cpu_count() or 1)
     try:
-        futures = [executor.submit(_launch, s, timeout) for s in specs]
+        futures = [executor.submit(launch_job, s, timeout) for s in specs]
         records: list[RunRecord] = []
         for n, f in enumerate(futures):
             records.extend(f.result())

@@ -258,17 +258,17 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
         res = run_benchmark(scene_name, str(path), queries, [arm], time_limit=time_limit, out_dir=out / arm.lower(),
                             experiment="head-to-head", executor=executor, progress=progress)
         drake[arm] = res.records
-    return _head_to_head_report(scene_name, [q.name for q in queries], ref.records, ours, list(seeds), time_limit, out,
+    return head_to_head_report(scene_name, [q.name for q in queries], ref.records, ours, list(seeds), time_limit, out,
                                 drake=drake)
 
 
 def head_to_head_from_runs(out: Path = Path("results/head_to_head"), scene_name: str = "bimanual_shelf") -> dict[str, Any]:
     """Rebuild the head-to-head report from the ``runs.json`` files a previous run wrote."""
     from ..planners.arms import DRAKE_ARMS
-    from .benchmark import _record_from_json
+    from .benchmark import record_from_json
 
     def load(d: Path):
-        return [_record_from_json(r) for r in json.loads((d / "runs.json").read_text())]
+        return [record_from_json(r) for r in json.loads((d / "runs.json").read_text())]
 
     ref = load(out / "reference")
     dirs = sorted(out.glob("certified_s*"))
@@ -277,7 +277,7 @@ def head_to_head_from_runs(out: Path = Path("results/head_to_head"), scene_name:
     queries = list(dict.fromkeys(r.query for r in ref))
     t = max((r.time for r in ref if math.isfinite(r.time)), default=math.nan)
     drake = {a: load(out / a.lower()) for a in DRAKE_ARMS if (out / a.lower() / "runs.json").is_file()}
-    return _head_to_head_report(scene_name, queries, ref, ours, seeds, t, out, drake=drake)
+    return head_to_head_report(scene_name, queries, ref, ours, seeds, t, out, drake=drake)
 
 
 def _drake_cell(records, query: str) -> dict[str, Any]:
@@ -294,7 +294,9 @@ def _judged(certified: bool, colliding: bool, solved: bool) -> str:
     return "valid" if certified else ("collides" if colliding else ("uncertified" if solved else "no answer"))
 
 
-def _head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time_limit, out, drake=None) -> dict[str, Any]:
+def head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time_limit, out, drake=None) -> dict[str, Any]:
+    """The head-to-head table and JSON from judged runs: GCS* (``ref_records``), CertifiedGCS per seed
+    (``ours``, one record list per seed) and the Drake arms (``drake``: arm -> records)."""
     class _Q:  # the loop below reads q.name
         def __init__(self, name):
             self.name = name

@@ -15,166 +15,19 @@ import logging
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..geometry.polytope import HPolytope, stack_polytopes
+from .interfaces import BOX_SLACK, Contact, Interface, classify_pair, outer_box
 
 log = logging.getLogger("ompl_gcscert")
 
 FORMAT = "ompl_gcscert.region_library"
 FORMAT_VERSION = 1
-#: An intersection whose inscribed radius exceeds this (rad / m) is a volume overlap.
-OVERLAP_RADIUS = 1e-6
-#: An intersection whose interior-point Chebyshev radius is below minus this (rad / m) is empty;
-#: it is far beyond the solver's tolerance, so the exact LP is not asked.
-CLEARLY_EMPTY = 1e-4
-#: Bounding boxes closer than this (rad / m) are tested for intersection.
-BOX_SLACK = 1e-7
-
-
-@dataclass(frozen=True, eq=False)
-class Interface:
-    """The intersection of regions ``u < v``: a volume overlap (dim d) or a shared face (d − 1).
-
-    ``center`` and ``radius`` are the relative Chebyshev centre and in-hull radius (rad / m).
-    """
-
-    u: int
-    v: int
-    polytope: HPolytope = field(repr=False)
-    dim: int
-    kind: str  # "overlap" | "face"
-    center: np.ndarray = field(repr=False)
-    radius: float
-
-    @property
-    def regions(self) -> tuple[int, int]:
-        """The two regions ``(u, v)``."""
-        return (self.u, self.v)
-
-
-@dataclass(frozen=True)
-class Contact:
-    """A rejected lower-dimensional contact between two regions (dim ≤ d − 2)."""
-
-    u: int
-    v: int
-    dim: int
-
-
-def _chebyshev_ipm(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, float]:
-    """Chebyshev centre and signed radius of ``{A x <= b}`` (unit rows) by one clarabel LP.
-
-    An interior-point method ends in the middle of the optimal face, so ties (a box that is longer
-    than wide) resolve to a central point. ``(None, nan)`` when the solver fails.
-    """
-    import clarabel
-    import scipy.sparse as sp
-
-    m, d = A.shape
-    # variables (x, r): maximize r  s.t.  A x + r <= b,  r <= cap; G = [[A, 1], [0, 1]] built
-    # column by column (the nonzeros of A, then the ones column), as scipy's stacking would
-    cols, rows = np.nonzero(A.T)
-    counts = np.bincount(cols, minlength=d)
-    indptr = np.concatenate([[0], np.cumsum(counts), [counts.sum() + m + 1]])
-    indices = np.concatenate([rows, np.arange(m + 1)])
-    data = np.concatenate([A[rows, cols], np.ones(m + 1)])
-    G = sp.csc_matrix((data, indices, indptr), shape=(m + 1, d + 1))
-    h = np.concatenate([b, [1e3]])
-    c = np.zeros(d + 1)
-    c[-1] = -1.0
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    settings.direct_solve_method = "qdldl"
-    sol = clarabel.DefaultSolver(sp.csc_matrix((d + 1, d + 1)), c, G, h, [clarabel.NonnegativeConeT(m + 1)], settings).solve()
-    if str(sol.status) not in ("Solved", "AlmostSolved"):
-        return None, float("nan")
-    x = np.asarray(sol.x)
-    return x[:d], float(x[d])
-
-
-def _classify(P: HPolytope, d: int) -> tuple[str, int, np.ndarray | None, float]:
-    """('overlap'|'face'|'contact'|'empty', intrinsic dim, centre, radius) of an intersection."""
-    center, radius = _chebyshev_ipm(P.A, P.b)
-    if center is not None and radius > 10 * OVERLAP_RADIUS:
-        return "overlap", d, center, radius  # clearly a volume: one LP decides it
-    if center is not None and radius < -CLEARLY_EMPTY:
-        return "empty", -1, None, -np.inf  # clearly empty: the simplex LP would agree
-    if P.is_empty():
-        return "empty", -1, None, -np.inf
-    center, radius = P.chebyshev()
-    if center is None:
-        return "empty", -1, None, -np.inf
-    if radius > OVERLAP_RADIUS:
-        return "overlap", d, np.array(center), float(radius)
-    hull = P.affine_hull()
-    if hull.is_empty:
-        return "empty", -1, None, -np.inf
-    if hull.dim == d - 1:
-        c, r = P.relative_chebyshev()
-        return "face", d - 1, np.array(c), float(r)
-    if hull.dim == d:  # full-dimensional but thinner than OVERLAP_RADIUS: still a volume
-        return "overlap", d, np.array(center), float(radius)
-    return "contact", hull.dim, None, 0.0
-
-
-def _pair_job(args: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]) -> tuple:
-    Au, bu, Av, bv, d = args
-    P = HPolytope(np.vstack([Au, Av]), np.concatenate([bu, bv]))
-    try:
-        return _classify(P, d)
-    except RuntimeError as exc:  # an LP the solvers could not settle: no interface, said so
-        log.warning("interface classification failed (%s); the pair is left out", exc)
-        return "failed", -1, None, float("nan")
-
-
-#: Coordinates beyond this magnitude (rad / m) count as unbounded in bounding boxes.
-_BOX_CAP = 1e6
-
-
-def _bbox_job(args: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Outer bounding box of ``{A x <= b}``: all 2d LPs as one block-diagonal LP (clarabel).
-
-    The copies of x are independent, so minimizing the sum of ``x_j`` (low copies) minus ``x_j``
-    (high copies) minimizes each; one interior-point solve replaces 2d simplex calls. The result
-    is padded by the solver tolerance so that the box stays an outer bound.
-    """
-    import clarabel
-    import scipy.sparse as sp
-
-    A, b = args
-    m, d = A.shape
-    Ab = np.vstack([A, np.eye(d), -np.eye(d)])
-    bb = np.concatenate([b, np.full(2 * d, _BOX_CAP)])
-    n = 2 * d
-    big = sp.block_diag([sp.csc_matrix(Ab)] * n, format="csc")
-    c = np.zeros(n * d)
-    for j in range(d):
-        c[j * d + j] = 1.0  # copy j: minimize x_j
-        c[(d + j) * d + j] = -1.0  # copy d + j: maximize x_j
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    settings.direct_solve_method = "qdldl"
-    solver = clarabel.DefaultSolver(sp.csc_matrix((n * d, n * d)), c, big, np.tile(bb, n), [clarabel.NonnegativeConeT(n * len(bb))], settings)
-    sol = solver.solve()
-    if str(sol.status) not in ("Solved", "AlmostSolved"):
-        if str(sol.status) == "PrimalInfeasible":
-            return np.full(d, np.inf), np.full(d, -np.inf)
-        lo_, hi_ = HPolytope(A, b).bounding_box()  # fall back to the simplex LPs
-        return np.array(lo_), np.array(hi_)
-    x = np.asarray(sol.x).reshape(n, d)
-    pad = 1e-6 * (1.0 + np.abs(x).max())
-    lo = np.array([x[j, j] for j in range(d)]) - pad
-    hi = np.array([x[d + j, j] for j in range(d)]) + pad
-    lo[lo <= -_BOX_CAP * 0.999] = -np.inf
-    hi[hi >= _BOX_CAP * 0.999] = np.inf
-    return lo, hi
-
-
 #: Job counts above which interface-graph work fans out over local processes by default.
 PARALLEL_ABOVE = 200
 
@@ -281,7 +134,7 @@ class RegionLibrary:
     def region_boxes(self, executor: Any = "auto", progress: Callable[[int, int], None] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Outer bounding boxes ``(lo, hi)`` of the regions, (regions, dim) each; cached."""
         if getattr(self, "_boxes", None) is None:
-            boxes = _fan_out(_bbox_job, [(P.A, P.b) for P in self.regions], executor, progress)
+            boxes = _fan_out(outer_box, [(P.A, P.b) for P in self.regions], executor, progress)
             lo = np.array([b[0] for b in boxes]).reshape(-1, self.dim)
             hi = np.array([b[1] for b in boxes]).reshape(-1, self.dim)
             lo.setflags(write=False)
@@ -293,7 +146,7 @@ class RegionLibrary:
         t0 = time.perf_counter()
         pairs = self._candidate_pairs(executor, progress)
         jobs = [(self.regions[u].A, self.regions[u].b, self.regions[v].A, self.regions[v].b, self.dim) for u, v in pairs]
-        results = _fan_out(_pair_job, jobs, executor, progress)
+        results = _fan_out(classify_pair, jobs, executor, progress)
         interfaces, contacts = [], []
         for (u, v), (kind, dim, c, r) in zip(pairs, results):
             if kind in ("overlap", "face"):
