@@ -60,7 +60,7 @@ def configure_build_library(p: argparse.ArgumentParser) -> None:
         action="extend",
         default=[],
         metavar="KEY=VALUE",
-        help="generator settings, e.g. epsilon=0.005 max_iterations=2 (see docs/iris.md)",
+        help="generator settings, e.g. epsilon=0.005 max_iterations=2 (see docs/generator.md)",
     )
     p.add_argument(
         "--audit",

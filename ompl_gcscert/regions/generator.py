@@ -9,7 +9,7 @@ clean enough for the probabilistic contract "colliding fraction ≤ ε with conf
 when the round cap is reached first, the region is kept and marked *unfinished*: that is the
 shipped behaviour whose residual the paper measures.
 
-Where this implementation deviates from Drake, and why, is listed in ``docs/iris.md``. In short:
+Where this implementation deviates from Drake, and why, is listed in ``docs/generator.md``. In short:
 the seed is kept strictly inside every plane by construction (Drake's containment-point rule with
 a strict margin); the volume stop is the plain relative change (no absolute threshold, no
 ``1e-6`` regulariser, both of which depend on units and dimension); the bisection is lazy
@@ -64,7 +64,7 @@ __all__ = [
 class GeneratorParams:
     """Settings of the IRIS-ZO-style grower. Defaults are Drake's ``IrisZoOptions`` defaults,
     except two sampling budgets chosen for speed (``mixing_steps``, ``failed_round_particles``;
-    Drake's values are 50 and ``num_particles``; see ``docs/iris.md`` for the measured effect).
+    Drake's values are 50 and ``num_particles``; see ``docs/generator.md`` for the measured effect).
 
     Attributes
     ----------
