@@ -35,6 +35,8 @@ def parse_configuration(scene: Any, text: str) -> np.ndarray:
     """A named configuration of ``scene``, or comma-separated joint values (rad / m), checked."""
     text = text.strip()
     if text in scene.named_configurations:
+        if text in scene.named_in_collision:
+            raise UserError(f"named configuration {text!r} of {scene.name!r} is in collision")
         return scene.named(text)
     try:
         q = np.array([float(v) for v in text.split(",")])

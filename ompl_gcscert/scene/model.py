@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import math
 import os
 import time
@@ -22,7 +23,9 @@ from typing import Any
 import numpy as np
 
 from . import robots as _robots
-from .spec import find_scene_file, parse_scene_name, resolve_path, robot_data_share, scene_error, substitute, vector
+from .spec import check_keys, find_scene_file, parse_scene_name, resolve_path, robot_data_share, scene_error, substitute, typed_parameter, vector
+
+log = logging.getLogger("ompl_gcscert")
 
 #: Subtracted from every computed distance (m) so that GJK's tolerance never makes a reported
 #: clearance larger than the true one.
@@ -77,11 +80,13 @@ def load_scene(name_or_path: str | os.PathLike, **overrides: Any) -> Scene:
     name, inline = parse_scene_name(name)
     inline.update(overrides)
     path = find_scene_file(name)
+    text = path.read_text()
     try:
-        spec = tomllib.loads(path.read_text())
+        spec = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: malformed TOML: {exc}") from None
-    return Scene(spec, source=path, overrides=inline)
+    check_keys(spec, str(path), text)
+    return Scene(spec, source=path, overrides=inline, checked=True)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -96,7 +101,12 @@ class Scene:
     """
 
     def __init__(
-        self, spec: Mapping[str, Any], *, source: Path | None = None, overrides: Mapping[str, Any] | None = None
+        self,
+        spec: Mapping[str, Any],
+        *,
+        source: Path | None = None,
+        overrides: Mapping[str, Any] | None = None,
+        checked: bool = False,
     ) -> None:
         t0 = time.perf_counter()
         self.source = Path(source) if source is not None else None
@@ -105,14 +115,19 @@ class Scene:
         base = self.source.parent if self.source else Path.cwd()
         if not isinstance(spec, Mapping):
             raise scene_error(src, "scene must be a table")
+        if not checked:
+            check_keys(spec, src)
         params = dict(spec.get("parameters", {}))
         unknown = set(self._overrides) - set(params)
         if unknown:
-            raise scene_error(src, f"unknown scene parameter(s) {sorted(unknown)}; known: {sorted(params)}")
-        params.update(self._overrides)
+            raise scene_error(src, f"unknown scene parameter(s) {sorted(unknown)}; known: {sorted(params) or 'none'}")
+        for key, value in self._overrides.items():
+            params[key] = self._overrides[key] = typed_parameter(src, key, value, params[key])
         for key, rng in spec.get("parameter_ranges", {}).items():
+            if key not in params:
+                raise scene_error(src, f"parameter_ranges names {key!r}, which is not a parameter")
             lo, hi = rng
-            if key in params and not lo <= params[key] <= hi:
+            if not lo <= params[key] <= hi:
                 raise scene_error(src, f"parameter {key}={params[key]} outside [{lo}, {hi}]")
         try:
             spec = substitute({k: v for k, v in spec.items() if k != "parameters"}, params)
@@ -300,6 +315,10 @@ class Scene:
         bad = [n for n, q in named.items() if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9)]
         if bad:
             raise scene_error(src, f"named configurations outside the joint bounds: {bad}")
+        self._named_in_collision = tuple(n for n, q in named.items() if self.clearance_exact(q, check=False) <= 0.0)
+        self.counters.reset()
+        if self._named_in_collision:
+            log.warning("%s: named configuration(s) in collision: %s", src, ", ".join(self._named_in_collision))
 
     def _make_shape(self, spec: Mapping[str, Any], src: str, where: str, base: Path):
         import coal
@@ -502,6 +521,11 @@ class Scene:
     def named_configurations(self) -> dict[str, np.ndarray]:
         """Named configurations (copies)."""
         return {k: v.copy() for k, v in self._named.items()}
+
+    @property
+    def named_in_collision(self) -> tuple[str, ...]:
+        """Named configurations the collision oracle rejects (reported once, at load)."""
+        return self._named_in_collision
 
     def named(self, name: str) -> np.ndarray:
         """One named configuration; ``ValueError`` listing the known names if unknown."""

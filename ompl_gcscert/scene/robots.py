@@ -118,26 +118,45 @@ def prefix_srdf(srdf_text: str, prefix: str) -> str:
 def combine_urdfs(robots: list[tuple[ET.Element, str, tuple[float, ...], tuple[float, ...]]]) -> str:
     """One URDF with a ``world`` root holding each (prefixed) robot at its base pose.
 
-    ``robots`` holds ``(root, root_link_name, xyz, rpy)`` per robot.
+    ``robots`` holds ``(root, root_link_name, xyz, rpy)`` per robot. A robot whose own root link
+    is called ``world`` (UR's and the generated URDFs) merges it with ours at the identity pose;
+    at any other base pose it keeps it as ``robot<n>_world``, mounted like any other root.
     """
     out = ET.Element("robot", {"name": "scene"})
     ET.SubElement(out, "link", {"name": "world"})
     for n, (root, root_link, xyz, rpy) in enumerate(robots):
+        merge = root_link == "world" and not any(xyz) and not any(rpy)
+        if root_link == "world" and not merge:
+            root_link = f"robot{n}_world"
+            rename_link(root, "world", root_link)
         for el in root:
             if el.tag in ("link", "joint", "material"):
-                if el.tag == "link" and el.get("name") == "world":
-                    continue  # a generated robot's own world link merges with ours
+                if merge and el.tag == "link" and el.get("name") == "world":
+                    continue  # the robot's own world link is ours
                 out.append(el)
-        if root_link != "world":
-            j = ET.SubElement(out, "joint", {"name": f"base_mount_{n}", "type": "fixed"})
-            ET.SubElement(j, "parent", {"link": "world"})
-            ET.SubElement(j, "child", {"link": root_link})
-            ET.SubElement(
-                j,
-                "origin",
-                {"xyz": " ".join(_fmt(v) for v in xyz), "rpy": " ".join(_fmt(v) for v in rpy)},
-            )
+        if merge:
+            continue
+        j = ET.SubElement(out, "joint", {"name": f"base_mount_{n}", "type": "fixed"})
+        ET.SubElement(j, "parent", {"link": "world"})
+        ET.SubElement(j, "child", {"link": root_link})
+        ET.SubElement(
+            j,
+            "origin",
+            {"xyz": " ".join(_fmt(v) for v in xyz), "rpy": " ".join(_fmt(v) for v in rpy)},
+        )
     return ET.tostring(out, encoding="unicode")
+
+
+def rename_link(root: ET.Element, old: str, new: str) -> None:
+    """Rename link ``old`` to ``new`` in a parsed URDF, and every joint's reference to it."""
+    for link in root.iter("link"):
+        if link.get("name") == old:
+            link.set("name", new)
+    for joint in root.iter("joint"):
+        for tag in ("parent", "child"):
+            el = joint.find(tag)
+            if el is not None and el.get("link") == old:
+                el.set("link", new)
 
 
 def root_link(root: ET.Element) -> str:

@@ -8,7 +8,7 @@ values and word mistakes the same way for every key.
 
 from __future__ import annotations
 
-import json
+import difflib
 import os
 import re
 import sys
@@ -18,10 +18,15 @@ from typing import Any
 
 import numpy as np
 
+from ..options import parse_value
+
 SCENES_ENV = "GCSCERT_SCENES"
 
 __all__ = [
     "SCENES_ENV",
+    "SHAPES",
+    "KeyLines",
+    "check_keys",
     "find_scene_file",
     "parse_scene_name",
     "resolve_path",
@@ -29,6 +34,7 @@ __all__ = [
     "scene_error",
     "scenes_dir",
     "substitute",
+    "typed_parameter",
     "vector",
 ]
 
@@ -89,20 +95,37 @@ def find_scene_file(name_or_path: str | os.PathLike) -> Path:
 
 
 def parse_scene_name(name: str) -> tuple[str, dict[str, Any]]:
-    """``"klink:k=7"`` → ``("klink", {"k": 7})``."""
+    """``"klink:k=7"`` → ``("klink", {"k": "7"})``: the overrides as text (typed by
+    :func:`typed_parameter` against the scene's own defaults)."""
     if ":" not in name or os.path.exists(name):
         return name, {}
     base, _, rest = name.partition(":")
     out: dict[str, Any] = {}
     for item in filter(None, rest.split(",")):
         key, eq, val = item.partition("=")
-        if not eq:
-            raise ValueError(f"scene override {item!r} must be key=value")
-        try:
-            out[key.strip()] = json.loads(val)
-        except json.JSONDecodeError:
-            out[key.strip()] = val
+        if not eq or not key.strip():
+            raise ValueError(f"scene override {item!r} of {name!r} must be key=value")
+        out[key.strip()] = val.strip()
     return base, out
+
+
+def typed_parameter(source: str, key: str, value: Any, default: Any) -> Any:
+    """A scene parameter override as the type of the scene's default (text is parsed).
+
+    ``ValueError`` naming the file, the parameter and the expected type otherwise.
+    """
+    kind = type(default) if isinstance(default, (bool, int, float, str)) else str
+    if isinstance(value, str) and kind is not str:
+        try:
+            return parse_value(value, kind)
+        except ValueError:
+            pass
+    elif isinstance(value, kind) and not (kind is int and isinstance(value, bool)):
+        return value
+    elif kind is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    want = {bool: "a boolean", int: "an integer", float: "a number", str: "text"}[kind]
+    raise ValueError(f"{source}: scene parameter {key}={value!r} must be {want} (default {default!r})")
 
 
 def substitute(value: Any, params: Mapping[str, Any]) -> Any:
@@ -125,3 +148,123 @@ def substitute(value: Any, params: Mapping[str, Any]) -> Any:
     if isinstance(value, dict):
         return {k: substitute(v, params) for k, v in value.items()}
     return value
+
+
+# ----------------------------------------------------------------------------------------------
+# the schema: every table and key a scene file may hold
+
+
+#: Keys of the top level (value kinds are checked where they are read, with the same messages).
+TOP_KEYS = frozenset({
+    "name", "description", "units", "default_library", "reach_pad", "parameters", "parameter_ranges",
+    "robot", "bounds", "obstacle", "attached", "named_configurations", "acceleration_limits",
+})
+#: Keys of one ``[[robot]]``.
+ROBOT_KEYS = frozenset({"urdf", "srdf", "prefix", "base_xyz", "base_rpy", "locked", "params", "package_dirs"})
+#: Keys every ``[[obstacle]]`` / ``[[attached]]`` may hold whatever its shape.
+PLACED_KEYS = frozenset({"name", "shape", "xyz", "rpy"})
+#: Shape → (required keys, optional keys).
+SHAPE_KEYS: dict[str, tuple[frozenset, frozenset]] = {
+    "box": (frozenset({"size"}), frozenset()),
+    "sphere": (frozenset({"radius"}), frozenset()),
+    "cylinder": (frozenset({"radius", "length"}), frozenset()),
+    "capsule": (frozenset({"radius", "length"}), frozenset()),
+    "mesh": (frozenset({"path"}), frozenset({"scale"})),
+}
+SHAPES = tuple(SHAPE_KEYS)
+#: Tables whose keys are the user's own names (joints, parameters, configurations).
+_FREE_TABLES = ("parameters", "parameter_ranges", "bounds", "named_configurations", "acceleration_limits")
+
+
+class KeyLines:
+    """Line numbers of the keys of a TOML text: ``line(table, index, key)`` (1-based, or None).
+
+    ``table`` is ``""`` for the top level, ``"robot"`` for ``[[robot]]`` (``index`` counts its
+    entries from 0), ``"named_configurations"`` for ``[named_configurations]``. Only what the
+    schema needs to point at is read: header lines and ``key =`` lines.
+    """
+
+    _HEADER = re.compile(r"^\s*(\[\[?)\s*([A-Za-z0-9_.\-\"' ]+?)\s*\]\]?\s*(#.*)?$")
+    _KEY = re.compile(r"^\s*([A-Za-z0-9_\-]+|\"[^\"]*\"|'[^']*')\s*=")
+
+    def __init__(self, text: str) -> None:
+        self._lines: dict[tuple[str, int, str], int] = {}
+        self._headers: dict[tuple[str, int], int] = {}
+        table, index, counts = "", 0, {}
+        for n, line in enumerate(text.splitlines(), start=1):
+            m = self._HEADER.match(line)
+            if m:
+                table = m.group(2).strip().strip("\"'")
+                index = counts.get(table, -1) + 1 if m.group(1) == "[[" else 0
+                counts[table] = index
+                self._headers.setdefault((table, index), n)
+                continue
+            m = self._KEY.match(line)
+            if m:
+                self._lines.setdefault((table, index, m.group(1).strip("\"'")), n)
+
+    def line(self, table: str, index: int, key: str | None = None) -> int | None:
+        """The line of ``key`` in entry ``index`` of ``table`` (the header's line when ``key`` is None)."""
+        if key is None:
+            return self._headers.get((table, index))
+        found = self._lines.get((table, index, key))
+        if found is None and table == "":  # a top-level table is a header line: [key] / [[key]]
+            found = self._headers.get((key, 0))
+        return found
+
+
+def _suggest(key: str, valid: frozenset | set) -> str:
+    close = difflib.get_close_matches(key, sorted(valid), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else f"; valid keys: {', '.join(sorted(valid))}"
+
+
+def check_keys(spec: Mapping[str, Any], source: str, text: str | None = None) -> None:
+    """Raise a one-line ``ValueError`` (file, line, key, closest valid key) for any key or table
+    the schema does not know, a shape key that the shape does not take, or a missing shape key."""
+    lines = KeyLines(text) if text is not None else None
+
+    def where(table: str, index: int, key: str | None) -> str:
+        n = lines.line(table, index, key) if lines is not None else None
+        return f"{source}:{n}" if n else source
+
+    for key in spec:
+        if key not in TOP_KEYS:
+            raise ValueError(f"{where('', 0, key)}: unknown table or key {key!r}{_suggest(key, TOP_KEYS)}")
+    for table in _FREE_TABLES:
+        if table in spec and not isinstance(spec[table], Mapping):
+            raise ValueError(f"{where('', 0, table)}: {table!r} must be a table")
+    robots = spec.get("robot", [])
+    for n, robot in enumerate([robots] if isinstance(robots, Mapping) else robots):
+        if not isinstance(robot, Mapping):
+            raise ValueError(f"{source}: [[robot]] entries must be tables")
+        for key in robot:
+            if key not in ROBOT_KEYS:
+                raise ValueError(
+                    f"{where('robot', n, key)}: unknown key {key!r} in [[robot]] {n + 1}{_suggest(key, ROBOT_KEYS)}"
+                )
+    for table in ("obstacle", "attached"):
+        entries = spec.get(table, [])
+        if isinstance(entries, Mapping):
+            raise ValueError(f"{where('', 0, table)}: write [[{table}]] (an array of tables), not [{table}]")
+        for n, entry in enumerate(entries):
+            if not isinstance(entry, Mapping):
+                raise ValueError(f"{source}: [[{table}]] entries must be tables")
+            label = f"[[{table}]] {n + 1}" + (f" ({entry['name']!r})" if "name" in entry else "")
+            shape = entry.get("shape")
+            if shape not in SHAPE_KEYS:
+                raise ValueError(
+                    f"{where(table, n, 'shape' if 'shape' in entry else None)}: {label}: shape must be one of "
+                    f"{', '.join(SHAPES)}, got {shape!r}"
+                )
+            required, optional = SHAPE_KEYS[shape]
+            allowed = PLACED_KEYS | required | optional | ({"link"} if table == "attached" else set())
+            for key in entry:
+                if key not in allowed:
+                    other = [s for s, (req, opt) in SHAPE_KEYS.items() if key in req | opt]
+                    hint = f"; a {shape} takes {', '.join(sorted(required | optional))}" if other else _suggest(key, allowed)
+                    raise ValueError(f"{where(table, n, key)}: unknown key {key!r} in {label}{hint}")
+            missing = sorted(required - set(entry))
+            if table == "attached" and "link" not in entry:
+                missing.append("link")
+            if missing:
+                raise ValueError(f"{where(table, n, None)}: {label}: missing {', '.join(map(repr, missing))}")
