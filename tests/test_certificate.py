@@ -8,6 +8,7 @@ that these checks fail when the certificate is made unsound.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -18,6 +19,7 @@ from hypothesis import strategies as st
 from ompl_gcscert.certify.certificate import (
     PHI_MIN,
     _binding_stride,
+    ball_chain,
     certify_path,
     certify_segment,
     verify_path,
@@ -508,6 +510,57 @@ def test_certify_path(floor):
     assert ok.certified and ok.queries == 3 and ok.min_clearance == pytest.approx(0.8, abs=1e-4)
     single = certify_path(floor, W[:1])
     assert single.certified and single.num_segments == 0
+
+
+def test_ball_chain_hand_checked(floor):
+    # at (2.5, 2.5) the nearest walls are mid_v_south (x = 4.9) and mid_h_west (y = 4.9):
+    # clearance 4.9 - 2.5 - 0.2 = 2.2 m, L = sqrt(2), so the first ball has radius 2.2 / sqrt(2)
+    W = np.array([[2.5, 2.5], [2.5, 0.6]])
+    balls, covered = ball_chain(floor, W)
+    assert floor.lipschitz == pytest.approx(math.sqrt(2))
+    assert balls[0].clearance == pytest.approx(2.2, abs=1e-4)
+    assert balls[0].radius == pytest.approx(2.2 / math.sqrt(2), abs=1e-4)
+    assert covered
+    # a chain: each next centre sits on the previous ball's rim, and the last ball reaches b
+    for b0, b1 in itertools.pairwise(balls):
+        assert np.linalg.norm(b1.center - b0.center) == pytest.approx(b0.radius, rel=1e-9)
+    assert np.linalg.norm(W[1] - balls[-1].center) <= balls[-1].radius + 1e-12
+    # the union covers the segment, and every ball is collision-free: probe its rim
+    C = np.array([bl.center for bl in balls])
+    R = np.array([bl.radius for bl in balls])
+    for q in W[0] + np.linspace(0, 1, 400)[:, None] * (W[1] - W[0]):
+        assert np.any(np.linalg.norm(C - q, axis=1) <= R + 1e-12)
+    ang = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+    for bl in balls:
+        rim = bl.center + 0.999 * bl.radius * np.column_stack([np.cos(ang), np.sin(ang)])
+        rim = rim[np.all((rim >= 0) & (rim <= 10), axis=1)]
+        assert floor.is_valid_batch(rim).all()
+
+
+def test_ball_chain_stalls_below_phi_min(floor):
+    # above the south wall φ(2.5, y) = y - 0.2 m (less the 1e-5 m margin), L = sqrt(2): from
+    # y = 2.5 the chain queries y = 2.5, 0.944, 0.418, 0.264; with a floor of 0.2 m the last
+    # query (φ = 0.064 m) stalls before the chain reaches y = 0.22
+    W = np.array([[2.5, 2.5], [2.5, 0.22]])
+    balls, covered = ball_chain(floor, W, phi_min=0.2)
+    assert not covered
+    assert [bl.center[1] for bl in balls] == pytest.approx([2.5, 0.9444, 0.4180, 0.2639], abs=1e-4)
+    assert [bl.clearance for bl in balls] == pytest.approx([2.2, 0.7444, 0.2180, 0.0639], abs=1e-4)
+    assert ball_chain(floor, W)[1]  # with the default floor (2 mm) the same segment is covered
+    # through the wall at y = 5: the first segment stalls (φ < PHI_MIN) before the wall; the
+    # second, free one is still walked and covered by the balls after the stall
+    W = np.array([[1.5, 4.0], [1.5, 6.0], [2.5, 6.0]])
+    balls, covered = ball_chain(floor, W)
+    stall = next(i for i, bl in enumerate(balls) if bl.clearance < PHI_MIN)
+    assert not covered and balls[stall].center[1] < 4.7
+    assert all(bl.clearance >= PHI_MIN for k, bl in enumerate(balls) if k != stall)
+    assert np.allclose(balls[stall + 1].center, W[1])
+    assert np.linalg.norm(W[2] - balls[-1].center) <= balls[-1].radius + 1e-12
+    # a single waypoint is one ball; an L below the scene's proven bound is refused
+    one, ok = ball_chain(floor, W[0])
+    assert ok and len(one) == 1 and one[0].radius == pytest.approx(0.7 / math.sqrt(2), abs=1e-4)
+    with pytest.raises(ValueError, match="Lipschitz"):
+        ball_chain(floor, W, L=1.0)
 
 
 def test_verify_path_depth_profile(floor):

@@ -64,9 +64,11 @@ if TYPE_CHECKING:
 
 __all__ = [
     "PHI_MIN",
+    "Ball",
     "PathCertificate",
     "PathVerdict",
     "SegmentCertificate",
+    "ball_chain",
     "certify_path",
     "certify_segment",
     "verify_path",
@@ -510,6 +512,84 @@ def certify_path(
     return PathCertificate(
         first is None, tuple(segs), sum(c.queries for c in segs), first, len(W) - 1
     )
+
+
+# ----------------------------------------------------------------------------------------------
+# the paper's plain global-mode chain (what the figures draw)
+
+
+@dataclass(frozen=True, eq=False)
+class Ball:
+    """A certificate ball ``B(center, radius)`` of the global mode: every configuration in it is
+    collision-free (paper, Lemma "certificate ball").
+
+    Attributes
+    ----------
+    center : ndarray, shape (dim,)
+        Where φ was queried (rad or m).
+    radius : float
+        ``max(φ(center), 0) / L`` (configuration units).
+    clearance : float
+        φ(center) (m; negative in collision).
+    """
+
+    center: np.ndarray
+    radius: float
+    clearance: float
+
+
+def ball_chain(
+    scene: Scene, waypoints: Any, *, L: float | None = None, phi_min: float = PHI_MIN
+) -> tuple[list[Ball], bool]:
+    """The paper's ball chain along a polyline (global mode): query φ, advance by φ/L, repeat.
+
+    Each segment is walked from its start: a ball ``B(q, φ(q)/L)`` at ``q``, the next query on
+    its rim, until a ball reaches the segment's end. The chain stalls where the stall rule of
+    :func:`certify_segment` does in global mode, at a query with φ < ``phi_min``; the stalled
+    ball is the last one returned. This is the chain the paper's lemma describes and the figures
+    draw; :func:`certify_segment` proves the same segments with directional strides (never
+    shorter), both ends queried and a look-ahead, so it spends fewer queries.
+
+    Parameters
+    ----------
+    scene : Scene
+        The oracle.
+    waypoints : array_like, shape (n, dim)
+        The polyline (rad or m); a single waypoint is a zero-length segment (one ball).
+    L : float, optional
+        Lipschitz constant of φ (m per configuration unit); defaults to ``scene.lipschitz`` and
+        may only be larger.
+    phi_min : float
+        Stall floor (m).
+
+    Returns
+    -------
+    balls : list of Ball
+        In path order: each segment's balls up to its end, or up to its stall (every segment
+        is walked).
+    covered : bool
+        The balls cover every segment (False when some segment stalls).
+    """
+    L = _resolve(scene, L, phi_min, "global")
+    W = _as_waypoints(scene, waypoints)
+    pairs = [(W[0], W[0])] if len(W) == 1 else list(itertools.pairwise(W))
+    balls: list[Ball] = []
+    covered = True
+    for a, b in pairs:
+        length = float(np.linalg.norm(b - a))
+        t = 0.0
+        while True:
+            q = a + min(t, length) / length * (b - a) if length > 0 else a
+            phi = float(scene.clearance(q, check=False))
+            r = phi / L
+            balls.append(Ball(np.array(q), max(r, 0.0), phi))
+            if phi < phi_min:  # a stall: this segment is not covered; walk the next one
+                covered = False
+                break
+            if t + r >= length:
+                break
+            t += r
+    return balls, covered
 
 
 # ----------------------------------------------------------------------------------------------
