@@ -550,6 +550,7 @@ def test_ball_chain_stalls_below_phi_min(floor):
     # through the wall at y = 5: the first segment stalls (φ < PHI_MIN) before the wall; the
     # second, free one is still walked and covered by the balls after the stall
     W = np.array([[1.5, 4.0], [1.5, 6.0], [2.5, 6.0]])
+    assert not ball_chain(floor, W[:2])[1]
     balls, covered = ball_chain(floor, W)
     stall = next(i for i, bl in enumerate(balls) if bl.clearance < PHI_MIN)
     assert not covered and balls[stall].center[1] < 4.7

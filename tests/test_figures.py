@@ -1,10 +1,10 @@
 """Figures: what they draw (patches per region and interface, samples, paths, balls, costs), not
-only that they run; hand-checked certificate balls; the experiment plots on synthetic data."""
+only that they run; the planar models they draw; the experiment and benchmark plots on synthetic
+data. (The certificate balls' chain is tested with the certificate, in test_certificate.py.)"""
 
 from __future__ import annotations
 
 import argparse
-import itertools
 import json
 import math
 from pathlib import Path
@@ -12,18 +12,29 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ompl_gcscert.viz import figures as F
 from ompl_gcscert.cli.app import UserError
 from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.planners.engine import CertifiedEngine
 from ompl_gcscert.planners.params import PlannerParams
 from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene
+from ompl_gcscert.viz.draw import GID
+from ompl_gcscert.viz.figures import figure_decomposition, figure_failure, figure_method
+from ompl_gcscert.viz.planar import (
+    DEMO_BOXES,
+    demo_library,
+    modeled_optimum,
+    polygon_vertices,
+    residual_grid,
+    residual_library,
+)
+from ompl_gcscert.viz.plots import plot_dimension_law, plot_head_to_head
+from ompl_gcscert.viz.style import COLORS
 
 # a tiny floorplan2d library: the south-west room in two halves (a shared face at x = 2.5), the
 # south door (overlaps both the room and the south-east room), the south-east room west of the
 # pillar and the strip south of the pillar (an overlap)
-TINY = [F.DEMO_BOXES[i] for i in (0, 1, 2, 3, 4)]
+TINY = [DEMO_BOXES[i] for i in (0, 1, 2, 3, 4)]
 SEEDS = [(1.0, 1.0), (3.5, 2.0), (5.0, 2.55), (6.0, 3.0), (8.0, 1.0)]
 QS, QG = np.array([1.0, 3.5]), np.array([9.3, 1.0])
 #: a query whose modeled optimum hugs the door of the tiny library (a wedge there captures it)
@@ -67,63 +78,36 @@ def _png_ok(path: Path) -> None:
 
 
 # ----------------------------------------------------------------------------------------------
-# geometry helpers
+# planar models
 
 
 def test_polygon_vertices_of_box_face_and_triangle():
-    V = F.polygon_vertices(HPolytope.from_box([0, 0], [2, 1]))
+    V = polygon_vertices(HPolytope.from_box([0, 0], [2, 1]))
     assert len(V) == 4
     assert {tuple(np.round(v, 9)) for v in V} == {(0, 0), (2, 0), (2, 1), (0, 1)}
     face = HPolytope.from_box([0, 0], [1, 1]).intersect(HPolytope.from_box([1, 0.25], [2, 0.75]))
-    E = F.polygon_vertices(face)
+    E = polygon_vertices(face)
     assert len(E) == 2 and np.allclose(sorted(E[:, 1]), [0.25, 0.75]) and np.allclose(E[:, 0], 1.0)
     tri = HPolytope.from_vertices(np.array([[0, 0], [1, 0], [0, 1]]))
-    T = F.polygon_vertices(tri)
+    T = polygon_vertices(tri)
     assert len(T) == 3
     (ux, uy), (vx, vy) = T[1] - T[0], T[2] - T[0]
     area = 0.5 * abs(ux * vy - uy * vx)
     assert area == pytest.approx(0.5)
 
 
-def test_certificate_balls_hand_checked(scene):
-    # at (2.5, 2.5) the nearest walls are mid_v_south (x = 4.9) and mid_h_west (y = 4.9):
-    # clearance 4.9 - 2.5 - 0.2 = 2.2 m, L = sqrt(2), so the first ball has radius 2.2 / sqrt(2)
-    W = np.array([[2.5, 2.5], [2.5, 0.6]])
-    balls, covered = F.certificate_balls(scene, W)
-    assert scene.lipschitz == pytest.approx(math.sqrt(2))
-    assert balls[0].clearance == pytest.approx(2.2, abs=1e-4)
-    assert balls[0].radius == pytest.approx(2.2 / math.sqrt(2), abs=1e-4)
-    assert covered
-    # a chain: each next centre sits on the previous ball's rim, and the last ball reaches b
-    for b0, b1 in itertools.pairwise(balls):
-        assert np.linalg.norm(b1.center - b0.center) == pytest.approx(b0.radius, rel=1e-9)
-    assert np.linalg.norm(W[1] - balls[-1].center) <= balls[-1].radius + 1e-12
-    # every ball is collision-free: probe its rim
-    ang = np.linspace(0, 2 * np.pi, 24, endpoint=False)
-    for bl in balls:
-        rim = bl.center + 0.999 * bl.radius * np.column_stack([np.cos(ang), np.sin(ang)])
-        rim = rim[np.all((rim >= 0) & (rim <= 10), axis=1)]
-        assert scene.is_valid_batch(rim).all()
-
-
-def test_certificate_balls_stall_in_collision(scene):
-    # through the wall at y = 5: the chain stalls before crossing it
-    _, covered = F.certificate_balls(scene, np.array([[1.5, 4.0], [1.5, 6.0]]))
-    assert not covered
-
-
 def test_demo_library_is_exact_and_has_both_interface_kinds(scene):
-    lib = F.demo_library(scene)
+    lib = demo_library(scene)
     kinds = {Fc.kind for Fc in lib.interfaces}
     assert kinds == {"overlap", "face"}
-    _, _, mask = F.residual_grid(scene, lib, 0.1)
+    _, _, mask = residual_grid(scene, lib, 0.1)
     assert mask.sum() == 0  # the boxes keep 5 cm from every C-obstacle: no residual
 
 
 def test_modeled_optimum_matches_corridor_over_its_sequence(scene, tiny):
     from ompl_gcscert.geometry.convex import corridor_polish
 
-    W, cost, seq = F.modeled_optimum(tiny, QS, QG)
+    W, cost, seq = modeled_optimum(tiny, QS, QG)
     assert W is not None and np.allclose(W[0], QS) and np.allclose(W[-1], QG)
     assert cost == pytest.approx(corridor_polish([tiny.regions[r] for r in seq], QS, QG).cost)
     assert cost == pytest.approx(CertifiedEngine(tiny, scene, PlannerParams(shortcut=False)).solve(QS, QG).cost, rel=1e-6)
@@ -136,18 +120,18 @@ def test_modeled_optimum_matches_corridor_over_its_sequence(scene, tiny):
 def test_decomposition_draws_one_patch_per_region_and_interface(scene, tiny, tmp_path):
     from matplotlib.patches import Polygon
 
-    res = F.figure_decomposition(scene, tiny, tmp_path / "decomp", samples_per_interface=7, seed=1)
+    res = figure_decomposition(scene, tiny, tmp_path / "decomp", samples_per_interface=7, seed=1)
     fig = res.figure
     n_over = sum(Fc.kind == "overlap" for Fc in tiny.interfaces)
     n_face = sum(Fc.kind == "face" for Fc in tiny.interfaces)
     assert n_over >= 2 and n_face == 1
-    assert res.regions == tiny.num_regions == len(_artists(fig, F.GID["region"], Polygon))
+    assert res.regions == tiny.num_regions == len(_artists(fig, GID["region"], Polygon))
     assert res.interfaces == {"overlap": n_over, "face": n_face}
-    assert len(_artists(fig, F.GID["overlap"], Polygon)) == n_over
-    faces = _artists(fig, F.GID["face"], Polygon)
+    assert len(_artists(fig, GID["overlap"], Polygon)) == n_over
+    faces = _artists(fig, GID["face"], Polygon)
     assert len(faces) == n_face and len(faces[0].get_xy()) == 2  # a face is drawn as a segment
     # samples: 7 per interface, all accepted (the tiny library is exact), drawn in one scatter
-    (sc,) = _artists(fig, F.GID["samples"])
+    (sc,) = _artists(fig, GID["samples"])
     assert res.samples == len(sc.get_offsets()) == 7 * len(tiny.interfaces)
     assert res.rejected_samples == 0
     # each sample lies on its interface
@@ -157,7 +141,7 @@ def test_decomposition_draws_one_patch_per_region_and_interface(scene, tiny, tmp
         on_some |= np.asarray(Fc.polytope.contains(pts, tol=1e-7))
     assert on_some.all()
     # seeds and the graph
-    (st,) = _artists(fig, F.GID["seed"])
+    (st,) = _artists(fig, GID["seed"])
     assert res.seeds == len(st.get_offsets()) == len(SEEDS)
     assert res.facts["graph_edges"] == len(tiny.interfaces)
     assert f"{n_over} volume overlaps" in res.legend and f"{n_face} shared faces" in res.legend
@@ -175,7 +159,7 @@ def test_method_draws_rounds_ellipse_pruning_and_costs(scene, tiny, tmp_path):
     from matplotlib.patches import Ellipse, Polygon
 
     params = PlannerParams(sampler="area", seed=2)
-    res = F.figure_method(scene, tiny, QS, QG, tmp_path / "method", params=params)
+    res = figure_method(scene, tiny, QS, QG, tmp_path / "method", params=params)
     fig = res.figure
     c1, c2 = res.costs["round 1"], res.costs["round 2"]
     assert c2 <= c1 + 1e-12
@@ -197,7 +181,7 @@ def test_method_draws_rounds_ellipse_pruning_and_costs(scene, tiny, tmp_path):
         and f"round 2 incumbent, cost {c2:.2f}" in res.legend
     )
     # the informed ellipse: foci q_s, q_g, major axis c1
-    ells = _artists(fig, F.GID["ellipse"], Ellipse)
+    ells = _artists(fig, GID["ellipse"], Ellipse)
     assert len(ells) >= 1
     e = ells[0]
     assert e.width == pytest.approx(c1) and np.allclose(e.center, (QS + QG) / 2)
@@ -205,14 +189,14 @@ def test_method_draws_rounds_ellipse_pruning_and_costs(scene, tiny, tmp_path):
     assert 2 * focal == pytest.approx(np.linalg.norm(QG - QS))
     # pruned interfaces: grey patches, as many as the alive mask says
     eng = CertifiedEngine(tiny, scene, PlannerParams(sampler="area", seed=2))
-    alive = eng._informed_alive(QS, QG, c1)
+    alive = eng.informed_alive(QS, QG, c1)
     assert (
         res.interfaces["pruned"]
         == int((~alive).sum())
-        == len(_artists(fig, F.GID["pruned"], Polygon))
+        == len(_artists(fig, GID["pruned"], Polygon))
     )
     # panel (a): one patch per region and per interface
-    assert res.regions == tiny.num_regions == len(_artists(fig, F.GID["region"], Polygon))
+    assert res.regions == tiny.num_regions == len(_artists(fig, GID["region"], Polygon))
     assert res.interfaces["overlap"] + res.interfaces["face"] == len(tiny.interfaces)
     assert res.facts["round1_samples"] <= len(tiny.interfaces) and res.facts["roundN_samples"] >= 1
     _png_ok(res.png)
@@ -220,7 +204,7 @@ def test_method_draws_rounds_ellipse_pruning_and_costs(scene, tiny, tmp_path):
 
 def test_method_rejects_a_query_without_a_path(scene, tiny, tmp_path):
     with pytest.raises(ValueError, match="round one"):
-        F.figure_method(scene, tiny, QS, np.array([1.0, 9.0]), tmp_path / "m")
+        figure_method(scene, tiny, QS, np.array([1.0, 9.0]), tmp_path / "m")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -230,9 +214,9 @@ def test_method_rejects_a_query_without_a_path(scene, tiny, tmp_path):
 def test_residual_library_makes_the_modeled_optimum_collide(scene, tiny):
     from ompl_gcscert.certify.certificate import verify_path
 
-    W0, _, _ = F.modeled_optimum(tiny, FS, FG)
+    W0, _, _ = modeled_optimum(tiny, FS, FG)
     assert verify_path(scene, W0, certify=False).colliding_probes == 0
-    grown = F.residual_library(scene, tiny, FS, FG)
+    grown = residual_library(scene, tiny, FS, FG)
     i = grown.meta["residual_region"]
     assert "residual" in grown.region_meta[i]
     assert all(
@@ -240,23 +224,23 @@ def test_residual_library_makes_the_modeled_optimum_collide(scene, tiny):
         for k in range(tiny.num_regions)
         if k != i
     )
-    W, _, _ = F.modeled_optimum(grown, FS, FG)
+    W, _, _ = modeled_optimum(grown, FS, FG)
     assert verify_path(scene, W, certify=False).colliding_probes > 0
-    _, _, mask = F.residual_grid(scene, grown, 0.02)
+    _, _, mask = residual_grid(scene, grown, 0.02)
     assert mask.sum() > 0
 
 
 def test_residual_library_without_query_grows_the_longest_obstacle_facet(scene, tiny):
-    grown = F.residual_library(scene, tiny, depth=0.1)
-    _, _, mask = F.residual_grid(scene, grown, 0.05)
+    grown = residual_library(scene, tiny, depth=0.1)
+    _, _, mask = residual_grid(scene, grown, 0.05)
     assert mask.sum() > 0
 
 
 def test_failure_draws_residual_reference_certified_path_and_balls(scene, tiny, tmp_path):
     from matplotlib.patches import Circle
 
-    grown = F.residual_library(scene, tiny, FS, FG)
-    res = F.figure_failure(scene, grown, FS, FG, tmp_path / "failure", resolution=0.05)
+    grown = residual_library(scene, tiny, FS, FG)
+    res = figure_failure(scene, grown, FS, FG, tmp_path / "failure", resolution=0.05)
     fig = res.figure
     assert res.facts["certified"] and res.facts["balls_cover_path"]
     assert res.facts["reference_colliding_probes"] > 0 and res.facts["residual_cells"] > 0
@@ -268,17 +252,17 @@ def test_failure_draws_residual_reference_certified_path_and_balls(scene, tiny, 
     assert f"certified path, cost {c_cert:.2f}" in res.legend
     assert f"{res.balls} certificate balls B(q, φ(q)/L)" in res.legend
     # two panels, each with the residual, both paths and every ball
-    assert len(_artists(fig, F.GID["residual"])) == 2
-    balls = _artists(fig, F.GID["ball"], Circle)
+    assert len(_artists(fig, GID["residual"])) == 2
+    balls = _artists(fig, GID["ball"], Circle)
     assert res.balls > 0 and len(balls) == 2 * res.balls
     ref_lines = [a for ax in fig.axes for a in ax.lines if a.get_gid() == f"path:{res.paths[0]}"]
     assert (
         len(ref_lines) == 2
         and ref_lines[0].get_linestyle() == "--"
-        and ref_lines[0].get_color() == F.COLORS["reference"]
+        and ref_lines[0].get_color() == COLORS["reference"]
     )
     cert_lines = [a for ax in fig.axes for a in ax.lines if a.get_gid() == f"path:{res.paths[1]}"]
-    assert len(cert_lines) == 2 and cert_lines[0].get_color() == F.COLORS["certified"]
+    assert len(cert_lines) == 2 and cert_lines[0].get_color() == COLORS["certified"]
     # the balls are discs of radius phi / L along the certified path, each free of collision
     L = scene.lipschitz
     for circ in balls[: res.balls : max(1, res.balls // 15)]:
@@ -330,7 +314,7 @@ H2H = {
 
 
 def test_plot_dimension_law(tmp_path):
-    res = F.plot_dimension_law(DIMLAW, tmp_path / "dimlaw")
+    res = plot_dimension_law(DIMLAW, tmp_path / "dimlaw")
     fig = res.figure
     gids = {ln.get_gid(): ln for ax in fig.axes for ln in ax.lines}
     assert np.allclose(
@@ -348,17 +332,17 @@ def test_plot_dimension_law(tmp_path):
     # the contamination experiment's row form, with a row lacking answer counts
     rows = [{key: DIMLAW[key][i] for key in DIMLAW} for i in range(len(DIMLAW["k"]))]
     del rows[0]["answers_total"], rows[0]["answers_colliding"]
-    res2 = F.plot_dimension_law({"klink": rows, "samples": 2000}, tmp_path / "dimlaw_rows")
+    res2 = plot_dimension_law({"klink": rows, "samples": 2000}, tmp_path / "dimlaw_rows")
     assert res2.facts["points"] == 6 and math.isnan(res2.facts["colliding_share"][0])
     assert res2.facts["colliding_share"][-1] == pytest.approx(18 / 29)
     with pytest.raises(ValueError, match="missing"):
-        F.plot_dimension_law({"k": [1]}, tmp_path / "bad")
+        plot_dimension_law({"k": [1]}, tmp_path / "bad")
     with pytest.raises(ValueError, match="equal length"):
-        F.plot_dimension_law({**DIMLAW, "k": [2, 3]}, tmp_path / "bad")
+        plot_dimension_law({**DIMLAW, "k": [2, 3]}, tmp_path / "bad")
 
 
 def test_plot_head_to_head(tmp_path):
-    res = F.plot_head_to_head(H2H, tmp_path / "h2h")
+    res = plot_head_to_head(H2H, tmp_path / "h2h")
     fig = res.figure
     ax_a = fig.axes[0]
     assert res.facts["bars"] == 9
@@ -375,7 +359,7 @@ def test_plot_head_to_head(tmp_path):
     assert math.isnan(res.costs["GCSRelaxation"]) and res.costs["GCSStar"] == pytest.approx(0.97)
     _png_ok(res.png)
     with pytest.raises(ValueError, match="missing"):
-        F.plot_head_to_head({"planners": [{"name": "x"}]}, tmp_path / "bad")
+        plot_head_to_head({"planners": [{"name": "x"}]}, tmp_path / "bad")
 
 
 # ----------------------------------------------------------------------------------------------
@@ -447,5 +431,5 @@ def test_head_to_head_report_feeds_the_plot(tmp_path, run_record):
     assert rows["CertifiedGCS"]["cost_ratio_median"] == pytest.approx(1.5)
     assert "GCS*" in data["cost_ratio_label"]
     assert rows["CertifiedGCS"]["t_first_median"] == pytest.approx(0.3)
-    res = F.plot_head_to_head(json.loads(Path(data["files"]["json"]).read_text()), tmp_path / "h2h")
+    res = plot_head_to_head(json.loads(Path(data["files"]["json"]).read_text()), tmp_path / "h2h")
     assert res.png.is_file()

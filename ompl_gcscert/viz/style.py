@@ -1,0 +1,197 @@
+"""The one plot style of the project: resolution, colours, font sizes, figures, legends, files.
+
+Every figure and plot of the package is made with :func:`new_figure` (a bare
+:class:`matplotlib.figure.Figure` on the Agg canvas: no pyplot, no display, no global backend
+switch), labels its legends with :func:`legend_below` or :func:`figure_legend` (outside the
+axes, so a legend never covers data) and is written by :func:`save_figure` as ``<stem>.png``
+(:data:`DPI`, a 256-colour palette) and ``<stem>.svg`` (reproducible element ids).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "BALL_EDGE",
+    "BALL_FACE",
+    "COLORS",
+    "DPI",
+    "GRID_ALPHA",
+    "LABEL_SIZE",
+    "NOTE_SIZE",
+    "REGION_MONO",
+    "REGION_PALETTE",
+    "SYMBOL_SIZE",
+    "TITLE_SIZE",
+    "figure_legend",
+    "legend_below",
+    "new_figure",
+    "region_colors",
+    "save_figure",
+    "style_plot_axes",
+]
+
+#: Resolution of the PNGs (dots per inch); small files that read well on a page.
+DPI = 110
+#: Font sizes (pt): panel titles; tick labels, legends and small axis labels; notes on bars and
+#: points; the symbols ``q_s``, ``q_g`` at the endpoints.
+TITLE_SIZE = 11
+LABEL_SIZE = 8
+NOTE_SIZE = 7
+SYMBOL_SIZE = 10
+#: Opacity of grid lines in the plots.
+GRID_ALPHA = 0.3
+
+#: Colours by meaning. Red always means "collides" (overlaps, residual, the reference answer,
+#: invalid runs), green "certified", grey "obstacle" or "not examined".
+COLORS = {
+    "obstacle": "#3a3a3a",
+    "cobstacle": "#c8c8c8",
+    "overlap": "#d62728",
+    "face": "#c800c8",
+    "interface": "#ff8c00",
+    "pruned": "#b0b0b0",
+    "samples": "#2ca02c",
+    "rejected": "#000000",
+    "graph": "#404040",
+    "roadmap": "#9a9a9a",
+    "round1": "#7b3fa0",
+    "round2": "#1f5fbf",
+    "certified": "#1a9641",
+    "reference": "#d62728",
+    "residual": "#e31a1c",
+    "ball": "#1a9641",
+    "ellipse": "#222222",
+    "endpoint": "#000000",
+    "seed": "#ffd400",
+    "invalid": "#d62728",  # runs whose delivered path collides
+    "uncertified": "#ff8c00",  # runs whose path passes the probes but not the certificate
+    "refused": "#9e9e9e",
+    "time": "#4a74b4",
+    "ratio": "#7b7b7b",
+    "secondary": "#555555",  # a second data series beside a coloured one
+}
+
+#: Certificate balls: a faint green disc with a darker rim (RGBA, the green of "certified").
+BALL_FACE = (0.10, 0.59, 0.25, 0.10)
+BALL_EDGE = (0.10, 0.59, 0.25, 0.55)
+
+#: Region hues (no red: residual and overlaps; no orange: interfaces; no grey: obstacles).
+REGION_PALETTE = (
+    "#1f77b4",
+    "#2ca02c",
+    "#9467bd",
+    "#8c564b",
+    "#17becf",
+    "#bcbd22",
+    "#e377c2",
+    "#4b6cb7",
+    "#6b8e23",
+    "#008b8b",
+)
+
+#: Single region hue where colours belong to the paths (the failure figure).
+REGION_MONO = "#4a6fa5"
+
+
+def region_colors(n: int) -> list[tuple[float, float, float, float]]:
+    """RGBA colours of ``n`` regions, cycling through :data:`REGION_PALETTE`."""
+    from matplotlib.colors import to_rgba
+
+    return [to_rgba(REGION_PALETTE[i % len(REGION_PALETTE)]) for i in range(n)]
+
+
+def new_figure(ncols: int, *, width: float = 4.6, height: float = 5.3) -> tuple[Any, list[Any]]:
+    """A figure of ``ncols`` panels side by side, each ``width`` × ``height`` inches.
+
+    A bare :class:`matplotlib.figure.Figure` with its own Agg canvas and constrained layout;
+    it is not registered with pyplot, so nothing has to close it.
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    axes : list of matplotlib.axes.Axes
+        The panels, left to right.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width * ncols, height), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = [fig.add_subplot(1, ncols, k + 1) for k in range(ncols)]
+    return fig, axes
+
+
+def style_plot_axes(ax: Any, *, grid_axis: str = "both") -> None:
+    """The look of a data plot's panel: small tick labels and a faint grid along ``grid_axis``."""
+    ax.tick_params(labelsize=LABEL_SIZE)
+    ax.grid(True, axis=grid_axis, alpha=GRID_ALPHA)
+
+
+def legend_below(ax: Any, handles: Sequence[Any] | None = None, *, ncol: int = 1) -> list[str]:
+    """A frameless legend under one panel (outside its axes, so it covers no data).
+
+    ``handles`` defaults to the panel's labelled artists. Returns the legend's texts.
+    """
+    kw: dict[str, Any] = {
+        "loc": "upper center",
+        "bbox_to_anchor": (0.5, -0.11),
+        "fontsize": LABEL_SIZE,
+        "ncol": ncol,
+        "frameon": False,
+    }
+    leg = ax.legend(handles=handles, **kw) if handles is not None else ax.legend(**kw)
+    return [t.get_text() for t in leg.get_texts()]
+
+
+def figure_legend(
+    fig: Any,
+    handles: Sequence[Any],
+    labels: Sequence[str],
+    *,
+    ncol: int = 3,
+    side: str = "center",
+) -> list[str]:
+    """A frameless legend under the panels of ``fig`` (outside every axes).
+
+    ``side`` = ``"center"`` (under all panels), ``"left"`` or ``"right"`` (under the first or
+    last panel: two legends of a two-panel figure, each under its panel). Returns the texts.
+    """
+    leg = fig.legend(
+        handles, labels, loc=f"outside lower {side}", fontsize=LABEL_SIZE, ncol=ncol, frameon=False
+    )
+    return [t.get_text() for t in leg.get_texts()]
+
+
+def save_figure(fig: Any, out_stem: str | os.PathLike) -> tuple[Path, Path]:
+    """Write ``<stem>.png`` and ``<stem>.svg`` (creating the folder) and return both paths.
+
+    The PNG is rendered at :data:`DPI` and quantized to a 256-colour palette: flat plots lose
+    nothing visible and the file shrinks three- to fourfold. The SVG carries no date and a fixed
+    hash salt, so the same figure gives the same bytes.
+    """
+    import matplotlib
+    from PIL import Image
+
+    stem = Path(out_stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    png, svg = stem.with_name(stem.name + ".png"), stem.with_name(stem.name + ".svg")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, bbox_inches="tight", pad_inches=0.06)
+    buf.seek(0)
+    with Image.open(buf) as im:
+        im.convert("RGB").quantize(
+            256, method=Image.Quantize.MAXCOVERAGE, dither=Image.Dither.NONE
+        ).save(png, optimize=True)
+    with matplotlib.rc_context({"svg.hashsalt": "ompl_gcscert"}):  # reproducible element ids
+        fig.savefig(
+            svg,
+            metadata={"Date": None, "Creator": "ompl_gcscert"},
+            bbox_inches="tight",
+            pad_inches=0.06,
+        )
+    return png, svg
