@@ -34,6 +34,7 @@ import numpy as np
 
 from ..planners.arms import ARMS, DRAKE_ARMS, EDGE_RESOLUTION, GCS_PLANNERS, check_drake_arms, drake_params, make_planner
 from ..planners.ompl_io import waypoints
+from ..viz.plots import plot_benchmark
 
 log = logging.getLogger("ompl_gcscert")
 
@@ -344,7 +345,8 @@ def run_benchmark(
     result.db = _write_db(out, specs, records)
     label = Path(scene).stem if str(scene).endswith(".toml") else scene
     result.report = write_report(records, out / "report.md", title=f"{experiment}: {label}")
-    result.plots = write_plots(records, out)
+    if records:
+        result.plots = list(plot_benchmark(records, summarize(records), out / "benchmark").files)
     (out / "runs.json").write_text(json.dumps([asdict(r) for r in records], default=_json_float, indent=0))
     result.wall_time = time.perf_counter() - t0
     return result
@@ -489,45 +491,6 @@ def write_report(records: Sequence[RunRecord], path: Path, *, title: str = "benc
         text += ["## Failed runs", ""] + [f"- {r.query} / {r.arm} run {r.run}: {r.error}" for r in errors] + [""]
     path.write_text("\n".join(text))
     return path
-
-
-def write_plots(records: Sequence[RunRecord], out: Path) -> list[Path]:
-    """Solve time, certified share and certified cost per arm, as PNGs next to the log."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    sums = summarize(records)
-    if not sums:
-        return []
-    names = [s.arm for s in sums]
-    paths = []
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
-    times = [[r.time for r in records if r.arm == a and math.isfinite(r.time)] or [0.0] for a in names]
-    axes[0].boxplot(times, tick_labels=names)
-    axes[0].set_ylabel("solve time (s)")
-    axes[0].set_yscale("log")
-    share = np.array([s.certified / s.runs for s in sums])
-    coll = np.array([s.colliding / s.runs for s in sums])
-    thin = np.array([(s.invalid - s.colliding) / s.runs for s in sums])
-    axes[1].bar(names, share, color="tab:green", label="certified")
-    axes[1].bar(names, coll, bottom=share, color="tab:red", label="collides")
-    axes[1].bar(names, thin, bottom=share + coll, color="tab:orange", label="uncertified, probes clean")
-    axes[1].set_ylabel("share of runs")
-    axes[1].set_ylim(0, 1)
-    axes[1].legend(loc="upper right", fontsize=8)
-    costs = [[r.length for r in records if r.arm == a and r.certified] or [math.nan] for a in names]
-    axes[2].boxplot(costs, tick_labels=names)
-    axes[2].set_ylabel("certified path length")
-    for ax in axes:
-        ax.tick_params(axis="x", rotation=35, labelsize=8)
-    fig.tight_layout()
-    p = out / "benchmark.png"
-    fig.savefig(p, dpi=100)
-    plt.close(fig)
-    paths.append(p)
-    return paths
 
 
 # ----------------------------------------------------------------------------------------------

@@ -1,11 +1,13 @@
-"""The plots of the experiments, in the project's one style.
+"""The plots of the experiments and of the benchmark harness, in the project's one style.
 
 * :func:`plot_dimension_law` — residual against C-space dimension (the contamination
   experiment's JSON).
 * :func:`plot_head_to_head` — outcomes, time to first answer and cost ratio per planner (the
   head-to-head experiment's JSON).
+* :func:`plot_benchmark` — solve time, outcome shares and certified path length per planner arm
+  (the judged runs of :func:`~ompl_gcscert.harness.benchmark.run_benchmark`).
 
-Each takes plain data (mappings), draws on
+Each takes plain data (mappings, or records with the named attributes), draws on
 :func:`~ompl_gcscert.viz.style.new_figure`, keeps its legend outside the panels, writes
 ``<out_stem>.png`` and ``<out_stem>.svg`` and returns a
 :class:`~ompl_gcscert.viz.result.FigureResult`.
@@ -16,7 +18,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -33,6 +35,9 @@ from .style import (
 )
 
 __all__ = [
+    "ArmOutcomes",
+    "RunOutcome",
+    "plot_benchmark",
     "plot_dimension_law",
     "plot_head_to_head",
 ]
@@ -264,3 +269,122 @@ def plot_head_to_head(data: Mapping[str, Any], out_stem: str | os.PathLike) -> F
         figure=fig,
     )
 
+
+# ----------------------------------------------------------------------------------------------
+# the benchmark harness
+
+
+class RunOutcome(Protocol):
+    """What :func:`plot_benchmark` reads of one judged run (``harness.benchmark.RunRecord``)."""
+
+    @property
+    def arm(self) -> str: ...
+    @property
+    def time(self) -> float: ...  # solve time (s; NaN when not measured)
+    @property
+    def length(self) -> float: ...  # delivered path length (rad or m)
+    @property
+    def certified(self) -> bool: ...  # the delivered path passes verify_path
+
+
+class ArmOutcomes(Protocol):
+    """What :func:`plot_benchmark` reads of one arm's totals (``harness.benchmark.ArmSummary``)."""
+
+    @property
+    def arm(self) -> str: ...
+    @property
+    def runs(self) -> int: ...
+    @property
+    def certified(self) -> int: ...
+    @property
+    def invalid(self) -> int: ...  # solved, but the delivered path fails verification
+    @property
+    def colliding(self) -> int: ...  # invalid with probe-confirmed collisions
+
+
+def plot_benchmark(
+    records: Sequence[RunOutcome], arms: Sequence[ArmOutcomes], out_stem: str | os.PathLike
+) -> FigureResult:
+    """Solve time, outcomes and certified path length per planner arm of a benchmark.
+
+    ``records`` are the judged runs, ``arms`` the per-arm totals in plotting order (the harness
+    passes its ``RunRecord`` list and ``summarize(records)``). Panels: (a) solve time of each
+    run (box plot, log scale; s), (b) share of runs certified (green), colliding (red) and
+    invalid without a colliding probe (orange: the path passes the probes but not the
+    certificate), stacked; the rest refused, crashed or gave no answer, (c) length of the
+    certified paths (box plot; rad or m). Arms without a value in a panel get an empty slot.
+
+    Raises ``ValueError`` when ``arms`` is empty.
+    """
+    from matplotlib.colors import to_rgba
+
+    if not arms:
+        raise ValueError("benchmark plot: no planner arms")
+    names = [a.arm for a in arms]
+    x = np.arange(len(names))
+    fig, (ax_a, ax_b, ax_c) = new_figure(3, width=4.3, height=3.8)
+
+    def boxes(ax: Any, values: list[list[float]], color: str, gid: str) -> None:
+        box = ax.boxplot(
+            [v or [math.nan] for v in values],
+            positions=x,
+            widths=0.6,
+            patch_artist=True,
+            boxprops={"facecolor": (*to_rgba(color)[:3], 0.35), "edgecolor": color},
+            medianprops={"color": "black"},
+            flierprops={"marker": ".", "markersize": 3, "markeredgecolor": color},
+        )
+        for p in box["boxes"]:
+            p.set_gid(gid)
+
+    times = [[r.time for r in records if r.arm == a and math.isfinite(r.time)] for a in names]
+    boxes(ax_a, times, COLORS["time"], "box:time")
+    if any(t > 0 for v in times for t in v):
+        ax_a.set_yscale("log")
+    ax_a.set_title("(a) solve time", fontsize=TITLE_SIZE)
+    ax_a.set_ylabel("seconds")
+
+    runs = np.array([max(a.runs, 1) for a in arms], dtype=float)
+    share = np.array([a.certified for a in arms]) / runs
+    coll = np.array([a.colliding for a in arms]) / runs
+    thin = np.array([a.invalid - a.colliding for a in arms]) / runs
+    bars = 0
+    for vals, bottom, color, label, gid in (
+        (share, 0 * share, COLORS["certified"], "certified", "bar:certified"),
+        (coll, share, COLORS["invalid"], "collides", "bar:colliding"),
+        (thin, share + coll, COLORS["uncertified"], "uncertified, probes clean", "bar:thin"),
+    ):
+        cont = ax_b.bar(x, vals, bottom=bottom, color=color, label=label, width=0.6)
+        for p in cont.patches:
+            p.set_gid(gid)
+        bars += len(cont.patches)
+    ax_b.set_ylim(0, 1)
+    ax_b.set_title("(b) outcomes", fontsize=TITLE_SIZE)
+    ax_b.set_ylabel("share of runs")
+
+    lengths = [[r.length for r in records if r.arm == a and r.certified] for a in names]
+    boxes(ax_c, lengths, COLORS["certified"], "box:length")
+    ax_c.set_title("(c) certified path length", fontsize=TITLE_SIZE)
+    ax_c.set_ylabel("path length (rad or m)")
+
+    for ax in (ax_a, ax_b, ax_c):
+        style_plot_axes(ax, grid_axis="y")
+        ax.set_xticks(x, names, rotation=35, ha="right", fontsize=LABEL_SIZE)
+    handles, labels = ax_b.get_legend_handles_labels()
+    legend = figure_legend(fig, handles, labels, ncol=3)
+    png, svg = save_figure(fig, out_stem)
+    return FigureResult(
+        "benchmark",
+        png,
+        svg,
+        legend=tuple(legend),
+        costs={n: float(np.median(v)) if v else math.nan for n, v in zip(names, lengths)},
+        facts={
+            "arms": names,
+            "bars": bars,
+            "certified_share": share.tolist(),
+            "colliding_share": coll.tolist(),
+            "uncertified_share": thin.tolist(),
+        },
+        figure=fig,
+    )
