@@ -21,6 +21,7 @@ from .style import BALL_EDGE, BALL_FACE, COLORS, LABEL_SIZE, SYMBOL_SIZE, TITLE_
 
 __all__ = [
     "GID",
+    "ball_proxy",
     "draw_balls",
     "draw_ellipse",
     "draw_endpoints",
@@ -34,6 +35,8 @@ __all__ = [
     "draw_seeds",
     "proxy",
     "region_proxy",
+    "samples_proxy",
+    "seed_proxy",
     "setup_scene_axes",
 ]
 
@@ -369,3 +372,34 @@ def proxy(kind: str, label: str, **kw: Any) -> Any:
 def region_proxy(label: str) -> Any:
     """The legend swatch of filled regions (one blue for the many hues)."""
     return proxy("patch", label, facecolor=(0.2, 0.5, 0.8, 0.35), edgecolor=(0.2, 0.5, 0.8))
+
+
+def samples_proxy(label: str) -> Any:
+    """The legend entry of sample points (green dots)."""
+    return proxy("line", label, marker="o", color=COLORS["samples"], linestyle="none", markersize=4)
+
+
+def seed_proxy(label: str) -> Any:
+    """The legend entry of region seeds (yellow stars)."""
+    return proxy(
+        "line",
+        label,
+        marker="*",
+        color=COLORS["seed"],
+        markeredgecolor="black",
+        linestyle="none",
+        markersize=10,
+    )
+
+
+def ball_proxy(label: str) -> Any:
+    """The legend entry of certificate balls (a faint green disc)."""
+    return proxy(
+        "line",
+        label,
+        marker="o",
+        markerfacecolor=(*BALL_FACE[:3], 0.15),
+        markeredgecolor=COLORS["ball"],
+        linestyle="none",
+        markersize=8,
+    )

@@ -32,6 +32,7 @@ from ..certify.certificate import ball_chain, verify_path
 from ..regions.library import RegionLibrary
 from .draw import (
     GID,
+    ball_proxy,
     draw_balls,
     draw_ellipse,
     draw_endpoints,
@@ -45,6 +46,8 @@ from .draw import (
     draw_seeds,
     proxy,
     region_proxy,
+    samples_proxy,
+    seed_proxy,
     setup_scene_axes,
 )
 from .planar import (
@@ -57,9 +60,10 @@ from .planar import (
     round_roadmap,
     scene_box,
     seed_points,
+    zoom_window,
 )
 from .result import FigureResult
-from .style import BALL_FACE, COLORS, REGION_MONO, legend_below, new_figure, save_figure
+from .style import COLORS, REGION_MONO, legend_below, new_figure, save_figure
 
 # isort: split
 # Names cli/visual.py reads as ``figures.<name>`` (``from ..viz import figures as F``); their
@@ -126,17 +130,7 @@ def figure_decomposition(
     handles = [region_proxy(f"{n_regions} regions")]
     if len(S):
         draw_seeds(ax_b, S)
-        handles.append(
-            proxy(
-                "line",
-                f"{len(S)} seeds",
-                marker="*",
-                color=COLORS["seed"],
-                markeredgecolor="black",
-                linestyle="none",
-                markersize=10,
-            )
-        )
+        handles.append(seed_proxy(f"{len(S)} seeds"))
     legend += legend_below(ax_b, handles)
 
     # (c)
@@ -183,14 +177,7 @@ def figure_decomposition(
     handles = [
         proxy("patch", f"{counts['overlap']} volume overlaps", color=COLORS["overlap"], alpha=0.55),
         proxy("line", f"{counts['face']} shared faces", color=COLORS["face"], linewidth=3),
-        proxy(
-            "line",
-            f"{len(A)} samples ({samples_per_interface} per interface)",
-            marker="o",
-            color=COLORS["samples"],
-            linestyle="none",
-            markersize=4,
-        ),
+        samples_proxy(f"{len(A)} samples ({samples_per_interface} per interface)"),
         proxy(
             "line", "region graph", color=COLORS["graph"], marker="o", markersize=4, linewidth=0.8
         ),
@@ -317,14 +304,7 @@ def figure_method(
     legend += legend_below(
         ax_b,
         [
-            proxy(
-                "line",
-                f"{len(X1)} crossings ({base.m0} per interface)",
-                marker="o",
-                color=COLORS["samples"],
-                linestyle="none",
-                markersize=4,
-            ),
+            samples_proxy(f"{len(X1)} crossings ({base.m0} per interface)"),
             proxy("line", f"roadmap ({len(seg1)} edges)", color=COLORS["roadmap"], linewidth=0.8),
             proxy("line", label1, color=COLORS["round1"], linewidth=2.2),
         ],
@@ -357,14 +337,7 @@ def figure_method(
             linestyle="--",
         ),
         proxy("patch", f"{counts['pruned']} pruned interfaces", color=COLORS["pruned"]),
-        proxy(
-            "line",
-            f"{len(XN)} crossings (budget {base.m0 * 2 ** (next_round - 1)})",
-            marker="o",
-            color=COLORS["samples"],
-            linestyle="none",
-            markersize=4,
-        ),
+        samples_proxy(f"{len(XN)} crossings (budget {base.m0 * 2 ** (next_round - 1)})"),
     ]
     if repN.certified:
         draw_path(
@@ -434,11 +407,13 @@ def figure_failure(
     :func:`~ompl_gcscert.viz.planar.residual_library`). The residual
     ``library ∖ free`` is estimated on a grid of ``resolution`` (m; five times finer in the
     close-up) and drawn red. The reference optimum is the modeled optimum m(U)
-    (:func:`~ompl_gcscert.viz.planar.modeled_optimum`), the answer a GCS planner returns, judged by
+    (:func:`~ompl_gcscert.viz.planar.modeled_optimum`), the answer a GCS planner returns, judged
+    by
     :func:`~ompl_gcscert.certify.certificate.verify_path`; the certified path comes from
     :class:`~ompl_gcscert.planners.engine.CertifiedEngine` and is drawn with its certificate balls
-    (:func:`~ompl_gcscert.certify.certificate.ball_chain`). The legend prints both costs, the reference's penetration depth
-    and the ball count; panel (b) zooms on where the reference collides (else on the residual).
+    (:func:`~ompl_gcscert.certify.certificate.ball_chain`). The legend prints both costs, the
+    reference's penetration depth and the ball count; panel (b) zooms on where the reference
+    collides (else on the residual).
     """
     from matplotlib.colors import to_rgba
     from matplotlib.patches import Rectangle
@@ -467,11 +442,7 @@ def figure_failure(
     elif mask.any():
         J, I = np.nonzero(mask)
         focus = np.column_stack([xs[I], ys[J]])
-    window = None
-    if len(focus):
-        c = 0.5 * (focus.min(axis=0) + focus.max(axis=0))
-        half = max(0.5, 0.6 * float(np.max(focus.max(axis=0) - focus.min(axis=0))))
-        window = (c - half, c + half)
+    window = zoom_window(focus)
 
     fig, (ax, ax_z) = new_figure(2, width=5.4, height=6.0)
     setup_scene_axes(ax, scene, "(a) a residual wedge and two answers")
@@ -543,17 +514,7 @@ def figure_failure(
         paths.append(label_cert)
         costs["certified"] = rep.cost
         handles.append(proxy("line", label_cert, color=COLORS["certified"], linewidth=2.2))
-        handles.append(
-            proxy(
-                "line",
-                f"{len(balls)} certificate balls B(q, φ(q)/L)",
-                marker="o",
-                markerfacecolor=(*BALL_FACE[:3], 0.15),
-                markeredgecolor=COLORS["ball"],
-                linestyle="none",
-                markersize=8,
-            )
-        )
+        handles.append(ball_proxy(f"{len(balls)} certificate balls B(q, φ(q)/L)"))
     else:
         handles.append(proxy("line", f"certified planner refused: {rep.reason}", color="none"))
     legend += legend_below(ax, handles)

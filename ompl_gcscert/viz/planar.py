@@ -32,6 +32,7 @@ __all__ = [
     "round_roadmap",
     "scene_box",
     "seed_points",
+    "zoom_window",
 ]
 
 
@@ -79,6 +80,16 @@ def point_at_arc(W: np.ndarray, s: float) -> np.ndarray:
     i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(W) - 2))
     t = (s - cum[i]) / seg[i] if seg[i] > 0 else 0.0
     return W[i] + np.clip(t, 0, 1) * (W[i + 1] - W[i])
+
+
+def zoom_window(points: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """A square ``(lo, hi)`` around ``points`` (k, 2): centred on their bounding box, half-side
+    0.6 × its larger extent and at least 0.5 m. ``None`` for no points."""
+    if len(points) == 0:
+        return None
+    c = 0.5 * (points.min(axis=0) + points.max(axis=0))
+    half = max(0.5, 0.6 * float(np.max(points.max(axis=0) - points.min(axis=0))))
+    return c - half, c + half
 
 
 # ----------------------------------------------------------------------------------------------
