@@ -407,9 +407,8 @@ def figure_failure(
     :func:`~ompl_gcscert.viz.planar.residual_library`). The residual
     ``library ∖ free`` is estimated on a grid of ``resolution`` (m; five times finer in the
     close-up) and drawn red. The reference optimum is the modeled optimum m(U)
-    (:func:`~ompl_gcscert.viz.planar.modeled_optimum`), the answer a GCS planner returns, judged
-    by
-    :func:`~ompl_gcscert.certify.certificate.verify_path`; the certified path comes from
+    (:func:`~ompl_gcscert.viz.planar.modeled_optimum`), the answer a GCS planner returns,
+    judged by :func:`~ompl_gcscert.certify.certificate.verify_path`; the certified path comes from
     :class:`~ompl_gcscert.planners.engine.CertifiedEngine` and is drawn with its certificate balls
     (:func:`~ompl_gcscert.certify.certificate.ball_chain`). The legend prints both costs, the
     reference's penetration depth and the ball count; panel (b) zooms on where the reference
