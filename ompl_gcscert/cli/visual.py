@@ -96,6 +96,7 @@ def configure_figure(p: argparse.ArgumentParser) -> None:
 def cmd_figure(args: argparse.Namespace) -> int:
     """Draw the paper's figures on a planar scene, or a plot of the benchmark's data."""
     from ..viz import figures as F
+    from ..viz import planar, plots
 
     out = Path(args.out)
     if args.which in PLOTS:
@@ -105,7 +106,7 @@ def cmd_figure(args: argparse.Namespace) -> int:
             data = json.loads(Path(args.data).read_text())
         except (OSError, json.JSONDecodeError) as exc:
             raise UserError(f"{args.data}: {exc}") from None
-        fn = F.plot_dimension_law if args.which == "dimension-law" else F.plot_head_to_head
+        fn = plots.plot_dimension_law if args.which == "dimension-law" else plots.plot_head_to_head
         res = fn(data, out / args.which.replace("-", "_"))
         print(_describe(res))
         return 0
@@ -119,7 +120,7 @@ def cmd_figure(args: argparse.Namespace) -> int:
         )
     library = _library(scene, args.library, required=False)
     if library is None:
-        library = F.demo_library(scene)
+        library = planar.demo_library(scene)
         print(
             f"no library at {scene.default_library}: using the built-in demo boxes ({library.num_regions} regions)"
         )
@@ -135,7 +136,7 @@ def cmd_figure(args: argparse.Namespace) -> int:
             res = F.figure_method(scene, library, qs, qg, out / name, next_round=args.next_round)
         else:
             qs, qg = parse_query(scene, args.query or FAILURE_QUERY)
-            grown = F.residual_library(scene, library, qs, qg, depth=args.depth)
+            grown = planar.residual_library(scene, library, qs, qg, depth=args.depth)
             res = F.figure_failure(scene, grown, qs, qg, out / name)
         print(f"{_describe(res)} [{time.perf_counter() - t0:.1f} s]")
     return 0
