@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import re
 import sys
 import traceback
 from collections.abc import Sequence
@@ -33,17 +34,31 @@ COMMANDS: dict[str, Command] = {
 }
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse, except that a word starting with a minus and a digit (``-0.5,1.2``: joint values)
+    is an argument, never an option (no option of ours starts with a digit)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        # argparse's own test accepts only single numbers (-1, -.5); ours takes comma lists too
+        self._negative_number_matcher = NEGATIVE_VALUES
+
+
+#: ``-0.5``, ``-1e-3``, ``-0.3,1.2,-2`` (comma-separated joint values that start with a minus).
+NEGATIVE_VALUES = re.compile(r"^-\.?\d[\d.eE+\-]*(,[-+]?\.?\d[\d.eE+\-]*)*$")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every subcommand of :data:`COMMANDS`."""
     from .. import __version__
 
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog="gcscert",
         description="Certified motion planning on graphs of convex sets (OMPL planners, region libraries, benchmarks).",
     )
     p.add_argument("--version", action="version", version=f"gcscert {__version__}")
     p.add_argument("-v", "--verbose", action="store_true", help="log progress details")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for c in COMMANDS.values():
         sp = sub.add_parser(c.name, help=c.help, description=c.description)
         c.configure(sp)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import Command, UserError, parse_configuration
+from .common import Command, UserError, check_positive, parse_configuration
 
 __all__ = ["COMMANDS", "DEMO_PLANNERS", "cmd_benchmark", "cmd_demo", "run_benchmark_command", "select_queries"]
 
@@ -91,8 +91,7 @@ def run_benchmark_command(args: argparse.Namespace, *, title: str = "benchmark")
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
     """Run planners head to head in OMPL's Benchmark and judge every answer."""
-    if args.runs < 1 or args.time <= 0:
-        raise UserError("--runs must be >= 1 and --time > 0")
+    check_positive(args, "runs", "time", "limit", "jobs")
     return run_benchmark_command(args)
 
 
@@ -106,6 +105,7 @@ def configure_demo(p: argparse.ArgumentParser) -> None:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     """The main job: a short head to head on the default scene's grasp queries, every answer judged."""
+    check_positive(args, "queries", "time")
     bench = argparse.Namespace(
         scene=args.scene, library=None, queries="grasp", limit=args.queries, planners=DEMO_PLANNERS,
         runs=1, time=args.time, jobs=None, seed=1, param=None, out=Path(args.out),

@@ -9,7 +9,26 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Command", "UserError", "parse_configuration", "parse_query"]
+__all__ = [
+    "EXIT_NO_PATH",
+    "EXIT_OK",
+    "EXIT_UNCERTIFIED",
+    "EXIT_USER",
+    "Command",
+    "UserError",
+    "check_positive",
+    "parse_configuration",
+    "parse_query",
+]
+
+#: Exit statuses of ``gcscert`` (docs/cli.md): done, and every delivered path certified by the judge
+EXIT_OK = 0
+#: the planner found no path (a refusal or a time-out), or the command failed (a bug: traceback)
+EXIT_NO_PATH = 1
+#: a mistake in the input (one line on stderr; nothing written)
+EXIT_USER = 2
+#: a path was delivered but the judge (``verify_path``) finds it colliding or uncertified
+EXIT_UNCERTIFIED = 3
 
 
 class UserError(Exception):
@@ -29,6 +48,15 @@ class Command:
     def description(self) -> str:
         """The first line of ``run``'s docstring (the subcommand's ``--help`` description)."""
         return (self.run.__doc__ or self.help).strip().splitlines()[0]
+
+
+def check_positive(args: argparse.Namespace, *names: str, allow_zero: bool = False) -> None:
+    """``UserError`` when one of the named options is given and not > 0 (``>= 0`` with ``allow_zero``)."""
+    for name in names:
+        value = getattr(args, name, None)
+        if value is not None and not (value >= 0 if allow_zero else value > 0):
+            flag = "--" + name.replace("_", "-")
+            raise UserError(f"{flag} must be {'>= 0' if allow_zero else '> 0'}, got {value}")
 
 
 def parse_configuration(scene: Any, text: str) -> np.ndarray:

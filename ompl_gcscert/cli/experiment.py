@@ -13,7 +13,7 @@ import argparse
 import json
 from pathlib import Path
 
-from .common import Command
+from .common import Command, check_positive
 
 __all__ = ["COMMANDS", "EXPERIMENTS", "cmd_experiment"]
 
@@ -52,6 +52,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from ..harness import experiments as E
     from ..progress import Progress
 
+    check_positive(args, "runs", "time", "limit", "certified_time", "strict_seeds")
+    check_positive(args, "samples", allow_zero=True)
     out = args.out or Path("results") / args.name.replace("-", "_")
     if args.name == "contamination":
         data = E.contamination(out, samples=args.samples, answers=not args.no_answers)

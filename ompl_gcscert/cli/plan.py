@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from .common import Command, UserError, parse_configuration
+from .common import EXIT_NO_PATH, EXIT_OK, EXIT_UNCERTIFIED, Command, check_positive, parse_configuration
 
 __all__ = ["COMMANDS", "cmd_plan"]
 
@@ -39,8 +39,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     scene = load_scene(args.scene)
     qs, qg = parse_configuration(scene, args.start), parse_configuration(scene, args.goal)
-    if args.time <= 0:
-        raise UserError("--time must be > 0")
+    check_positive(args, "time")
     name, validator = ARMS[args.planner]
     lib = scene_library(scene, args.library) if name in GCS_PLANNERS else None
     ou.RNG.setSeed(args.seed)
@@ -61,17 +60,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
               f"{report.clearance_queries} clearance queries, {report.repairs} repairs")
     if not ss.haveExactSolutionPath():
         print("  no path")
-        return 1
+        return EXIT_NO_PATH
     W = waypoints(ss.getSolutionPath(), scene.dim)
     verdict = verify_path(scene, W)
     print(f"  judge: {verdict.summary()}")
+    if not verdict.certified:
+        print("  the delivered path is NOT certified" + (" and collides" if verdict.colliding_probes else ""))
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps({"scene": scene.name, "planner": args.planner, "waypoints": W.tolist(),
                                         "certified": verdict.certified, "length": verdict.length,
                                         "max_penetration_mm": verdict.max_penetration_mm}, indent=1))
         print(f"  written to {args.out}")
-    return 0
+    return EXIT_OK if verdict.certified else EXIT_UNCERTIFIED
 
 
 COMMANDS = (Command("plan", "plan one query with a planner arm and verify the answer", configure_plan, cmd_plan),)

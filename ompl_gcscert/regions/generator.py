@@ -1057,6 +1057,7 @@ def grow_library(
     ck_meta = {
         "scene": scene.name,
         "scene_hash": scene.geometry_hash,
+        "scene_source": scene.reference,
         "generator": "iris_zo",
         "generator_params": dataclasses.asdict(params),
         "root_seed": int(seed),
@@ -1140,6 +1141,7 @@ def grow_library(
     info = {
         "scene": scene.name,
         "scene_hash": scene.geometry_hash,
+        "scene_source": scene.reference,
         "generator": "iris_zo",
         "generator_params": dataclasses.asdict(params),
         "root_seed": int(seed),

@@ -294,6 +294,7 @@ class RegionLibrary:
         if scene is not None:
             meta.setdefault("scene", scene.name)
             meta.setdefault("scene_hash", scene.geometry_hash)
+            meta.setdefault("scene_source", scene.reference)
         return cls(regions, meta=meta, region_meta=region_meta, executor=executor)
 
     # -- files ----------------------------------------------------------------------------------
@@ -360,28 +361,36 @@ class RegionLibrary:
         try:
             with np.load(path, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError) as exc:
-            raise ValueError(f"{path}: not a region library .npz ({exc})") from None
+        except Exception as exc:  # noqa: BLE001 - zip, zlib, EOF and format errors alike: a bad file
+            raise ValueError(f"{path}: not a readable region library .npz ({type(exc).__name__}: {exc})") from None
         need = {"A", "b", "offsets", "rows", "if_uv", "if_dim", "if_center", "if_radius", "contacts", "header", "checksum"}
         missing = need - set(arrays)
         if missing:
             raise ValueError(f"{path}: not a region library (missing {sorted(missing)})")
-        stored = bytes(arrays.pop("checksum")).decode()
-        if stored != _checksum(arrays):
-            raise ValueError(f"{path}: checksum mismatch: the file is corrupt or was edited")
-        header = json.loads(bytes(arrays["header"]).decode())
-        if header.get("format") != FORMAT:
-            raise ValueError(f"{path}: format {header.get('format')!r} is not {FORMAT!r}")
-        if header.get("version") != FORMAT_VERSION:
-            raise ValueError(f"{path}: format version {header.get('version')} (this build reads {FORMAT_VERSION})")
-        A, b, off, rows = arrays["A"], arrays["b"], arrays["offsets"], arrays["rows"]
-        d = int(header["dim"])
+        try:
+            stored = bytes(arrays.pop("checksum")).decode()
+            if stored != _checksum(arrays):
+                raise ValueError(f"{path}: checksum mismatch: the file is corrupt or was edited")
+            header = json.loads(bytes(arrays["header"]).decode())
+            if not isinstance(header, dict):
+                raise ValueError(f"{path}: the header is not a table")
+            if header.get("format") != FORMAT:
+                raise ValueError(f"{path}: format {header.get('format')!r} is not {FORMAT!r}")
+            if header.get("version") != FORMAT_VERSION:
+                raise ValueError(f"{path}: format version {header.get('version')} (this build reads {FORMAT_VERSION})")
+            A, b, off, rows = arrays["A"], arrays["b"], arrays["offsets"], arrays["rows"]
+            d = int(header["dim"])
+            n_regions = int(header["regions"])
+        except (KeyError, TypeError, UnicodeDecodeError, AttributeError) as exc:
+            raise ValueError(f"{path}: malformed region library header ({type(exc).__name__}: {exc})") from None
         if A.ndim != 2 or A.shape[1] != d or b.shape != (A.shape[0],):
             raise ValueError(f"{path}: row arrays have shapes {A.shape}, {b.shape}; header says dim {d}")
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
             raise ValueError(f"{path}: non-finite entries in the region rows")
-        if len(off) != header["regions"] or len(rows) != len(off):
-            raise ValueError(f"{path}: {len(off)} regions stored, header says {header['regions']}")
+        if len(off) != n_regions or len(rows) != len(off):
+            raise ValueError(f"{path}: {len(off)} regions stored, header says {n_regions}")
+        if np.any(off < 0) or np.any(rows < 0) or (len(off) and int((off + rows).max()) > len(A)):
+            raise ValueError(f"{path}: region offsets point outside the stored rows")
         if scene is not None:
             if scene.dim != d:
                 raise ValueError(f"{path}: library has dimension {d}, scene {scene.name!r} has {scene.dim}")

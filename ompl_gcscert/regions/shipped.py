@@ -53,12 +53,29 @@ def library_file(text: str | os.PathLike) -> tuple[Path, Scene | None]:
 
 
 def header_scene(path: str | os.PathLike) -> str | None:
-    """The scene a library file's JSON header names (``None`` without a readable header)."""
-    header = Path(path).with_suffix(".json")
+    """How to load the scene a library file was built for, from its JSON header.
+
+    The header's ``scene_source`` (the scene's TOML path, with overrides) when that file still
+    exists; else a TOML beside the library's folder (``<dir>/<scene>.toml`` for
+    ``<dir>/<scene>/<name>.npz``, the layout ``build-library`` writes); else the scene's name
+    (shipped scenes). ``None`` without a readable header.
+    """
+    path = Path(path)
     try:
-        return json.loads(header.read_text()).get("scene") or None
-    except (OSError, json.JSONDecodeError, AttributeError):
+        header = json.loads(path.with_suffix(".json").read_text())
+    except (OSError, json.JSONDecodeError):
         return None
+    if not isinstance(header, dict):
+        return None
+    source = str(header.get("scene_source") or "")
+    if ".toml" in source and Path(source.rpartition(".toml")[0] + ".toml").is_file():
+        return source
+    beside = path.parent.parent / f"{path.parent.name}.toml"
+    if beside.is_file():
+        name = str(header.get("scene", ""))
+        _, _, over = name.partition(":")
+        return str(beside) + (f":{over}" if over else "")
+    return header.get("scene") or None
 
 
 def load_library(text: str | os.PathLike, scene: Scene | str | None = None) -> tuple[RegionLibrary, Scene]:

@@ -492,6 +492,15 @@ class Scene:
         return self._lower, self._upper
 
     @property
+    def reference(self) -> str | None:
+        """What :func:`load_scene` takes to load this scene again: its TOML path, with any
+        overrides (``/path/klink.toml:k=10``); ``None`` for a scene built in memory."""
+        if self.source is None:
+            return None
+        over = ",".join(f"{k}={v}" for k, v in sorted(self._overrides.items()))
+        return str(self.source.resolve()) + (f":{over}" if over else "")
+
+    @property
     def library_dir(self) -> Path | None:
         """Folder of this scene's region libraries: ``<folder of the TOML>/<its stem>/``.
 
