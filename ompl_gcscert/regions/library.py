@@ -362,7 +362,7 @@ class RegionLibrary:
             with np.load(path, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in z.files}
         except Exception as exc:  # noqa: BLE001 - zip, zlib, EOF and format errors alike: a bad file
-            raise ValueError(f"{path}: not a readable region library .npz ({type(exc).__name__}: {exc})") from None
+            raise ValueError(f"{path}: not a region library .npz ({type(exc).__name__}: {exc})") from None
         need = {"A", "b", "offsets", "rows", "if_uv", "if_dim", "if_center", "if_radius", "contacts", "header", "checksum"}
         missing = need - set(arrays)
         if missing:
