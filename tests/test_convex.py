@@ -280,6 +280,52 @@ def test_informed_bound_failed_solve_falls_back_to_distance():
     assert val == pytest.approx(1.0)  # the trivial, still valid, lower bound
 
 
+def test_clarabel_status_map_claims_only_what_clarabel_proved():
+    """One map for every program: optimal (incl. AlmostSolved), infeasible only when proven."""
+    import clarabel
+
+    from ompl_gcscert.geometry.clarabel import ConvexStatus, convex_status
+
+    S = clarabel.SolverStatus
+    assert convex_status(S.Solved) is convex_status(S.AlmostSolved) is ConvexStatus.OPTIMAL
+    assert convex_status(S.PrimalInfeasible) is ConvexStatus.INFEASIBLE
+    others = [v for k, v in vars(S).items() if not k.startswith("_") and k not in
+              ("Solved", "AlmostSolved", "PrimalInfeasible")]
+    assert len(others) >= 8 and S.AlmostPrimalInfeasible in others
+    assert {convex_status(v) for v in others} == {ConvexStatus.FAILED}
+    assert cv.ConvexStatus is ConvexStatus  # convex re-exports the glue's enum
+
+
+def test_almost_infeasible_prunes_nothing_and_returns_no_path(monkeypatch):
+    """A reduced-accuracy infeasibility verdict is not a proof: ℓ(F) falls back to the distance
+    (pruning stays lossless) and a path program returns no path, though the solver's x is fine."""
+    import clarabel
+
+    real = clarabel.DefaultSolver
+
+    class AlmostInfeasible:
+        def __init__(self, *args):
+            self.inner = real(*args)
+
+        def solve(self):
+            sol = self.inner.solve()
+            assert str(sol.status) == "Solved"
+            return type("Sol", (), {"status": clarabel.SolverStatus.AlmostPrimalInfeasible,
+                                    "x": sol.x, "obj_val": sol.obj_val,
+                                    "obj_val_dual": sol.obj_val_dual,
+                                    "iterations": sol.iterations})()
+
+    F = box([3.0, 1.0], [4.0, 2.5])
+    honest = cv.informed_bound(F, [0.0, 0.0], [1.0, 0.0])
+    polish = cv.corridor_polish([box([0, 0], [2, 1]), box([1, 0], [3, 3])], [0.5, 0.5], [2.5, 2.5])
+    assert honest > 1.0 + 1e-3 and polish.status == "optimal"
+    monkeypatch.setattr(clarabel, "DefaultSolver", AlmostInfeasible)
+    assert cv.informed_bound(F, [0.0, 0.0], [1.0, 0.0]) == pytest.approx(1.0)
+    bad = cv.corridor_polish([box([0, 0], [2, 1]), box([1, 0], [3, 3])], [0.5, 0.5], [2.5, 2.5])
+    assert bad.status is cv.ConvexStatus.FAILED and bad.waypoints.shape == (0, 2)
+    assert bad.cost == math.inf
+
+
 def test_informed_bound_batch_matches_single_calls(capsys):
     rng = np.random.default_rng(8)
     d = 14

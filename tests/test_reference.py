@@ -639,7 +639,7 @@ def test_active_rows_give_the_full_programs_optimum():
             for j, u in enumerate(seq):  # every knot satisfies every row of its regions
                 assert regions[u].contains(a.waypoints[j + 1], tol=1e-6)
     assert lean.socps >= lean.restrictions and full.socps == full.restrictions
-    assert sum(h.mean() for h in lean._hot) / k < 1.0
+    assert sum(h.mean() for h in lean.active_rows) / k < 1.0
 
 
 @pytest.mark.parametrize("pair", NAMED_PAIRS[:5], ids=lambda p: "-".join(p))
@@ -648,7 +648,7 @@ def test_relaxation_with_integral_flows_is_the_restriction(floorplan, floorplan_
     import clarabel
     import scipy.sparse as sp
 
-    from ompl_gcscert.planners.restriction import clarabel_settings
+    from ompl_gcscert.geometry.clarabel import clarabel_settings
 
     scene, lib = floorplan
     qs, qg = scene.named(pair[0]), scene.named(pair[1])
@@ -676,6 +676,43 @@ def test_relaxation_with_integral_flows_is_the_restriction(floorplan, floorplan_
     sol = clarabel.DefaultSolver(prog.P, prog.q, A, b, cones, clarabel_settings()).solve()
     assert str(sol.status) == "Solved"
     assert close(sol.obj_val, opt, 1e-6), (sol.obj_val, opt)
+
+
+def test_an_almost_infeasible_program_is_never_a_solved_path(floorplan, monkeypatch):
+    """Clarabel's AlmostPrimalInfeasible means what it means in geometry.convex (one glue): no
+    path, and no claim of unreachability either (the relaxation reports a solver failure)."""
+    import clarabel
+
+    from ompl_gcscert.geometry.clarabel import ConvexStatus
+
+    scene, lib = floorplan
+    qs, qg = scene.named(NAMED_PAIRS[0][0]), scene.named(NAMED_PAIRS[0][1])
+    real = clarabel.DefaultSolver
+
+    class AlmostInfeasible:
+        def __init__(self, *args):
+            self.inner = real(*args)
+
+        def __getattr__(self, name):
+            return getattr(self.inner, name)
+
+        def solve(self):
+            sol = self.inner.solve()
+            return type("Sol", (), {"status": clarabel.SolverStatus.AlmostPrimalInfeasible,
+                                    "x": sol.x, "obj_val": sol.obj_val,
+                                    "obj_val_dual": sol.obj_val_dual,
+                                    "iterations": sol.iterations})()
+
+    seq = [int(lib.regions_containing(qs)[0])]
+    assert gcs_star(lib, qs, qg, GCSStarParams()).solved
+    monkeypatch.setattr(clarabel, "DefaultSolver", AlmostInfeasible)
+    r = RestrictionSolver(lib.regions).restriction(seq, qs, qg, end_in_last=False)
+    assert r.status is ConvexStatus.FAILED and math.isinf(r.cost) and r.waypoints.shape == (0, 2)
+    star = gcs_star(lib, qs, qg, GCSStarParams())
+    assert not star.solved and star.waypoints.shape == (0, 2)
+    relax = gcs_relaxation(lib, qs, qg, GCSRelaxationParams())
+    assert relax.status is ReferenceStatus.SOLVER_FAILED and not relax.solved
+    assert "AlmostPrimalInfeasible" in relax.reason
 
 
 def test_relaxation_too_large_for_the_machine_is_refused_before_it_is_built(floorplan):

@@ -27,14 +27,22 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from enum import StrEnum
 from typing import Any, Literal, Protocol, TypeAlias
 
 import clarabel
 import numpy as np
 import scipy.sparse as sp
+
+from .clarabel import (
+    DUAL_INFEASIBLE_OR_ALMOST,
+    PRIMAL_INFEASIBLE_OR_ALMOST,
+    ConvexStatus,
+    SettingsLike,
+    as_settings,
+    convex_status,
+)
 
 __all__ = [
     "ConvexResult",
@@ -65,15 +73,6 @@ class _HasAB(Protocol):
 
 
 PolytopeLike: TypeAlias = "_HasAB | tuple[np.ndarray, np.ndarray]"
-SettingsLike: TypeAlias = "clarabel.DefaultSettings | Mapping[str, Any] | None"
-
-
-class ConvexStatus(StrEnum):
-    """Outcome of a conic program; compares equal to its string value (``"optimal"`` ...)."""
-
-    OPTIMAL = "optimal"
-    INFEASIBLE = "infeasible"
-    FAILED = "failed"
 
 
 @dataclass(frozen=True)
@@ -160,38 +159,6 @@ def _point(q: Any, d: int | None, name: str) -> np.ndarray:
     if not np.all(np.isfinite(x)):
         raise ValueError(f"{name} must be finite")
     return x
-
-
-def _settings(settings: SettingsLike, **overrides: Any) -> clarabel.DefaultSettings:
-    """Clarabel settings: quiet, tolerances 1e-8, QDLDL, then the caller's choices.
-
-    ``settings`` may be a ready :class:`clarabel.DefaultSettings` (used as given) or a mapping of
-    attribute overrides such as ``{"time_limit": 0.05, "max_iter": 100}``.
-    """
-    if isinstance(settings, clarabel.DefaultSettings):
-        return settings
-    s = clarabel.DefaultSettings()
-    s.verbose = False
-    s.tol_gap_abs = 1e-8
-    s.tol_gap_rel = 1e-8
-    s.tol_feas = 1e-8
-    # The programs here are small: QDLDL, single-threaded, beats the multithreaded supernodal
-    # factorisation that "auto" may pick (MVIE d=14, m=150: 0.13 s against 0.9 s with faer).
-    s.direct_solve_method = "qdldl"
-    for key, value in {**overrides, **dict(settings or {})}.items():
-        if not hasattr(s, key):
-            raise ValueError(f"unknown Clarabel setting {key!r}")
-        setattr(s, key, value)
-    return s
-
-
-def _status(s: clarabel.SolverStatus) -> ConvexStatus:
-    """Map Clarabel's status: Solved/AlmostSolved → optimal, PrimalInfeasible → infeasible."""
-    if s in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
-        return ConvexStatus.OPTIMAL
-    if s == clarabel.SolverStatus.PrimalInfeasible:
-        return ConvexStatus.INFEASIBLE
-    return ConvexStatus.FAILED
 
 
 def _stack(polys: Sequence[tuple[np.ndarray, np.ndarray] | None], d: int):
@@ -328,8 +295,8 @@ def _solve_path(knots: Sequence[_Knot], d: int, settings: SettingsLike, t0: floa
         return ConvexResult(ConvexStatus.OPTIMAL, cost, pts, time.perf_counter() - t0, 0)
     prog = _path_program(knots, d)
     sol = clarabel.DefaultSolver(prog.P, prog.q, prog.A, prog.b, prog.cones,
-                                 _settings(settings)).solve()
-    status = _status(sol.status)
+                                 as_settings(settings)).solve()
+    status = convex_status(sol.status)
     if status is not ConvexStatus.OPTIMAL:
         _LOG.debug("path program (%d knots, d=%d): Clarabel %s", len(knots), d, sol.status)
         return ConvexResult(status, math.inf, empty, time.perf_counter() - t0, int(sol.iterations))
@@ -420,7 +387,7 @@ def _bound_from_solution(sol: Any, qs: np.ndarray, qg: np.ndarray) -> float:
     residual), clipped to ``[||q_s − q_g||, primal objective]``; for a failed solve it is the
     trivial lower bound ``||q_s − q_g||``, so pruning with it stays lossless.
     """
-    status = _status(sol.status)
+    status = convex_status(sol.status)
     floor = float(np.linalg.norm(qg - qs))
     if status is ConvexStatus.INFEASIBLE:
         return math.inf
@@ -489,7 +456,7 @@ def informed_bound(
         return math.inf
     Am, rhs, q, cones = _informed_program(*clean, qs, qg)
     sol = clarabel.DefaultSolver(sp.csc_matrix((d + 2, d + 2)), q, Am, rhs, cones,
-                                 _settings(settings)).solve()
+                                 as_settings(settings)).solve()
     return _bound_from_solution(sol, qs, qg)
 
 
@@ -518,7 +485,7 @@ def informed_bound_batch(
         clean = _clean(A, b)
         if clean is not None:
             groups.setdefault(clean[0].shape[0], []).append((i, *clean))
-    st = _settings(settings, presolve_enable=False, input_sparse_dropzeros=False)
+    st = as_settings(settings, presolve_enable=False, input_sparse_dropzeros=False)
     P = sp.csc_matrix((d + 2, d + 2))
     for members in groups.values():
         solver = None
@@ -675,14 +642,12 @@ def _chebyshev_ball(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, fl
     q = np.zeros(d + 1)
     q[-1] = -1.0
     sol = clarabel.DefaultSolver(sp.csc_matrix((d + 1, d + 1)), q, Am, b,
-                                 [clarabel.NonnegativeConeT(m)], _settings(None)).solve()
-    if sol.status in (clarabel.SolverStatus.PrimalInfeasible,
-                      clarabel.SolverStatus.AlmostPrimalInfeasible):
+                                 [clarabel.NonnegativeConeT(m)], as_settings(None)).solve()
+    if sol.status in PRIMAL_INFEASIBLE_OR_ALMOST:
         return None, -math.inf
-    if sol.status in (clarabel.SolverStatus.DualInfeasible,
-                      clarabel.SolverStatus.AlmostDualInfeasible):
+    if sol.status in DUAL_INFEASIBLE_OR_ALMOST:
         return None, math.inf
-    if _status(sol.status) is not ConvexStatus.OPTIMAL:
+    if convex_status(sol.status) is not ConvexStatus.OPTIMAL:
         return None, math.nan
     x = np.asarray(sol.x)
     return x[:d], float(x[-1])
@@ -701,8 +666,8 @@ def _is_bounded(A: np.ndarray) -> bool | None:
     rhs = np.concatenate([np.zeros(d), -np.ones(m)])
     sol = clarabel.DefaultSolver(sp.csc_matrix((m, m)), np.ones(m), Am, rhs,
                                  [clarabel.ZeroConeT(d), clarabel.NonnegativeConeT(m)],
-                                 _settings(None)).solve()
-    status = _status(sol.status)
+                                 as_settings(None)).solve()
+    status = convex_status(sol.status)
     return None if status is ConvexStatus.FAILED else status is ConvexStatus.OPTIMAL
 
 
@@ -761,9 +726,9 @@ def max_volume_inscribed_ellipsoid(
         raise ValueError(f"polytope has no interior (Chebyshev radius {r:.3g})")
     # y = (x − x0) / r: A y <= (b − A x0) / r, every row at distance >= 1 from the origin.
     by = (bn - An @ x0) / r
-    st = _settings(settings)
+    st = as_settings(settings)
     sol, Cy, cy = (_mvie_socp if method == "socp" else _mvie_psd)(An, by, st)
-    if _status(sol.status) is not ConvexStatus.OPTIMAL or not np.all(np.isfinite(Cy)):
+    if convex_status(sol.status) is not ConvexStatus.OPTIMAL or not np.all(np.isfinite(Cy)):
         raise RuntimeError(
             f"MVIE: Clarabel ended with {sol.status} after {sol.iterations} iterations"
         )

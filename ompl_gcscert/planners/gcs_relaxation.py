@@ -48,7 +48,7 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from ..geometry.convex import ConvexStatus
+from ..geometry.clarabel import CLARABEL_TOL, ConvexStatus, clarabel_settings, convex_status
 from .reference_types import (
     ReferenceResult,
     ReferenceStatus,
@@ -57,7 +57,7 @@ from .reference_types import (
     no_solution,
     query_regions,
 )
-from .restriction import DEFAULT_TOL, RestrictionSolver, clarabel_settings
+from .restriction import RestrictionSolver
 
 __all__ = [
     "GCSRelaxationParams",
@@ -118,7 +118,7 @@ class GCSRelaxationParams:
     spatial_two_cycle_cuts: bool = False
     timeout: float = 60.0
     seed: int = 0
-    tol: float = DEFAULT_TOL
+    tol: float = CLARABEL_TOL
     active_set: bool = True
     direct_solve_method: str = "qdldl"
     max_nonzeros: int = 20_000_000
@@ -580,7 +580,7 @@ def gcs_relaxation(
     sol = relax.solve()
     t_solve = time.perf_counter() - ts
     info = relax.get_info()
-    status = _relax_status(sol.status)
+    status = convex_status(sol.status)
     lb = float(min(sol.obj_val, sol.obj_val_dual)) if status is ConvexStatus.OPTIMAL else math.nan
     stats = {
         "status": str(sol.status),
@@ -688,11 +688,3 @@ def gcs_relaxation(
         solver_time=solver.solver_time + t_solve,
         relaxation=rstats,
     )
-
-
-def _relax_status(s: Any) -> ConvexStatus:
-    if s in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
-        return ConvexStatus.OPTIMAL
-    if s in (clarabel.SolverStatus.PrimalInfeasible, clarabel.SolverStatus.AlmostPrimalInfeasible):
-        return ConvexStatus.INFEASIBLE
-    return ConvexStatus.FAILED

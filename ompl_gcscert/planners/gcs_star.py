@@ -38,6 +38,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..geometry.clarabel import CLARABEL_TOL
 from ..geometry.convex import ConvexStatus
 from .reference_types import (
     ReferenceResult,
@@ -46,7 +47,7 @@ from .reference_types import (
     no_solution,
     query_regions,
 )
-from .restriction import DEFAULT_TOL, RestrictionSolver
+from .restriction import RestrictionSolver
 
 __all__ = ["GCSStarParams", "RegionSamples", "gcs_star"]
 
@@ -85,7 +86,7 @@ class GCSStarParams:
     domination: Literal["reaches_cheaper", "none"] = "reaches_cheaper"
     sample_mode: Literal["area", "center"] = "area"
     seed: int = 0
-    tol: float = DEFAULT_TOL
+    tol: float = CLARABEL_TOL
     active_set: bool = True
     max_expansions: int = 0
 

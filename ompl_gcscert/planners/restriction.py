@@ -39,13 +39,9 @@ import clarabel
 import numpy as np
 import scipy.sparse as sp
 
-from ..geometry.convex import ConvexStatus
+from ..geometry.clarabel import CLARABEL_TOL, ConvexStatus, clarabel_settings, convex_status
 
-__all__ = ["Restriction", "RestrictionSolver", "clarabel_settings"]
-
-#: Clarabel tolerance (absolute / relative gap, feasibility) used by default: tight enough that
-#: restriction costs agree with independent solves to ~1e-8 relative.
-DEFAULT_TOL = 1e-8
+__all__ = ["Restriction", "RestrictionSolver"]
 
 #: A row left out of an active-set solve that the solution violates by more than this distance
 #: (configuration units; rows are unit normals) joins the program.
@@ -56,30 +52,6 @@ MAX_ACTIVE_ROUNDS = 20
 
 #: At most this many of the most violated rows per knot and region join per round.
 ADD_ROWS = 5
-
-
-def clarabel_settings(
-    tol: float = DEFAULT_TOL, *, time_limit: float = math.inf, method: str = "qdldl"
-) -> clarabel.DefaultSettings:
-    """Quiet Clarabel settings with gap/feasibility tolerances ``tol`` and a time limit (s)."""
-    s = clarabel.DefaultSettings()
-    s.verbose = False
-    s.tol_gap_abs = tol
-    s.tol_gap_rel = tol
-    s.tol_feas = tol
-    s.direct_solve_method = method
-    if math.isfinite(time_limit):
-        s.time_limit = max(float(time_limit), 1e-3)
-    return s
-
-
-def status_of(s: Any) -> ConvexStatus:
-    """Clarabel status → :class:`ConvexStatus` (Solved/AlmostSolved are optimal)."""
-    if s in (clarabel.SolverStatus.Solved, clarabel.SolverStatus.AlmostSolved):
-        return ConvexStatus.OPTIMAL
-    if s in (clarabel.SolverStatus.PrimalInfeasible, clarabel.SolverStatus.AlmostPrimalInfeasible):
-        return ConvexStatus.INFEASIBLE
-    return ConvexStatus.FAILED
 
 
 @dataclass(frozen=True)
@@ -134,7 +106,7 @@ class RestrictionSolver:
     """
 
     def __init__(
-        self, regions: Sequence[Any], *, tol: float = DEFAULT_TOL, active_set: bool = True
+        self, regions: Sequence[Any], *, tol: float = CLARABEL_TOL, active_set: bool = True
     ) -> None:
         if len(regions) == 0:
             raise ValueError("need at least one region")
@@ -178,6 +150,17 @@ class RestrictionSolver:
     def region_nonzeros(self) -> np.ndarray:
         """Per region, the nonzeros of its unit rows plus its row count (int64, one per region)."""
         return self._region_nz
+
+    @property
+    def active_rows(self) -> list[np.ndarray]:
+        """Per region, a boolean mask of its unit rows in the active set: the rows some solution
+        has violated so far (they grow and are kept; see the module docstring).  Read-only view."""
+        out = []
+        for h in self._hot:
+            v = h.view()
+            v.flags.writeable = False
+            out.append(v)
+        return out
 
     def rows(self, u: int) -> tuple[np.ndarray, np.ndarray]:
         """Unit rows ``(A, b)`` of region ``u``."""
@@ -302,7 +285,7 @@ class RestrictionSolver:
         self.socps += 1
         self.solver_time += t2 - t1
         self.iterations += int(sol.iterations)
-        status = status_of(sol.status)
+        status = convex_status(sol.status)
         if status is not ConvexStatus.OPTIMAL:
             self.assembly_time += (t1 - t0) + (time.perf_counter() - t2)
             return Restriction(status, math.inf, np.zeros((0, d)), int(sol.iterations))
