@@ -69,6 +69,7 @@ __all__ = [
     "SegmentCertificate",
     "certify_path",
     "certify_segment",
+    "resolve_lipschitz",
     "verify_path",
 ]
 
@@ -273,7 +274,13 @@ def _binding_stride(scene: Scene, q: np.ndarray, w: np.ndarray) -> tuple[float, 
     return s, s * float(w[k])
 
 
-def _resolve(scene: Scene, L: float | None, phi_min: float, mode: str) -> float:
+def resolve_lipschitz(scene: Scene, L: float | None, phi_min: float, mode: str) -> float:
+    """The Lipschitz constant of clearance a certificate uses (m per rad), settings checked.
+
+    ``L=None`` gives the scene's proven bound ``scene.lipschitz``; an explicit ``L`` must not be
+    below it.  Raises ``ValueError`` for an unknown ``mode``, a ``phi_min`` (m) that is not a
+    positive finite number, or an ``L`` that would make the certificate unsound.
+    """
     if mode not in _MODES:
         raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
     if not (phi_min > 0 and math.isfinite(phi_min)):
@@ -336,7 +343,7 @@ def certify_segment(
     -------
     SegmentCertificate
     """
-    L = _resolve(scene, L, phi_min, mode)
+    L = resolve_lipschitz(scene, L, phi_min, mode)
     if ends not in _ENDS:
         raise ValueError(f"ends must be one of {_ENDS}, got {ends!r}")
     if not (lookahead >= 0 and math.isfinite(lookahead)):

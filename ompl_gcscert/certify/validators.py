@@ -29,7 +29,14 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from .certificate import LOOKAHEAD, PHI_MIN, Mode, SegmentCertificate, _resolve, certify_segment
+from .certificate import (
+    LOOKAHEAD,
+    PHI_MIN,
+    Mode,
+    SegmentCertificate,
+    certify_segment,
+    resolve_lipschitz,
+)
 from ..ompl import ob, og, ou
 
 if TYPE_CHECKING:
@@ -155,7 +162,7 @@ class CertificateMotionValidator(ob.MotionValidator):
         if not (lookahead >= 0 and math.isfinite(lookahead)):
             raise ValueError(f"lookahead must be a finite number >= 0, got {lookahead!r}")
         self._kw = {"mode": mode, "phi_min": phi_min, "L": L, "lookahead": lookahead}
-        _resolve(scene, L, phi_min, mode)  # reject bad settings here, not inside a planner
+        resolve_lipschitz(scene, L, phi_min, mode)  # reject bad settings here, not inside a planner
         self.reset_counters()
 
     def checkMotion(self, s1: Any, s2: Any, lastValid: Any = None) -> bool:
