@@ -291,38 +291,38 @@ def test_shortcuts_are_certified_and_never_longer(scene):
 def test_prescreen_rejects_only_segments_through_a_collision(scene):
     eng = CertifiedEngine(_library(scene), scene, PlannerParams())
     through_wall = np.array([2.0, 4.0]), np.array([2.0, 6.0])  # crosses the wall at y = 5 (x < 3.4)
-    hit = eng._prescreen(*through_wall, 0.05)
+    hit = eng.prescreen(*through_wall, 0.05)
     assert hit is not None and not scene.is_valid(hit[1])
     q0 = scene.counters.clearance_queries
-    cert = eng._certify(*through_wall)
+    cert = eng.certify(*through_wall)
     assert not cert.certified and cert.reason == "collision" and scene.counters.clearance_queries == q0
     free = np.array([1.0, 1.0]), np.array([4.0, 4.0])
-    assert eng._prescreen(*free, 0.05) is None and eng._certify(*free).certified
+    assert eng.prescreen(*free, 0.05) is None and eng.certify(*free).certified
     # off: the certificate alone decides, and it rejects the wall segment too
     off = CertifiedEngine(_library(scene), scene, PlannerParams(prescreen=0.0))
-    assert not off._certify(*through_wall).certified and scene.counters.clearance_queries > q0
+    assert not off.certify(*through_wall).certified and scene.counters.clearance_queries > q0
 
 
 def test_round_one_roadmap_shared_across_queries_changes_no_answer(scene):
     lib = _library(scene)
     shared = CertifiedEngine(lib, scene, PlannerParams())
     fresh = CertifiedEngine(lib, scene, PlannerParams())
-    orig = fresh._round_graph
-    fresh._round_graph = lambda X, regs, ids=None, core_key=None: orig(X, regs, ids, None)
+    orig = fresh.roadmap.round_graph
+    fresh.roadmap.round_graph = lambda X, regs, ids=None, core_key=None: orig(X, regs, ids, None)
     for qs, qg in QUERIES:
         a, b = shared.solve(np.array(qs), np.array(qg)), fresh.solve(np.array(qs), np.array(qg))
         assert a.certified and b.certified
         np.testing.assert_array_equal(a.path, b.path)
-    assert shared._core and not fresh._core
+    assert shared.roadmap.core and not fresh.roadmap.core
     # prepare() builds round one's core (members and every region's distances) before any query
     ready = CertifiedEngine(lib, scene, PlannerParams())
     ready.prepare()
-    ((key, (members, dist)),) = ready._core.items()
+    ((key, (members, dist)),) = ready.roadmap.core.items()
     assert key[0] == 1 and members and set(dist) == set(members)
     for qs, qg in QUERIES:
         a = ready.solve(np.array(qs), np.array(qg))
         np.testing.assert_array_equal(a.path, shared.solve(np.array(qs), np.array(qg)).path)
-    assert list(ready._core) == [key]  # the queries reused it
+    assert list(ready.roadmap.core) == [key]  # the queries reused it
 
 
 @pytest.mark.parametrize("scene_name, library", [("panda_shelf", "curated"), ("bimanual_shelf", "scaled")])
@@ -354,21 +354,21 @@ def test_batched_overlap_samples_lie_in_both_regions_and_do_not_depend_on_histor
     overlaps = [k for k, F in enumerate(lib.interfaces) if F.kind == "overlap"]
     assert len(overlaps) >= 3
     a = CertifiedEngine(lib, scene, PlannerParams(seed=3))
-    a.ensure_samples(np.ones(len(lib.interfaces), dtype=bool), 6)
+    a.roadmap.ensure_samples(np.ones(len(lib.interfaces), dtype=bool), 6)
     b = CertifiedEngine(lib, scene, PlannerParams(seed=3))
     only = np.zeros(len(lib.interfaces), dtype=bool)
     only[overlaps[1:3]] = True
-    b.ensure_samples(only, 3)
-    b.ensure_samples(only, 6)
+    b.roadmap.ensure_samples(only, 3)
+    b.roadmap.ensure_samples(only, 6)
     for k in overlaps:
-        F, pool = lib.interfaces[k], a._pool[k]
+        F, pool = lib.interfaces[k], a.roadmap.interface_samples(k)
         assert len(pool) == 6
         np.testing.assert_allclose(pool[0], F.center)  # "center": the centre first
         assert len({tuple(np.round(x, 9)) for x in pool}) == 6
         for x in pool:
             assert lib.regions[F.u].contains(x, tol=1e-6) and lib.regions[F.v].contains(x, tol=1e-6)
     for k in overlaps[1:3]:
-        np.testing.assert_array_equal(a._pool[k], b._pool[k])
+        np.testing.assert_array_equal(a.roadmap.interface_samples(k), b.roadmap.interface_samples(k))
 
 
 def test_time_running_out_mid_batch_drops_the_batch_and_changes_nothing_later(scene):
@@ -376,21 +376,21 @@ def test_time_running_out_mid_batch_drops_the_batch_and_changes_nothing_later(sc
     overlaps = [k for k, F in enumerate(lib.interfaces) if F.kind == "overlap"]
     everyone = np.ones(len(lib.interfaces), dtype=bool)
     eng = CertifiedEngine(lib, scene, PlannerParams(seed=3))
-    eng.ensure_samples(everyone, 2)
-    before = {k: len(eng._pool[k]) for k in overlaps}
+    eng.roadmap.ensure_samples(everyone, 2)
+    before = {k: len(eng.roadmap.interface_samples(k)) for k in overlaps}
     fired = {"now": False}
-    inner = eng._overlap_chains
+    inner = eng.roadmap.overlap_chains
 
     def late(part, ptc=None):  # the termination condition fires while the batch is drawn
         fired["now"] = True
         return inner(part, ptc)
 
-    eng._overlap_chains = late
-    assert not eng.ensure_samples(everyone, 8, lambda: fired["now"])
-    assert {k: len(eng._pool[k]) for k in overlaps} == before  # nothing half-kept
-    eng._overlap_chains = inner
-    assert eng.ensure_samples(everyone, 8)
+    eng.roadmap.overlap_chains = late
+    assert not eng.roadmap.ensure_samples(everyone, 8, lambda: fired["now"])
+    assert {k: len(eng.roadmap.interface_samples(k)) for k in overlaps} == before  # nothing half-kept
+    eng.roadmap.overlap_chains = inner
+    assert eng.roadmap.ensure_samples(everyone, 8)
     fresh = CertifiedEngine(lib, scene, PlannerParams(seed=3))
-    fresh.ensure_samples(everyone, 8)
+    fresh.roadmap.ensure_samples(everyone, 8)
     for k in overlaps:
-        np.testing.assert_array_equal(eng._pool[k], fresh._pool[k])
+        np.testing.assert_array_equal(eng.roadmap.interface_samples(k), fresh.roadmap.interface_samples(k))

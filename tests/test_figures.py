@@ -205,7 +205,7 @@ def test_method_draws_rounds_ellipse_pruning_and_costs(scene, tiny, tmp_path):
     assert 2 * focal == pytest.approx(np.linalg.norm(QG - QS))
     # pruned interfaces: grey patches, as many as the alive mask says
     eng = CertifiedEngine(tiny, scene, PlannerParams(sampler="area", seed=2))
-    alive = eng._informed_alive(QS, QG, c1)
+    alive = eng.informed_alive(QS, QG, c1)
     assert (
         res.interfaces["pruned"]
         == int((~alive).sum())

@@ -150,7 +150,7 @@ class CertifiedGCS(ob.Planner):
             return
         space = self._si.getStateSpace()
         st = ob.State(space)
-        for x in eng._X[:5000]:
+        for x in eng.roadmap.nodes[:5000]:
             for i, v in enumerate(x):
                 st[i] = float(v)
             data.addVertex(ob.PlannerDataVertex(st()))

@@ -1,8 +1,9 @@
-"""The certified interface-sampling planner (Algorithm 1 of the paper), free of OMPL.
+"""The certified interface-sampling planner's query (Algorithm 1 of the paper), free of OMPL.
 
-One :class:`CertifiedEngine` per (library, scene, parameters). Interface samples, their validity,
-the roadmap nodes, certified edges, repairs and blacklisted edges persist across queries (they do
-not depend on the query), so later queries skip certificates already proven.
+One :class:`CertifiedEngine` per (library, scene, parameters). Its
+:class:`~ompl_gcscert.planners.roadmap.InterfaceRoadmap` (interface samples and their validity,
+the roadmap nodes, certified edges with their repairs, blacklisted edges) persists across queries
+(none of it depends on the query), so later queries skip certificates already proven.
 
 A query (:meth:`CertifiedEngine.solve`) runs rounds: sample the alive interfaces (budget
 ``m0 · 2^r``), search the roadmap (A*, nodes joined when they share a region), certify the one
@@ -13,7 +14,7 @@ ellipse), and finally polish the best path on its corridor (SOCP) and certify th
 
 from __future__ import annotations
 
-import heapq
+import itertools
 import logging
 import math
 import time
@@ -26,23 +27,11 @@ import numpy as np
 from ..certify.certificate import SegmentCertificate, certify_segment
 from ..geometry.convex import corridor_polish, informed_bound
 from ..regions.library import RegionLibrary
+from .checks import check_planner_inputs
 from .params import PlannerParams, SolveReport, SolveStatus
+from .roadmap import GOAL, START, EdgeRecord, InterfaceRoadmap
 
 log = logging.getLogger("ompl_gcscert")
-
-START, GOAL = -1, -2  # node ids of the query's endpoints
-_DENSE_REGION = 512  # regions with at most this many round nodes cache their distance matrix
-_UNSET = object()
-_BATCH_CHAINS = 20_000  # interface samples drawn per batch (bounds the direction arrays' memory)
-
-
-@dataclass
-class _Edge:
-    """What is known about a roadmap edge: certified (with its via points) or blacklisted."""
-
-    certified: bool
-    via: tuple[np.ndarray, ...] = ()
-    cost: float = math.inf
 
 
 @dataclass
@@ -55,227 +44,128 @@ class _QueryStats:
     anytime: list[tuple[float, float]] = field(default_factory=list)
 
 
-class CertifiedEngine:
-    """Roadmap, caches and the per-query algorithm of the certified planner."""
+@dataclass
+class _Query:
+    """One query's endpoints (rad / m), clock, termination condition, counters and incumbents."""
 
-    def __init__(self, library: RegionLibrary, scene: Any, params: PlannerParams | None = None) -> None:
-        if library.dim != scene.dim:
-            raise ValueError(f"library has dimension {library.dim}, scene {scene.name!r} has {scene.dim}")
-        want = library.meta.get("scene_hash")
-        if want is not None and want != scene.geometry_hash:
-            raise ValueError(
-                f"library was built for scene {library.meta.get('scene')!r} (geometry hash {str(want)[:12]}…), "
-                f"not for {scene.name!r} ({scene.geometry_hash[:12]}…)"
-            )
+    qs: np.ndarray
+    qg: np.ndarray
+    lb: float
+    t0: float
+    ptc: Callable[[], bool]
+    stats: _QueryStats
+    best_cost: float = math.inf
+    best_path: np.ndarray | None = None
+    best_seq: Any = ()
+    t_first: float = math.inf
+    pol_cost: float = math.inf
+    # certified paths by region sequence (corridor): (cost, waypoints, edge regions)
+    corridors: dict[tuple, tuple[float, np.ndarray, list]] = field(default_factory=dict)
+    polished_keys: set[tuple] = field(default_factory=set)  # corridors polished in this query
+    blocked_query: set[tuple[int, int]] = field(default_factory=set)  # failed endpoint edges
+
+
+class CertifiedEngine:
+    """The per-query algorithm of the certified planner, on a roadmap kept across queries.
+
+    Parameters
+    ----------
+    library : RegionLibrary
+        The regions (its dimension and recorded geometry hash must match ``scene``).
+    scene : Scene
+        The collision oracle of every certificate.
+    params : PlannerParams, optional
+        Settings (defaults: the paper's benchmark configuration).
+
+    Attributes
+    ----------
+    roadmap : InterfaceRoadmap
+        Interface samples, node and edge tables and round graphs (kept across queries).
+    L : float
+        Lipschitz constant of clearance used by the certificates (m per rad).
+    """
+
+    def __init__(
+        self, library: RegionLibrary, scene: Any, params: PlannerParams | None = None
+    ) -> None:
+        check_planner_inputs("CertifiedGCS", library, scene)
         self.library = library
         self.scene = scene
         self.params = params or PlannerParams()
         self.L = self.params.L or scene.lipschitz
-        n_if = len(library.interfaces)
-        # node table: interface samples, appended as budgets grow (ids are stable)
-        self._X: list[np.ndarray] = []
-        self._regions: list[tuple[int, ...]] = []
-        self._node_of: dict[bytes, int] = {}
-        # accepted samples per interface: (draw index, node id); a round of budget M uses draws < M
-        self._samples: list[list[tuple[int, int]]] = [[] for _ in range(n_if)]
-        self._drawn = np.zeros(n_if, dtype=np.int64)  # samples validated per interface
-        self._pool: list[np.ndarray] = [np.zeros((0, scene.dim)) for _ in range(n_if)]  # drawn ahead
-        self._rng = [np.random.default_rng([self.params.seed, k]) for k in range(n_if)]
-        self._edges: dict[tuple[int, int], _Edge] = {}
+        self.roadmap = InterfaceRoadmap(library, scene, self.params)
         self._if_box = self._interface_boxes()
         self._ell: dict[int, float] = {}
         self._ell_query: tuple[bytes, bytes] | None = None
         self._ptc: Callable[[], bool] | None = None
-        # round-one roadmaps do not depend on the query: (budget, node ids) -> members, distances
-        self._core: dict[tuple[int, int, bytes], tuple[dict, dict]] = {}  # the newest key only
-        self._merges = 0  # node region lists changed by duplicate crossings (invalidates _core)
-        self._nodes_cache: dict[int, tuple] = {}  # round_nodes with every interface alive, by budget
 
-    # -- sampling -------------------------------------------------------------------------------
+    # -- setup ----------------------------------------------------------------------------------
 
     def _interface_boxes(self) -> tuple[np.ndarray, np.ndarray]:
         """Outer boxes of the interfaces: intersections of the two regions' boxes (cheap, sound)."""
         lib = self.library
         boxes = lib.region_boxes()
-        lo = np.array([np.maximum(boxes[0][F.u], boxes[0][F.v]) for F in lib.interfaces]).reshape(-1, lib.dim)
-        hi = np.array([np.minimum(boxes[1][F.u], boxes[1][F.v]) for F in lib.interfaces]).reshape(-1, lib.dim)
+        lo = np.array([np.maximum(boxes[0][F.u], boxes[0][F.v]) for F in lib.interfaces]).reshape(
+            -1, lib.dim
+        )
+        hi = np.array([np.minimum(boxes[1][F.u], boxes[1][F.v]) for F in lib.interfaces]).reshape(
+            -1, lib.dim
+        )
         return lo, hi
 
-    def _draw(self, k: int, n: int) -> np.ndarray:
-        """``n`` more samples on interface ``k`` by the configured sampler."""
-        F = self.library.interfaces[k]
-        mode, p = self.params.sampler, self.params
-        rng = self._rng[k]
-        if mode == "center":
-            if len(self._pool[k]) == 0:
-                first = np.array(F.center, dtype=float)[None]
-                rest = F.polytope.sample("area", n - 1, rng) if n > 1 else np.zeros((0, self.scene.dim))
-                return np.vstack([first, rest])
-            return F.polytope.sample("area", n, rng)
-        return F.polytope.sample(mode, n, rng, lam=p.lam)
-
-    def ensure_samples(self, alive: np.ndarray, budget: int, ptc: Callable[[], bool] | None = None) -> bool:
-        """Validate the first ``budget`` samples of every alive interface; keep the oracle's clean ones.
-
-        Each round draws only what it adds (pruned interfaces cost nothing more). Returns False
-        when ``ptc`` fired before every alive interface had its budget.
-        """
-        scene = self.scene
-        lo, hi = scene.bounds
-        todo = np.flatnonzero(alive & (self._drawn < budget))  # what this budget adds
-        if not len(todo):
-            return True
-        self._fill_overlap_pools(todo, budget, ptc)
-        for n, k in enumerate(todo):
-            if ptc is not None and n % 16 == 0 and ptc():
-                return False
-            k = int(k)
-            pool = self._pool[k]
-            if len(pool) < budget:
-                new = np.clip(self._draw(k, budget - len(pool)), lo, hi)
-                self._pool[k] = pool = new if len(pool) == 0 else np.vstack([pool, new])
-            first = int(self._drawn[k])
-            Q = pool[first:budget]
-            self._drawn[k] = budget
-            ok = scene.is_valid_batch(Q, check=False)
-            F = self.library.interfaces[k]
-            for q, idx in zip(Q[ok], first + np.flatnonzero(ok)):
-                key = np.round(q, 12).tobytes()
-                nid = self._node_of.get(key)
-                if nid is None:
-                    nid = len(self._X)
-                    self._node_of[key] = nid
-                    self._X.append(q)
-                    self._regions.append((F.u, F.v))
-                else:  # a duplicate crossing: it belongs to every region that produced it
-                    self._regions[nid] = tuple(sorted(set(self._regions[nid]) | {F.u, F.v}))
-                    self._merges += 1
-                self._samples[k].append((int(idx), nid))
-        return True
-
-    def _fill_overlap_pools(self, ks: np.ndarray, budget: int, ptc: Callable[[], bool] | None) -> None:
-        """Draw the missing pool samples of the full-dimensional overlaps among ``ks`` at once.
-
-        Per-polytope sampling costs an affine-hull LP and a Python hit-and-run loop per
-        interface (~8 ms each: a minute per round on the 7432 interfaces of the 14-D library).
-        An overlap ``P_u ∩ P_v`` of dimension d needs neither: its chains start at its Chebyshev
-        centre and take ``params.mixing`` isotropic hit-and-run steps whose chords come from the
-        two regions' rows, batched region by region over every chain. Chain ``j`` of interface
-        ``k`` draws from its own stream ``(seed, k, j)``, so samples do not depend on which other
-        interfaces are alive or on earlier queries. Only ``sampler`` ``center`` and ``area`` use
-        it; the first sample of ``center`` stays the centre.
-        """
-        mode = self.params.sampler
-        if mode not in ("center", "area"):
-            return
-        lib, d = self.library, self.scene.dim
-        todo: list[tuple[int, int]] = []  # (interface, pool position)
-        for k in ks:
-            k = int(k)
-            F = lib.interfaces[k]
-            have = len(self._pool[k])
-            if have >= budget or F.kind != "overlap" or F.dim != d or not F.radius > 0:
-                continue
-            start = have
-            if mode == "center" and have == 0:
-                self._pool[k] = np.array(F.center, dtype=float)[None]
-                start = 1
-            todo.extend((k, j) for j in range(start, budget))
-        lo, hi = self.scene.bounds
-        for c0 in range(0, len(todo), _BATCH_CHAINS):
-            if ptc is not None and ptc():
-                return
-            part = todo[c0 : c0 + _BATCH_CHAINS]
-            X = self._overlap_chains(part, ptc)
-            if X is None:  # the time ran out mid-batch: its samples are dropped, not half-kept
-                return
-            X = np.clip(X, lo, hi)
-            by_k: dict[int, list[int]] = {}  # positions arrive in order per interface
-            for c, (k, _j) in enumerate(part):
-                by_k.setdefault(k, []).append(c)
-            for k, rows in by_k.items():
-                pool = self._pool[k]
-                self._pool[k] = X[rows] if len(pool) == 0 else np.vstack([pool, X[rows]])
-
-    def _overlap_chains(self, part: list[tuple[int, int]], ptc: Callable[[], bool] | None = None) -> np.ndarray | None:
-        """One hit-and-run sample per (interface, position) of ``part`` (see _fill_overlap_pools);
-        ``None`` when ``ptc`` fires first (asked every 1024 chains and every 64 region groups)."""
-        lib, p, d = self.library, self.params, self.scene.dim
-        N, mix = len(part), p.mixing
-        X = np.empty((N, d))
-        Z = np.empty((mix, N, d))
-        R = np.empty((mix, N))
-        side = ({}, {})  # region -> chain indices, for the interface's u and v
-        for c, (k, j) in enumerate(part):
-            if ptc is not None and c % 1024 == 0 and ptc():
-                return None
-            F = lib.interfaces[k]
-            X[c] = F.center
-            g = np.random.default_rng([p.seed, 15485863, k, j])
-            Z[:, c] = g.standard_normal((mix, d))
-            R[:, c] = g.random(mix)
-            side[0].setdefault(F.u, []).append(c)
-            side[1].setdefault(F.v, []).append(c)
-        groups = []
-        for sd in side:
-            for r, ix in sd.items():
-                P, ix = lib.regions[r], np.array(ix)
-                S = np.maximum(P.b - X[ix] @ P.A.T, 0.0).astype(np.float32)  # slacks, kept
-                groups.append((P.A.T.astype(np.float32), ix, S))
-        # slacks and rates in float32 (a chord is exact to ~1e-7 of its length, as in the region
-        # generator's hit-and-run); positions in float64
-        t_hi, t_lo = np.empty(N, dtype=np.float32), np.empty(N, dtype=np.float32)
-        rates = [None] * len(groups)
-        Z = Z.astype(np.float32)
-        for s in range(mix):
-            U = Z[s]
-            t_hi.fill(np.inf)
-            t_lo.fill(-np.inf)
-            for g_i, (AT, ix, S) in enumerate(groups):
-                if ptc is not None and g_i % 64 == 0 and ptc():
-                    return None
-                G = rates[g_i] = U[ix] @ AT
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    ratio = S / G
-                t_hi[ix] = np.minimum(t_hi[ix], np.where(G > 1e-14, ratio, np.inf).min(axis=1))
-                t_lo[ix] = np.maximum(t_lo[ix], np.where(G < -1e-14, ratio, -np.inf).max(axis=1))
-            ok = np.isfinite(t_hi) & np.isfinite(t_lo) & (t_hi >= t_lo)
-            t = np.where(ok, t_lo + (t_hi - t_lo) * R[s].astype(np.float32), np.float32(0.0))
-            X += t[:, None].astype(np.float64) * U
-            for (AT, ix, S), G in zip(groups, rates):
-                S -= t[ix, None] * G
-                np.maximum(S, 0.0, out=S)
-        return X
-
     def prepare(self) -> None:
-        """Setup-time work: round-one samples of every interface, their validity checks, and round
-        one's roadmap core (region members and distance matrices), which no query changes."""
-        everyone = np.ones(len(self.library.interfaces), dtype=bool)
-        m0 = self.params.m0
-        self.ensure_samples(everyone, m0)
-        none = np.zeros(self.scene.dim)
-        ids, X, regions = self.round_nodes(everyone, m0, none, none)
-        key = (m0, self._merges, ids.tobytes())  # as solve's round one builds it
-        if key not in self._core:
-            members = _members(regions)
-            dist = {r: self._region_distances(X, v) for r, v in members.items() if len(v) <= _DENSE_REGION}
-            self._core = {key: (members, dist)}
+        """Setup-time work (:meth:`InterfaceRoadmap.prepare`): round-one samples of every
+        interface, their validity checks, and round one's roadmap core, which no query changes."""
+        self.roadmap.prepare()
+
+    def round_nodes(
+        self, alive: np.ndarray, budget: int, qs: np.ndarray, qg: np.ndarray, cap: float = math.inf
+    ) -> tuple[np.ndarray, np.ndarray, list[tuple[int, ...]]]:
+        """The roadmap nodes a round of the query ``qs → qg`` searches: ids, configurations and
+        regions (:meth:`InterfaceRoadmap.round_nodes`; ``cap``: the informed ellipse's, rad / m)."""
+        return self.roadmap.round_nodes(alive, budget, qs, qg, cap)
 
     # -- certificates --------------------------------------------------------------------------
 
-    def _certify(self, a: np.ndarray, b: np.ndarray):
+    def certify(self, a: np.ndarray, b: np.ndarray) -> SegmentCertificate:
+        """The planner's check of the segment ``a → b`` (rad / m): the prescreen (when
+        ``params.prescreen > 0``), which can only reject, then the clearance certificate."""
         p = self.params
         if p.prescreen > 0:
-            hit = self._prescreen(a, b, p.prescreen)
+            hit = self.prescreen(a, b, p.prescreen)
             if hit is not None:
                 t, q = hit
-                return SegmentCertificate(False, 0, math.nan, t, q, math.nan, float(np.linalg.norm(b - a)),
-                                          p.certificate, "collision", 0.0, math.nan)
-        return certify_segment(self.scene, a, b, L=self.L, phi_min=p.phi_min, mode=p.certificate,
-                               lookahead=p.lookahead, check=False)
+                return SegmentCertificate(
+                    False,
+                    0,
+                    math.nan,
+                    t,
+                    q,
+                    math.nan,
+                    float(np.linalg.norm(b - a)),
+                    p.certificate,
+                    "collision",
+                    0.0,
+                    math.nan,
+                )
+        return certify_segment(
+            self.scene,
+            a,
+            b,
+            L=self.L,
+            phi_min=p.phi_min,
+            mode=p.certificate,
+            lookahead=p.lookahead,
+            check=False,
+        )
 
-    def _prescreen(self, a: np.ndarray, b: np.ndarray, step: float) -> tuple[float, np.ndarray] | None:
-        """First colliding point of boolean checks along ``a → b`` (bisection order), or None."""
+    def prescreen(
+        self, a: np.ndarray, b: np.ndarray, step: float
+    ) -> tuple[float, np.ndarray] | None:
+        """First colliding point of boolean checks along ``a → b`` (bisection order), or None.
+
+        At most 64 checks spaced ``step`` (rad / m) apart; returns ``(t, q)`` with ``q = a + t (b -
+        a)`` in collision, or None when every check passes (which proves nothing)."""
         n = min(64, int(np.linalg.norm(b - a) / step))
         if n < 2:
             return None
@@ -285,14 +175,24 @@ class CertifiedEngine:
                 return t, q
         return None
 
-    def _repair(self, a: np.ndarray, b: np.ndarray, region: int, fail_q: np.ndarray, rng: np.random.Generator):
+    def _repair(
+        self,
+        a: np.ndarray,
+        b: np.ndarray,
+        region: int,
+        fail_q: np.ndarray,
+        rng: np.random.Generator,
+    ):
         """Via point z in ``region`` near the failure with both halves certified, or None."""
         p = self.params
         P = self.library.regions[region]
         center = np.asarray(P.chebyshev()[0] if P.chebyshev()[0] is not None else fail_q)
         lo, hi = self.scene.bounds
         radius = max(p.repair_radius * float(np.linalg.norm(b - a)), 1e-3)
-        per_round = [p.repair_trials // p.repair_rounds + (1 if r < p.repair_trials % p.repair_rounds else 0) for r in range(p.repair_rounds)]
+        per_round = [
+            p.repair_trials // p.repair_rounds + (1 if r < p.repair_trials % p.repair_rounds else 0)
+            for r in range(p.repair_rounds)
+        ]
         for r, trials in enumerate(per_round):
             rad = radius * 2**r
             for _ in range(trials):
@@ -302,22 +202,24 @@ class CertifiedEngine:
                 z = np.clip(z, lo, hi)
                 if not self.scene.is_valid(z, check=False):
                     continue
-                if self._certify(a, z).certified and self._certify(z, b).certified:
+                if self.certify(a, z).certified and self.certify(z, b).certified:
                     return z
         return None
 
-    def _verify_edge(self, i: int, j: int, a: np.ndarray, b: np.ndarray, region: int, stats: _QueryStats):
+    def _verify_edge(
+        self, i: int, j: int, a: np.ndarray, b: np.ndarray, region: int, stats: _QueryStats
+    ):
         """Certified waypoints strictly between a and b ([] if straight), or None (blacklisted)."""
         key = (min(i, j), max(i, j))
         cacheable = i >= 0 and j >= 0
-        known = self._edges.get(key) if cacheable else None
+        known = self.roadmap.edges.get(key) if cacheable else None
         if known is not None:
             stats.cached_hits += 1
             if not known.certified:
                 return None
             via = list(known.via)
             return via if i < j else via[::-1]
-        cert = self._certify(a, b)
+        cert = self.certify(a, b)
         via: list[np.ndarray] | None = []
         if not cert.certified:
             rng = np.random.default_rng([self.params.seed, 7919, i & 0xFFFFFFFF, j & 0xFFFFFFFF])
@@ -333,107 +235,10 @@ class CertifiedEngine:
         if cacheable:
             stored = () if via is None else tuple(via if i < j else via[::-1])
             cost = math.inf if via is None else _length([a, *via, b])
-            self._edges[key] = _Edge(via is not None, stored, cost)
+            self.roadmap.edges[key] = EdgeRecord(via is not None, stored, cost)
         return via
 
     # -- search ---------------------------------------------------------------------------------
-
-    def _round_graph(self, X: np.ndarray, regions: list[tuple[Any, ...]], ids: np.ndarray | None = None,
-                     core_key: tuple[int, int, bytes] | None = None) -> tuple[dict, dict, dict]:
-        """The round's roadmap: sorted member nodes per region, a lazy cache of each region's
-        member-to-member distances (the searches of one round share both), and node id -> local
-        index. With ``core_key`` the interface nodes' part (everything but the query's start, local
-        node 0, and goal, the last) is kept across queries under that key."""
-        local = {} if ids is None else {int(n): t for t, n in enumerate(ids)}
-        if core_key is None:
-            return _members(regions), {}, local
-        hit = self._core.get(core_key)
-        if hit is None:  # only the newest core is kept: older keys never come back
-            hit = (_members(regions[1:-1]), {})
-            self._core = {core_key: hit}
-        core_members, core_dist = hit
-        n = len(regions)
-        members = {r: v + 1 for r, v in core_members.items()}
-        empty = np.zeros(0, dtype=np.int64)
-        for r in regions[0]:
-            members[r] = np.concatenate([[0], members.get(r, empty)]).astype(np.int64)
-        for r in regions[-1]:
-            members[r] = np.concatenate([members.get(r, empty), [n - 1]]).astype(np.int64)
-        ends = set(regions[0]) | set(regions[-1])
-        return members, _SharedDistances(core_dist, ends), local
-
-    @staticmethod
-    def _region_distances(X: np.ndarray, cand: np.ndarray) -> np.ndarray:
-        Xc = X[cand]
-        sq = np.einsum("ij,ij->i", Xc, Xc)
-        D2 = sq[:, None] + sq[None, :] - 2.0 * (Xc @ Xc.T)
-        D = np.sqrt(np.maximum(D2, 0.0))
-        # the Gram form loses digits for near points: recompute rows exactly where it matters
-        near = D < 1e-6 * (1.0 + np.sqrt(sq.max()))
-        if near.any():
-            i, j = np.nonzero(near)
-            D[i, j] = np.linalg.norm(Xc[i] - Xc[j], axis=1)
-        return D
-
-    def _search(self, nodes: np.ndarray, X: np.ndarray, regions: list[tuple[int, ...]], q_g_idx: int,
-                blocked: set[tuple[int, int]], ids: np.ndarray, cost_cap: float, graph: tuple[dict, dict, dict] | None = None):
-        """A* from local node 0 to ``q_g_idx``; nodes sharing a region are joined (Euclidean cost).
-
-        ``graph`` is :meth:`_round_graph` of ``(X, regions)`` (built here when not given).
-        Returns the local node path and the region of each edge, or None.
-        """
-        members, dist, local = graph if graph is not None else self._round_graph(X, regions, ids)
-        goal = X[q_g_idx]
-        h = np.linalg.norm(X - goal, axis=1)
-        N = len(X)
-        g = np.full(N, math.inf)
-        parent = np.full(N, -1, dtype=np.int64)
-        via_region: list[Any] = [None] * N
-        closed = np.zeros(N, dtype=bool)
-        g[0] = 0.0
-        heap = [(h[0], 0)]
-        # edges with a known non-straight cost: blacklisted (inf) or repaired (length with via points)
-        special: dict[int, list[tuple[int, float]]] = {}
-        for (a, b), cst in [*((k, math.inf) for k in blocked), *((k, e.cost) for k, e in self._edges.items() if e.certified and e.via)]:
-            la, lb_ = local.get(a), local.get(b)
-            if la is not None and lb_ is not None:
-                special.setdefault(la, []).append((lb_, cst))
-                special.setdefault(lb_, []).append((la, cst))
-        while heap:
-            f, i = heapq.heappop(heap)
-            if closed[i]:
-                continue
-            if f > cost_cap:
-                return None
-            closed[i] = True
-            if i == q_g_idx:
-                break
-            for r in regions[i]:
-                cand = members[r]
-                D = dist.get(r, _UNSET)
-                if D is _UNSET:
-                    D = dist[r] = self._region_distances(X, cand) if len(cand) <= _DENSE_REGION else None
-                d = D[int(np.searchsorted(cand, i))].copy() if D is not None else np.linalg.norm(X[cand] - X[i], axis=1)
-                for j, cst in special.get(i, ()):
-                    pos = int(np.searchsorted(cand, j))
-                    if pos < len(cand) and cand[pos] == j:
-                        d[pos] = cst
-                new = g[i] + d
-                better = (new < g[cand]) & ~closed[cand]
-                if not better.any():
-                    continue
-                for c, nc in zip(cand[better].tolist(), new[better].tolist()):
-                    g[c] = nc
-                    parent[c] = i
-                    via_region[c] = r
-                    heapq.heappush(heap, (nc + h[c], c))
-        if not closed[q_g_idx]:
-            return None
-        path, regs = [q_g_idx], []
-        while path[-1] != 0:
-            regs.append(via_region[path[-1]])
-            path.append(int(parent[path[-1]]))
-        return path[::-1], regs[::-1]
 
     # -- one query ------------------------------------------------------------------------------
 
@@ -445,7 +250,11 @@ class CertifiedEngine:
         ptc: Callable[[], bool] | None = None,
         lower_bound: float | None = None,
     ) -> SolveReport:
-        """Plan ``q_start → q_goal`` (rad / m); never returns an uncertified path."""
+        """Plan ``q_start → q_goal`` (rad / m); never returns an uncertified path.
+
+        ``ptc()`` True stops the query (its best certified path so far, or ``timeout``);
+        ``lower_bound`` (rad / m) replaces ``|q_goal − q_start|`` as the bound of ``gamma``.
+        """
         t0 = time.perf_counter()
         ptc = ptc or (lambda: False)
         self._ptc = ptc
@@ -454,39 +263,51 @@ class CertifiedEngine:
         qs = scene.check_configuration(q_start)
         qg = scene.check_configuration(q_goal)
         lb = float(np.linalg.norm(qg - qs)) if lower_bound is None else float(lower_bound)
-
-        def report(status: SolveStatus, reason: str, path=None, cost=math.inf, raw=math.inf, pol=math.inf, t_first=math.inf, rounds=0, seq=()):
-            gamma = cost / lb - 1.0 if path is not None and lb > 0 else (0.0 if path is not None else math.inf)
-            rep = SolveReport(
-                status, path, cost, raw, pol, lb, gamma, t_first, time.perf_counter() - t0,
-                scene.counters.clearance_queries - stats.queries0, stats.repairs,
-                sum(1 for e in self._edges.values() if not e.certified), rounds, stats.searches,
-                stats.cached_hits, reason, list(stats.anytime), tuple(seq),
-            )
-            log.info("CertifiedGCS: %s (%s) cost %.4f in %.3f s", status.value, reason, cost, rep.solve_time)
-            return rep
+        q = _Query(qs, qg, lb, t0, ptc, stats)
 
         if not scene.is_valid(qs, check=False):
-            return report(SolveStatus.INVALID_START, "start configuration is in collision or out of bounds")
+            return self._report(
+                q, SolveStatus.INVALID_START, "start configuration is in collision or out of bounds"
+            )
         if not scene.is_valid(qg, check=False):
-            return report(SolveStatus.INVALID_GOAL, "goal configuration is in collision or out of bounds")
-        log.info("CertifiedGCS: query |q_g - q_s| = %.4f on %d regions, %d interfaces", lb, len(lib.regions), len(lib.interfaces))
+            return self._report(
+                q, SolveStatus.INVALID_GOAL, "goal configuration is in collision or out of bounds"
+            )
+        log.info(
+            "CertifiedGCS: query |q_g - q_s| = %.4f on %d regions, %d interfaces",
+            lb,
+            len(lib.regions),
+            len(lib.interfaces),
+        )
 
-        if p.shortcut and self._certify(qs, qg).certified:  # nothing beats the straight segment
+        if p.shortcut and self.certify(qs, qg).certified:  # nothing beats the straight segment
             now = time.perf_counter() - t0
             stats.anytime.append((now, lb))
-            return report(SolveStatus.CERTIFIED, "certified (straight segment)", np.vstack([qs, qg]), lb, lb, lb, now, 0)
+            return self._report(
+                q,
+                SolveStatus.CERTIFIED,
+                "certified (straight segment)",
+                np.vstack([qs, qg]),
+                lb,
+                lb,
+                lb,
+                now,
+                0,
+            )
         reg_s = tuple(int(r) for r in lib.regions_containing(qs))
         reg_g = tuple(int(r) for r in lib.regions_containing(qg))
         if np.array_equal(qs, qg):
-            return report(SolveStatus.CERTIFIED, "start equals goal", np.vstack([qs, qg]), 0.0, 0.0, t_first=0.0)
+            return self._report(
+                q,
+                SolveStatus.CERTIFIED,
+                "start equals goal",
+                np.vstack([qs, qg]),
+                0.0,
+                0.0,
+                t_first=0.0,
+            )
 
         alive = np.ones(len(lib.interfaces), dtype=bool)
-        blocked_query: set[tuple[int, int]] = set()  # failed edges touching this query's endpoints
-        corridors: dict[tuple, tuple[float, np.ndarray, list]] = {}  # certified paths by region sequence
-        best_cost, best_path, best_seq, t_first = math.inf, None, (), math.inf
-        polished_keys: set[tuple] = set()  # corridors already polished in this query
-        pol_cost = math.inf
         rounds_run = 0
         reason = "no path through the region graph"
         for rnd in range(p.rounds):
@@ -495,155 +316,226 @@ class CertifiedEngine:
                 break
             rounds_run = rnd + 1
             budget = p.m0 * 2**rnd
-            if not self.ensure_samples(alive, budget, ptc):
+            if not self.roadmap.ensure_samples(alive, budget, ptc):
                 reason = "time limit"
                 break
-            # roadmap of this round: endpoints + accepted samples of alive interfaces inside the ellipse
-            ids, X_nodes, regions = self.round_nodes(alive, budget, qs, qg, best_cost)
+            # roadmap of this round: endpoints + accepted samples of alive interfaces in the ellipse
+            ids, X_nodes, regions = self.roadmap.round_nodes(alive, budget, qs, qg, q.best_cost)
             links = self._endpoint_links(qs, reg_s, X_nodes, regions, START, ids, stats)
             linkg = self._endpoint_links(qg, reg_g, X_nodes, regions, GOAL, ids, stats)
             if links is None or linkg is None:
                 which = "start" if links is None else "goal"
-                reason = f"{which} lies outside every region and no certified segment reaches the roadmap"
+                reason = (
+                    f"{which} lies outside every region and no certified segment reaches the "
+                    "roadmap"
+                )
                 if not (reg_s and reg_g):
                     break
             all_ids = np.concatenate([[START], ids, [GOAL]])
             X = np.vstack([qs, X_nodes, qg])
             regs = [reg_s or ("s",), *regions, reg_g or ("g",)]
             regs = self._attach_links(regs, links, linkg, len(all_ids))
-            blocked = {k for k, e in self._edges.items() if not e.certified} | blocked_query
-            certified_path = None
-            shared = alive.all() and not math.isfinite(best_cost) and links == [] and linkg == []
-            graph = self._round_graph(X, regs, all_ids, (budget, self._merges, ids.tobytes()) if shared else None)
-            while not ptc():
-                stats.searches += 1
-                found = self._search(np.arange(len(X)), X, regs, len(X) - 1, blocked, all_ids, best_cost, graph)
-                if found is None:
-                    break
-                nodes, edge_regions = found
-                W, ok, seq = [X[nodes[0]]], True, []
-                for e, (a_loc, b_loc) in enumerate(zip(nodes[:-1], nodes[1:])):
-                    i, j = int(all_ids[a_loc]), int(all_ids[b_loc])
-                    region = edge_regions[e]
-                    via = [] if self._is_link(region) else self._verify_edge(i, j, X[a_loc], X[b_loc], region, stats)
-                    if via is None:
-                        blocked.add((min(i, j), max(i, j)))
-                        if i < 0 or j < 0:
-                            blocked_query.add((min(i, j), max(i, j)))
-                        ok = False
-                        break
-                    W.extend(via)
-                    W.append(X[b_loc])
-                    seq.append(region)
-                if ok:
-                    certified_path = (np.array(W), seq)
-                    break
+            edges = self.roadmap.edges
+            blocked = {k for k, e in edges.items() if not e.certified} | q.blocked_query
+            shared = alive.all() and not math.isfinite(q.best_cost) and links == [] and linkg == []
+            graph = self.roadmap.round_graph(
+                X, regs, all_ids, (budget, self.roadmap.merges, ids.tobytes()) if shared else None
+            )
+            certified_path = self._certified_path(q, X, regs, all_ids, blocked, graph)
             if certified_path is not None:
-                W, seq = certified_path
-                cost = _length(W)
-                key = tuple(_dedupe([r for r in seq if isinstance(r, int)]))
-                if key not in corridors or cost < corridors[key][0]:
-                    corridors[key] = (cost, W, seq)
-                if cost < best_cost - 1e-12:
-                    first = best_path is None
-                    best_cost, best_path, best_seq = cost, W, seq
-                    now = time.perf_counter() - t0
-                    t_first = min(t_first, now)
-                    stats.anytime.append((now, cost))
-                    if first and p.polish and not p.stop_at_first and not ptc():
-                        # polish the first incumbent at once: later rounds can use the whole time
-                        # budget, and a time-limited run should still return a polished answer
-                        polished = self._polish(W, seq, stats)
-                        polished_keys.add(key)
-                        if polished is not None:
-                            pol_cost = min(pol_cost, polished[1])  # as for the polishes at the end
-                            if polished[1] < best_cost - 1e-12:
-                                best_path, best_cost = polished
-                                stats.anytime.append((time.perf_counter() - t0, best_cost))
+                self._record(q, *certified_path)
                 if p.stop_at_first:
                     break
-            if best_path is None:
+            if q.best_path is None:
                 if ptc():
                     reason = "time limit"
                     break
-                if not certified_path and len(blocked) == 0 and rnd == 0 and not self._connected(reg_s, reg_g):
+                if (
+                    not certified_path
+                    and len(blocked) == 0
+                    and rnd == 0
+                    and not self._connected(reg_s, reg_g)
+                ):
                     reason = "start and goal lie in different components of the region graph"
                     break
                 continue
             if p.informed != "off":
-                alive &= self._informed_alive(qs, qg, best_cost)
+                alive &= self.informed_alive(qs, qg, q.best_cost)
 
-        if best_path is None:
+        if q.best_path is None:
             status = SolveStatus.TIMEOUT if reason == "time limit" else SolveStatus.REFUSED
             if reason == "no path through the region graph":
-                drawn = int(self._drawn.sum())
-                accepted = sum(len(v) for v in self._samples)
-                if stats.blacklisted:
-                    reason = f"every roadmap path failed certification ({stats.blacklisted} edges blacklisted)"
-                elif drawn > accepted:
-                    reason = (
-                        "no roadmap path: no collision-free crossing joins start and goal "
-                        f"({drawn - accepted} of {drawn} interface samples rejected by the oracle)"
-                    )
-            return report(status, reason, rounds=rounds_run)
+                reason = self._refusal_reason(stats, reason)
+            return self._report(q, status, reason, rounds=rounds_run)
+        return self._finish(q, rounds_run)
 
-        raw_cost = min((c for c, _, _ in corridors.values()), default=best_cost)
-        final, final_seq = best_path, best_seq
+    def _certified_path(
+        self,
+        q: _Query,
+        X: np.ndarray,
+        regs: list,
+        all_ids: np.ndarray,
+        blocked: set[tuple[int, int]],
+        graph: tuple[dict, dict, dict],
+    ) -> tuple[np.ndarray, list] | None:
+        """Search the round's roadmap and certify the candidate, edge by edge (repairing or
+        blacklisting and searching again), until a path is certified or none is left: the
+        certified waypoints and the region (or link) of each edge, or None."""
+        stats = q.stats
+        while not q.ptc():
+            stats.searches += 1
+            found = self.roadmap.search(X, regs, len(X) - 1, blocked, all_ids, q.best_cost, graph)
+            if found is None:
+                return None
+            nodes, edge_regions = found
+            W, ok, seq = [X[nodes[0]]], True, []
+            for e, (a_loc, b_loc) in enumerate(itertools.pairwise(nodes)):
+                i, j = int(all_ids[a_loc]), int(all_ids[b_loc])
+                region = edge_regions[e]
+                via = (
+                    []
+                    if self._is_link(region)
+                    else self._verify_edge(i, j, X[a_loc], X[b_loc], region, stats)
+                )
+                if via is None:
+                    blocked.add((min(i, j), max(i, j)))
+                    if i < 0 or j < 0:
+                        q.blocked_query.add((min(i, j), max(i, j)))
+                    ok = False
+                    break
+                W.extend(via)
+                W.append(X[b_loc])
+                seq.append(region)
+            if ok:
+                return np.array(W), seq
+        return None
+
+    def _record(self, q: _Query, W: np.ndarray, seq: list) -> None:
+        """Keep a round's certified path: the best per corridor, and the incumbent if cheaper
+        (the first incumbent is polished at once)."""
+        p, stats = self.params, q.stats
+        cost = _length(W)
+        key = tuple(_dedupe([r for r in seq if isinstance(r, int)]))
+        if key not in q.corridors or cost < q.corridors[key][0]:
+            q.corridors[key] = (cost, W, seq)
+        if cost < q.best_cost - 1e-12:
+            first = q.best_path is None
+            q.best_cost, q.best_path, q.best_seq = cost, W, seq
+            now = time.perf_counter() - q.t0
+            q.t_first = min(q.t_first, now)
+            stats.anytime.append((now, cost))
+            if first and p.polish and not p.stop_at_first and not q.ptc():
+                # polish the first incumbent at once: later rounds can use the whole time
+                # budget, and a time-limited run should still return a polished answer
+                polished = self._polish(W, seq, stats)
+                q.polished_keys.add(key)
+                if polished is not None:
+                    q.pol_cost = min(q.pol_cost, polished[1])  # as for the polishes at the end
+                    if polished[1] < q.best_cost - 1e-12:
+                        q.best_path, q.best_cost = polished
+                        stats.anytime.append((time.perf_counter() - q.t0, q.best_cost))
+
+    def _refusal_reason(self, stats: _QueryStats, reason: str) -> str:
+        """Why no roadmap path was found: blacklisted edges, or samples the oracle rejected."""
+        drawn = self.roadmap.samples_checked
+        accepted = self.roadmap.samples_accepted
+        if stats.blacklisted:
+            return (
+                f"every roadmap path failed certification ({stats.blacklisted} edges blacklisted)"
+            )
+        if drawn > accepted:
+            return (
+                "no roadmap path: no collision-free crossing joins start and goal "
+                f"({drawn - accepted} of {drawn} interface samples rejected by the oracle)"
+            )
+        return reason
+
+    def _finish(self, q: _Query, rounds_run: int) -> SolveReport:
+        """Polish the cheapest certified corridors, shortcut the best path, report it."""
+        p, stats, ptc = self.params, q.stats, q.ptc
+        best_cost = q.best_cost
+        raw_cost = min((c for c, _, _ in q.corridors.values()), default=best_cost)
+        final, final_seq = q.best_path, q.best_seq
         if p.polish:
             # every corridor a round certified, cheapest first: the best sampled path can lie in a
             # corridor whose optimum is worse than another corridor's
-            for key_c, (c_raw, W_c, seq_c) in sorted(corridors.items(), key=lambda kv: kv[1][0])[: p.polish_corridors]:
+            cheapest = sorted(q.corridors.items(), key=lambda kv: kv[1][0])[: p.polish_corridors]
+            for key_c, (_c_raw, W_c, seq_c) in cheapest:
                 if ptc():
                     break
-                if key_c in polished_keys:
+                if key_c in q.polished_keys:
                     continue
                 polished = self._polish(W_c, seq_c, stats)
                 if polished is None:
                     continue
                 W2, c2 = polished
-                pol_cost = min(pol_cost, c2)
+                q.pol_cost = min(q.pol_cost, c2)
                 if c2 < best_cost - 1e-12:
                     final, final_seq, best_cost = W2, seq_c, c2
-                    stats.anytime.append((time.perf_counter() - t0, c2))
+                    stats.anytime.append((time.perf_counter() - q.t0, c2))
         if p.shortcut and not ptc():
             short = self._shortcut(final, ptc)
             c3 = _length(short)
             if c3 < best_cost - 1e-12:
                 final, best_cost = short, c3
-                stats.anytime.append((time.perf_counter() - t0, c3))
+                stats.anytime.append((time.perf_counter() - q.t0, c3))
         region_seq = [r for r in final_seq if isinstance(r, int)]
-        return report(SolveStatus.CERTIFIED, "certified", final, best_cost, raw_cost, pol_cost, t_first, rounds_run, _dedupe(region_seq))
+        return self._report(
+            q,
+            SolveStatus.CERTIFIED,
+            "certified",
+            final,
+            best_cost,
+            raw_cost,
+            q.pol_cost,
+            q.t_first,
+            rounds_run,
+            _dedupe(region_seq),
+        )
 
-    def round_nodes(self, alive: np.ndarray, budget: int, qs: np.ndarray, qg: np.ndarray, cap: float = math.inf):
-        """Roadmap nodes of a round: accepted samples among the first ``budget`` draws of the alive
-        interfaces, inside the informed ellipse ``|x − q_s| + |x − q_g| ≤ cap``.
-
-        Returns node ids (stable across queries), their configurations (n, dim) and region tuples.
-        Call :meth:`ensure_samples` for the budget first.
-        """
-        everyone = alive.all()
-        hit = self._nodes_cache.get(budget) if everyone else None
-        if hit is not None and hit[0] != self._merges:  # merged duplicates since: stale
-            hit = None
-        if hit is None:
-            ids = np.array(sorted({n for k in np.flatnonzero(alive) for i, n in self._samples[k] if i < budget}), dtype=np.int64)
-            X = np.array([self._X[n] for n in ids]).reshape(-1, self.scene.dim)
-            if everyone:  # round one's entry (every query starts there) and the newest other
-                first = self.params.m0
-                self._nodes_cache = {b: v for b, v in self._nodes_cache.items() if b == first}
-                self._nodes_cache[budget] = (self._merges, ids, X, [self._regions[n] for n in ids])
+    def _report(
+        self,
+        q: _Query,
+        status: SolveStatus,
+        reason: str,
+        path: np.ndarray | None = None,
+        cost: float = math.inf,
+        raw: float = math.inf,
+        pol: float = math.inf,
+        t_first: float = math.inf,
+        rounds: int = 0,
+        seq: Any = (),
+    ) -> SolveReport:
+        """The :class:`SolveReport` of query ``q`` (and its log line)."""
+        lb, stats = q.lb, q.stats
+        if path is not None:
+            gamma = cost / lb - 1.0 if lb > 0 else 0.0
         else:
-            _, ids, X, regs = hit
-            if not math.isfinite(cap):
-                return ids, X, list(regs)
-        if math.isfinite(cap) and len(ids):
-            keep = np.linalg.norm(X - qs, axis=1) + np.linalg.norm(X - qg, axis=1) <= cap + 1e-12
-            ids, X = ids[keep], X[keep]
-        return ids, X, [self._regions[n] for n in ids]
-
-    def informed_alive(self, qs: np.ndarray, qg: np.ndarray, c: float) -> np.ndarray:
-        """Interfaces that may carry a path cheaper than ``c`` (rad / m): ℓ(F) ≤ c, lossless."""
-        return self._informed_alive(np.asarray(qs, float), np.asarray(qg, float), float(c))
+            gamma = math.inf
+        rep = SolveReport(
+            status,
+            path,
+            cost,
+            raw,
+            pol,
+            lb,
+            gamma,
+            t_first,
+            time.perf_counter() - q.t0,
+            self.scene.counters.clearance_queries - stats.queries0,
+            stats.repairs,
+            sum(1 for e in self.roadmap.edges.values() if not e.certified),
+            rounds,
+            stats.searches,
+            stats.cached_hits,
+            reason,
+            list(stats.anytime),
+            tuple(seq),
+        )
+        log.info(
+            "CertifiedGCS: %s (%s) cost %.4f in %.3f s", status.value, reason, cost, rep.solve_time
+        )
+        return rep
 
     # -- endpoints outside every region ---------------------------------------------------------
 
@@ -660,7 +552,7 @@ class CertifiedEngine:
         d = np.linalg.norm(X_nodes - q, axis=1)
         links = []
         for n in np.argsort(d)[: self.params.connect_k]:
-            if self._certify(q, X_nodes[n]).certified:
+            if self.certify(q, X_nodes[n]).certified:
                 links.append(int(n))
         return links or None
 
@@ -681,8 +573,13 @@ class CertifiedEngine:
 
     # -- informed pruning ---------------------------------------------------------------------
 
-    def _informed_alive(self, qs: np.ndarray, qg: np.ndarray, c: float) -> np.ndarray:
-        """Interfaces that may lie on a path cheaper than ``c``: ℓ(F) ≤ c (lossless)."""
+    def informed_alive(self, qs: np.ndarray, qg: np.ndarray, c: float) -> np.ndarray:
+        """Interfaces that may carry a path cheaper than ``c`` (rad / m): ℓ(F) ≤ c, lossless.
+
+        A boolean mask over the library's interfaces; ``params.informed`` decides the bound
+        (``box``: the outer box's, ``exact``: then the SOCP ℓ(F) on the survivors).
+        """
+        qs, qg, c = np.asarray(qs, float), np.asarray(qg, float), float(c)
         lo, hi = self._if_box
         ds = np.linalg.norm(np.maximum(lo - qs, 0) + np.maximum(qs - hi, 0), axis=1)
         dg = np.linalg.norm(np.maximum(lo - qg, 0) + np.maximum(qg - hi, 0), axis=1)
@@ -701,7 +598,9 @@ class CertifiedEngine:
 
     # -- shortcut -----------------------------------------------------------------------------
 
-    def _shortcut(self, W: np.ndarray, ptc: Callable[[], bool], max_certificates: int = 60) -> np.ndarray:
+    def _shortcut(
+        self, W: np.ndarray, ptc: Callable[[], bool], max_certificates: int = 60
+    ) -> np.ndarray:
         """Greedy certified shortcuts: from each kept waypoint, the farthest one reachable by a
         certified straight segment (regions do not matter: the certificate is the proof)."""
         W = np.asarray(W)
@@ -710,7 +609,7 @@ class CertifiedEngine:
             j = len(W) - 1
             while j > i + 1 and spent < max_certificates and not ptc():
                 spent += 1
-                if self._certify(W[i], W[j]).certified:
+                if self.certify(W[i], W[j]).certified:
                     break
                 j -= 1
             else:  # no certified shortcut from W[i] (or out of budget): keep the next waypoint
@@ -739,7 +638,7 @@ class CertifiedEngine:
         out.append(P[0])
         for s in range(len(P) - 1):
             x, y = P[s], P[s + 1]
-            cert = self._certify(x, y)
+            cert = self.certify(x, y)
             if not cert.certified:
                 if cert.failure_q is None:
                     return None
@@ -774,15 +673,6 @@ def _length(W) -> float:
     return float(np.sum(np.linalg.norm(np.diff(W, axis=0), axis=1))) if len(W) > 1 else 0.0
 
 
-def _members(regions: list[tuple[Any, ...]]) -> dict[Any, np.ndarray]:
-    """Sorted local node indices per region, from each node's region tuple."""
-    by_region: dict[Any, list[int]] = {}
-    for n, regs in enumerate(regions):
-        for r in regs:
-            by_region.setdefault(r, []).append(n)
-    return {r: np.array(v, dtype=np.int64) for r, v in by_region.items()}
-
-
 def _dedupe(seq: list) -> list:
     out = []
     for r in seq:
@@ -804,7 +694,7 @@ def _bisection_order(n: int) -> tuple[float, ...]:
 
 
 def _level(k: int, n: int) -> int:
-    """Depth at which ``k / n`` appears in a binary subdivision of [0, 1] (approximate for odd n)."""
+    """Depth at which ``k / n`` appears in a binary subdivision of [0, 1] (approximate, odd n)."""
     lvl, lo, hi = 0, 0.0, 1.0
     x = k / n
     while True:
@@ -813,23 +703,3 @@ def _level(k: int, n: int) -> int:
             return lvl
         lo, hi = (lo, mid) if x < mid else (mid, hi)
         lvl += 1
-
-
-class _SharedDistances(dict):
-    """A round's region distance matrices: regions without the query's endpoints read and write
-    the cross-query cache ``core`` (their member sets are the same in every query)."""
-
-    def __init__(self, core: dict, ends: set) -> None:
-        super().__init__()
-        self._core, self._ends = core, ends
-
-    def get(self, r: Any, default: Any = None) -> Any:
-        if r not in self._ends and r in self._core:
-            return self._core[r]
-        return super().get(r, default)
-
-    def __setitem__(self, r: Any, D: Any) -> None:
-        if r not in self._ends:
-            self._core[r] = D
-        super().__setitem__(r, D)
-
