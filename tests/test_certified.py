@@ -208,7 +208,7 @@ def test_simple_setup_goal_state_and_goal_states(scene):
     path = ss.getSolutionPath()
     W = np.array([[path.getState(i)[j] for j in range(2)] for i in range(path.getStateCount())])
     assert verify_path(scene, W).certified
-    assert path.length() == pytest.approx(planner.last_report.cost)
+    assert path.length() == pytest.approx(planner.last_result.cost)
     # GoalStates with two goals: the cheaper certified one wins
     ss.clear()
     ss.setStartState(a)
@@ -233,7 +233,7 @@ def test_invalid_start_is_a_status_and_a_crash_is_caught(scene):
     assert str(status) in ("Invalid start", "Approximate solution", "Unknown status", "Crash") or not status
 
     class Broken(CertifiedGCS):
-        def _solve(self, ptc):
+        def solve_query(self, q_start, q_goal, should_stop):
             raise RuntimeError("boom")
 
     ss2 = make_setup(scene)

@@ -470,7 +470,7 @@ def test_ompl_internal_error_is_a_crash(floorplan, quiet_ompl, monkeypatch, capl
     def boom(*a, **k):
         raise RuntimeError("internal failure")
 
-    monkeypatch.setattr(planner, "_query", boom)
+    monkeypatch.setattr(planner, "solve_query", boom)
     ss.setPlanner(planner)
     status = ss.solve(5.0)
     assert status.getStatus() == ob.PlannerStatus.CRASH

@@ -11,8 +11,8 @@ What the statuses mean here
   Clarabel's reduced tolerances (gap 5e-5, feasibility 1e-4); the programs keep using it as an
   optimum, as they always have (a corridor polish is certified again; a reference claim is judged).
 * Only ``PrimalInfeasible`` is :attr:`ConvexStatus.INFEASIBLE`: infeasibility is a *claim* the
-  callers act on (ℓ(F) = +inf prunes an interface; an infeasible relaxation reports "no region path
-  joins start and goal"), so it needs Clarabel's full-accuracy certificate.
+  callers act on (ℓ(F) = +inf prunes an interface; an infeasible relaxation reports "no region
+  path joins start and goal"), so it needs Clarabel's full-accuracy certificate.
 * ``AlmostPrimalInfeasible`` and every other status (``AlmostDualInfeasible``, ``DualInfeasible``,
   ``MaxIterations``, ``MaxTime``, ``NumericalError``, ``InsufficientProgress``,
   ``CallbackTerminated``, ``Unsolved``) are :attr:`ConvexStatus.FAILED`: nothing was proven, so a

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from ..planners.arms import ARMS, DRAKE_ARMS, EDGE_RESOLUTION, GCS_PLANNERS, check_drake_arms, drake_params, make_planner
+from ..planners.base import PlannerBase
 from ..planners.ompl_io import waypoints
 
 log = logging.getLogger("ompl_gcscert")
@@ -179,7 +180,8 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
                 rec.longest_colliding_share = verdict.longest_colliding_share
                 if rec.certified:  # overwritten below by planners that know better (ours)
                     rec.time_to_first_certified = rec.time
-            facts = planner.run_properties() if hasattr(planner, "run_properties") else {}
+            ours = isinstance(planner, PlannerBase)
+            facts = planner.run_properties() if ours else {}
             for k, val in facts.items():
                 run[k] = val
             if "time to first certified REAL" in facts:
@@ -187,7 +189,7 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
             if "claimed cost REAL" in facts:
                 rec.claimed_cost = float(facts["claimed cost REAL"])
             rec.refused = not rec.solved
-            rec.anytime = [tuple(x) for x in getattr(planner, "anytime", [])]
+            rec.anytime = [tuple(x) for x in planner.anytime] if ours else []
             run["certified BOOLEAN"] = "1" if rec.certified else "0"
             run["raw certified BOOLEAN"] = "1" if rec.raw_certified else "0"
             run["colliding probes INTEGER"] = str(rec.colliding_probes)

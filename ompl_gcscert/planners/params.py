@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import enum
-from dataclasses import asdict, dataclass, field
-from typing import Any
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..certify.certificate import LOOKAHEAD, PHI_MIN
 from ..options import settings_from_strings
+from .properties import format_real, param_properties
 
 SAMPLERS = ("center", "area", "contour", "contour_in")
 INFORMED = ("exact", "box", "off")
@@ -126,14 +126,8 @@ class PlannerParams:
         return cls(**settings_from_strings(cls, items, "planner parameter"))
 
     def as_properties(self) -> dict[str, str]:
-        """``"param <name> <TYPE>" -> value`` for OMPL benchmark logs."""
-        out = {}
-        for k, v in asdict(self).items():
-            kind = "BOOLEAN" if isinstance(v, bool) else "INTEGER" if isinstance(v, int) else "REAL" if isinstance(v, float) else "STRING"
-            if v is None:
-                kind, v = "STRING", "auto"
-            out[f"param {k} {kind}"] = str(int(v) if isinstance(v, bool) else v)
-        return out
+        """``"param <name> <TYPE>" -> value`` for OMPL benchmark logs (:func:`param_properties`)."""
+        return param_properties(self)
 
 
 class SolveStatus(enum.Enum):
@@ -177,19 +171,15 @@ class SolveReport:
 
     def as_properties(self) -> dict[str, str]:
         """Per-run facts as OMPL benchmark properties (``"name TYPE" -> str``)."""
-
-        def real(x: float) -> str:
-            return "inf" if x == float("inf") else repr(float(x))
-
         return {
             "certified BOOLEAN": "1" if self.certified else "0",
             "outcome STRING": self.status.value,
-            "time to first certified REAL": real(self.time_to_first),
-            "raw cost REAL": real(self.raw_cost),
-            "polished cost REAL": real(self.polished_cost),
-            "claimed cost REAL": real(self.cost),
-            "gamma REAL": real(self.gamma),
-            "lower bound REAL": real(self.lower_bound),
+            "time to first certified REAL": format_real(self.time_to_first),
+            "raw cost REAL": format_real(self.raw_cost),
+            "polished cost REAL": format_real(self.polished_cost),
+            "claimed cost REAL": format_real(self.cost),
+            "gamma REAL": format_real(self.gamma),
+            "lower bound REAL": format_real(self.lower_bound),
             "clearance queries INTEGER": str(self.clearance_queries),
             "repairs INTEGER": str(self.repairs),
             "blacklisted edges INTEGER": str(self.blacklisted_edges),

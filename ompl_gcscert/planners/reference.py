@@ -27,19 +27,14 @@ The pure functions, their parameters and result types import no OMPL and are re-
 
 from __future__ import annotations
 
-import logging
-import math
-import traceback
-from dataclasses import asdict
 from typing import Any
 
 import numpy as np
 
-from ..ompl import ob
+from .base import PlannerBase
 from .drake_gcs import DRAKE_MISSING, DrakeGCSParams, drake_available, drake_gcs
 from .gcs_relaxation import GCSRelaxationParams, gcs_relaxation
 from .gcs_star import GCSStarParams, RegionSamples, gcs_star
-from .ompl_io import goal_states, path_from_waypoints, read_state
 from .reference_types import DrakeStats, ReferenceResult, ReferenceStatus, RelaxationStats
 from .restriction import RestrictionSolver
 
@@ -60,87 +55,7 @@ __all__ = [
     "gcs_star",
 ]
 
-_LOG = logging.getLogger("ompl_gcscert")
-
-
-def _real(x: float) -> str:
-    return (
-        repr(float(x))
-        if math.isfinite(x)
-        else ("nan" if math.isnan(x) else ("inf" if x > 0 else "-inf"))
-    )
-
-
-def param_properties(params: Any) -> dict[str, str]:
-    """``"param <name> <TYPE>" -> str`` for a parameter dataclass (benchmark log columns)."""
-    out = {}
-    for k, v in asdict(params).items():
-        if isinstance(v, bool):
-            out[f"param {k} BOOLEAN"] = str(int(v))
-        elif isinstance(v, int):
-            out[f"param {k} INTEGER"] = str(v)
-        elif isinstance(v, float):
-            out[f"param {k} REAL"] = _real(v)
-        else:
-            out[f"param {k} STRING"] = str(v)
-    return out
-
-
-def result_properties(r: ReferenceResult) -> dict[str, str]:
-    """Per-run facts of a :class:`ReferenceResult` as ``"name TYPE" -> str``."""
-    seq = " ".join(str(u) for u in r.region_sequence)
-    out = {
-        "outcome STRING": r.status.value,
-        "reason STRING": r.reason.replace(";", ",")[:200],
-        "claimed cost REAL": _real(r.cost),
-        "lower bound REAL": _real(r.lower_bound),
-        "relaxation lower bound REAL": _real(
-            r.relaxation.cost if r.relaxation is not None else math.nan
-        ),
-        "socps solved INTEGER": str(r.socps),
-        "solver time REAL": _real(r.solver_time),
-        "python time REAL": _real(r.python_time),
-        "query time REAL": _real(r.solve_time),
-        "region sequence length INTEGER": str(len(r.region_sequence)),
-        "region sequence STRING": seq if len(seq) <= 1000 else seq[:996] + " ...",
-        "expansions INTEGER": str(r.expansions),
-        "dominated INTEGER": str(r.pruned),
-    }
-    x = r.relaxation
-    if x is not None:
-        out.update(
-            {
-                "relaxation status STRING": x.status,
-                "relaxation edges INTEGER": str(x.edges),
-                "relaxation edges removed INTEGER": str(x.edges_removed),
-                "relaxation variables INTEGER": str(x.variables),
-                "relaxation constraints INTEGER": str(x.constraints),
-                "relaxation nonzeros INTEGER": str(x.nonzeros),
-                "relaxation factor nonzeros INTEGER": str(x.factor_nonzeros),
-                "relaxation iterations INTEGER": str(x.iterations),
-                "relaxation solve time REAL": _real(x.solve_time),
-                "relaxation build time REAL": _real(x.build_time),
-                "rounded paths INTEGER": str(x.rounded_paths),
-                "rounding trials INTEGER": str(x.rounding_trials),
-            }
-        )
-    k = r.drake
-    if k is not None:
-        out.update(
-            {
-                "drake mode STRING": k.mode,
-                "drake regions INTEGER": str(k.regions),
-                "drake edges INTEGER": str(k.edges),
-                "drake corridor length INTEGER": str(len(k.corridor)),
-                "drake solution result STRING": k.solution_result,
-                "drake build time REAL": _real(k.build_time),
-                "drake solve time REAL": _real(k.solve_time),
-                "drake time limit REAL": _real(k.time_limit),
-            }
-        )
-    return out
-
-
+#: OMPL status of a reference result without a path.
 _STATUS = {
     ReferenceStatus.START_OUTSIDE: "INVALID_START",
     ReferenceStatus.GOAL_OUTSIDE: "INVALID_GOAL",
@@ -150,157 +65,42 @@ _STATUS = {
 }
 
 
-class _ReferencePlanner(ob.Planner):
-    """Shared OMPL plumbing of the reference planners (validation, solve, facts)."""
+class ReferencePlanner(PlannerBase):
+    """What the reference planners share beyond :class:`PlannerBase`: their result type
+    (:class:`ReferenceResult`), its OMPL statuses, and a restriction solver kept across queries.
 
-    NAME = ""
-    PARAMS: type = object
+    No graph is exported by ``getPlannerData``: the planners keep none beyond the returned path.
+    """
+
+    last_result: ReferenceResult | None
+    results: list[ReferenceResult]
 
     def __init__(self, si: Any, library: Any, scene: Any = None, params: Any = None) -> None:
-        super().__init__(si, self.NAME)
-        self._si = si
-        self.library = library
-        self.scene = scene
-        self.params = params if params is not None else self.PARAMS()
-        if not isinstance(self.params, self.PARAMS):
-            raise TypeError(
-                f"{self.NAME} takes {self.PARAMS.__name__}, got {type(self.params).__name__}"
-            )
-        self.last_result: ReferenceResult | None = None
-        self.results: list[ReferenceResult] = []
-        self._solver: RestrictionSolver | None = None
-        self._ready = False
+        super().__init__(si, library, scene, params)
+        self.solver: RestrictionSolver | None = None
 
-    # -- lifecycle ------------------------------------------------------------------------------
-
-    def _check_inputs(self) -> None:
-        """Raise ``ValueError`` when space, library and scene disagree."""
-        lib = self.library
-        dim = int(self._si.getStateDimension())
-        ldim = int(getattr(lib, "dim", -1))
-        if ldim != dim:
-            raise ValueError(
-                f"{self.NAME}: the library has dimension {ldim}, the state space {dim}"
-            )
-        if self.scene is not None:
-            if int(self.scene.dim) != dim:
-                raise ValueError(
-                    f"{self.NAME}: the scene {self.scene.name!r} has dimension "
-                    f"{self.scene.dim}, the state space {dim}"
-                )
-            want = (getattr(lib, "meta", None) or {}).get("scene_hash")
-            if want is not None and want != self.scene.geometry_hash:
-                raise ValueError(
-                    f"{self.NAME}: the library was built for scene "
-                    f"{lib.meta.get('scene')!r} (geometry hash {str(want)[:12]}…), not for "
-                    f"{self.scene.name!r} ({self.scene.geometry_hash[:12]}…); load the library "
-                    "that belongs to this scene"
-                )
-
-    def setup(self) -> None:
-        """Validate library against space and scene; prepare the restriction solver.
-
-        Raises ``ValueError`` for a library of another dimension or scene.
-        """
-        ob.Planner.setup(self)
-        self._check_inputs()
-        self._prepare()
-        self._ready = True
-
-    def _prepare(self) -> None:
-        """Build what the queries reuse (here: the restriction solver)."""
-        if self._solver is None:
-            self._solver = RestrictionSolver(
+    def prepare(self) -> None:
+        """Build what the queries reuse: the restriction solver (its prepared region rows)."""
+        if self.solver is None:
+            self.solver = RestrictionSolver(
                 self.library.regions, tol=self.params.tol, active_set=self.params.active_set
             )
 
-    def clear(self) -> None:
-        """Forget the last results (the solver's prepared region data is kept)."""
-        ob.Planner.clear(self)
-        self.last_result = None
-        self.results = []
+    def outcome(self, result: ReferenceResult) -> tuple[str, np.ndarray | None]:
+        """``EXACT_SOLUTION`` and the claimed path, or why there is none."""
+        if result.solved:
+            return "EXACT_SOLUTION", result.waypoints
+        return _STATUS[result.status], None
 
-    # -- solve ----------------------------------------------------------------------------------
-
-    def _query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
-        raise NotImplementedError
-
-    def solve(self, ptc: Any) -> Any:
-        """Solve the problem definition's query; every exception becomes ``CRASH``."""
-        try:
-            return self._solve(ptc)
-        except Exception:  # noqa: BLE001 - OMPL only catches std::runtime_error
-            _LOG.error("%s crashed:\n%s", self.NAME, traceback.format_exc())
-            return ob.PlannerStatus(ob.PlannerStatus.CRASH)
-
-    def _solve(self, ptc: Any) -> Any:
-        self.checkValidity()
-        if not self._ready:
-            self.setup()
-        dim = int(self._si.getStateDimension())
-        pdef = self.getProblemDefinition()
-        s0 = self.getPlannerInputStates().nextStart()
-        if s0 is None:
-            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
-        qs = read_state(s0, dim)
-        goals = goal_states(pdef.getGoal(), dim)
-        if not goals:
-            _LOG.error("%s needs a GoalState or GoalStates goal", self.NAME)
-            return ob.PlannerStatus(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE)
-        _LOG.info(
-            "%s: solving on %d regions (%d goal configurations)",
-            self.NAME,
-            len(self.library.regions),
-            len(goals),
+    def summary(self, result: ReferenceResult) -> str:
+        """Outcome, claimed cost, SOCPs and times of a query."""
+        return (
+            f"{result.status.value}, claimed cost {result.cost:.6g}, {result.socps} SOCPs, "
+            f"{result.solve_time:.3f} s ({result.solver_time:.3f} s in Clarabel)"
         )
 
-        def stop() -> bool:
-            return bool(ptc())
 
-        best: ReferenceResult | None = None
-        for qg in goals:
-            if best is not None and stop():
-                break
-            r = self._query(qs, qg, stop)
-            self.results.append(r)
-            if best is None or (r.solved and (not best.solved or r.cost < best.cost)):
-                best = r
-        self.last_result = best
-        _LOG.info(
-            "%s: %s, claimed cost %.6g, %d SOCPs, %.3f s (%.3f s in Clarabel)",
-            self.NAME,
-            best.status.value,
-            best.cost,
-            best.socps,
-            best.solve_time,
-            best.solver_time,
-        )
-        if not best.solved:
-            _LOG.warning("%s: no solution (%s)", self.NAME, best.reason)
-            return ob.PlannerStatus(getattr(ob.PlannerStatus, _STATUS[best.status]))
-        pdef.addSolutionPath(path_from_waypoints(self._si, best.waypoints), False, 0.0, self.getName())
-        return ob.PlannerStatus(True, False)
-
-    # -- reporting ------------------------------------------------------------------------------
-
-    def run_properties(self) -> dict[str, str]:
-        """Parameters and the last solve's facts as ``"name TYPE" -> str`` (benchmark columns)."""
-        out = param_properties(self.params)
-        if self.last_result is not None:
-            out.update(result_properties(self.last_result))
-        return out
-
-    def getPlannerData(self, data: Any) -> None:
-        """Write parameters and the last solve's facts into ``data.properties``.
-
-        No graph is exported: the planners keep none beyond the returned path.
-        """
-        ob.Planner.getPlannerData(self, data)
-        for k, v in self.run_properties().items():
-            data.properties[k] = v
-
-
-class GCSStar(_ReferencePlanner):
+class GCSStar(ReferencePlanner):
     """GCS* (Chia et al. 2024, "GCS*: Forward Heuristic Search on Implicit Graphs of Convex Sets").
 
     A* over region paths with one convex restriction per node and sampled ReachesCheaper
@@ -329,7 +129,8 @@ class GCSStar(_ReferencePlanner):
         super().__init__(si, library, scene, params)
         self._samples: RegionSamples | None = None
 
-    def _query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
+    def solve_query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
+        """One GCS* search (:func:`gcs_star`); the region samples are kept across queries."""
         p = self.params
         if self._samples is None or not self._samples.matches(
             p.samples_per_vertex, p.sample_mode, p.seed
@@ -343,12 +144,12 @@ class GCSStar(_ReferencePlanner):
             q_g,
             p,
             should_stop=should_stop,
-            solver=self._solver,
+            solver=self.solver,
             samples=self._samples,
         )
 
 
-class GCSRelaxation(_ReferencePlanner):
+class GCSRelaxation(ReferencePlanner):
     """GCS convex relaxation + randomised rounding (Marcucci et al. 2024; Drake's default).
 
     One SOCP over the whole library (perspective variables per directed edge), then up to
@@ -367,13 +168,14 @@ class GCSRelaxation(_ReferencePlanner):
     NAME = "GCSRelaxation"
     PARAMS = GCSRelaxationParams
 
-    def _query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
+    def solve_query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
+        """One relaxation and its rounding (:func:`gcs_relaxation`)."""
         return gcs_relaxation(
-            self.library, q_s, q_g, self.params, should_stop=should_stop, solver=self._solver
+            self.library, q_s, q_g, self.params, should_stop=should_stop, solver=self.solver
         )
 
 
-class DrakeGCS(_ReferencePlanner):
+class DrakeGCS(ReferencePlanner):
     """Drake's ``GcsTrajectoryOptimization`` (relaxation + rounding, Clarabel): what GCS users run.
 
     The library's regions and interface graph go to Drake as they are, on the Dijkstra corridor
@@ -401,16 +203,15 @@ class DrakeGCS(_ReferencePlanner):
         if self.params.mode == "full":  # its own planner in benchmark logs and Planner Arena
             self.setName(f"{self.NAME}-full")
 
-    def _prepare(self) -> None:
+    def prepare(self) -> None:
         """Check that pydrake is importable (the queries build their programs themselves)."""
         if not drake_available():
             raise RuntimeError(f"{self.NAME}: {DRAKE_MISSING}")
 
-    def run_properties(self) -> dict[str, str]:
-        """As for the other references, plus ``drake mode STRING`` even before a solve."""
-        out = super().run_properties()
-        out.setdefault("drake mode STRING", self.params.mode)
-        return out
+    def planner_properties(self) -> dict[str, str]:
+        """``drake mode STRING``, even before a solve."""
+        return {"drake mode STRING": self.params.mode}
 
-    def _query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
+    def solve_query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
+        """One ``GcsTrajectoryOptimization.SolvePath`` (:func:`drake_gcs`)."""
         return drake_gcs(self.library, q_s, q_g, self.params, should_stop=should_stop)

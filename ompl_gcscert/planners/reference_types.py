@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from .properties import format_real
+
 __all__ = ["DrakeStats", "ReferenceResult", "ReferenceStatus", "RelaxationStats", "query_regions"]
 
 
@@ -182,6 +184,61 @@ class ReferenceResult:
     def python_time(self) -> float:
         """Seconds outside Clarabel (assembly, search bookkeeping)."""
         return max(0.0, self.solve_time - self.solver_time)
+
+    def as_properties(self) -> dict[str, str]:
+        """Per-run facts as OMPL benchmark properties (``"name TYPE" -> str``)."""
+        real = format_real
+        seq = " ".join(str(u) for u in self.region_sequence)
+        out = {
+            "outcome STRING": self.status.value,
+            "reason STRING": self.reason.replace(";", ",")[:200],
+            "claimed cost REAL": real(self.cost),
+            "lower bound REAL": real(self.lower_bound),
+            "relaxation lower bound REAL": real(
+                self.relaxation.cost if self.relaxation is not None else math.nan
+            ),
+            "socps solved INTEGER": str(self.socps),
+            "solver time REAL": real(self.solver_time),
+            "python time REAL": real(self.python_time),
+            "query time REAL": real(self.solve_time),
+            "region sequence length INTEGER": str(len(self.region_sequence)),
+            "region sequence STRING": seq if len(seq) <= 1000 else seq[:996] + " ...",
+            "expansions INTEGER": str(self.expansions),
+            "dominated INTEGER": str(self.pruned),
+        }
+        x = self.relaxation
+        if x is not None:
+            out.update(
+                {
+                    "relaxation status STRING": x.status,
+                    "relaxation edges INTEGER": str(x.edges),
+                    "relaxation edges removed INTEGER": str(x.edges_removed),
+                    "relaxation variables INTEGER": str(x.variables),
+                    "relaxation constraints INTEGER": str(x.constraints),
+                    "relaxation nonzeros INTEGER": str(x.nonzeros),
+                    "relaxation factor nonzeros INTEGER": str(x.factor_nonzeros),
+                    "relaxation iterations INTEGER": str(x.iterations),
+                    "relaxation solve time REAL": real(x.solve_time),
+                    "relaxation build time REAL": real(x.build_time),
+                    "rounded paths INTEGER": str(x.rounded_paths),
+                    "rounding trials INTEGER": str(x.rounding_trials),
+                }
+            )
+        k = self.drake
+        if k is not None:
+            out.update(
+                {
+                    "drake mode STRING": k.mode,
+                    "drake regions INTEGER": str(k.regions),
+                    "drake edges INTEGER": str(k.edges),
+                    "drake corridor length INTEGER": str(len(k.corridor)),
+                    "drake solution result STRING": k.solution_result,
+                    "drake build time REAL": real(k.build_time),
+                    "drake solve time REAL": real(k.solve_time),
+                    "drake time limit REAL": real(k.time_limit),
+                }
+            )
+        return out
 
 
 def query_regions(library: Any, q_s: Any, q_g: Any) -> tuple[np.ndarray, np.ndarray, Any, Any]:

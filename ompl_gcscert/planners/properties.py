@@ -1,0 +1,45 @@
+"""Benchmark-log properties: the one serialiser of planner parameters and result facts.
+
+OMPL's ``ot.Benchmark`` copies ``data.properties`` of ``getPlannerData`` into its log as per-run
+columns named ``"words TYPE"`` (``TYPE`` one of ``BOOLEAN``, ``INTEGER``, ``REAL``, ``STRING``)
+with string values.  Every planner of the package writes its parameters with
+:func:`param_properties` and its numbers with :func:`format_real`.  This module imports no OMPL.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict
+from typing import Any
+
+__all__ = ["format_real", "param_properties"]
+
+
+def format_real(x: float) -> str:
+    """A ``REAL`` property value: ``repr`` of the float; ``inf``, ``-inf``, ``nan`` spelled out."""
+    x = float(x)
+    if math.isfinite(x):
+        return repr(x)
+    return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+
+
+def param_properties(params: Any) -> dict[str, str]:
+    """``"param <name> <TYPE>" -> str`` for a parameter dataclass (benchmark log columns).
+
+    Booleans are ``BOOLEAN`` ``"0"`` / ``"1"``, integers ``INTEGER``, floats ``REAL``; ``None`` (a
+    setting left to the planner, e.g. ``L``) is the ``STRING`` ``"auto"``; anything else is its
+    ``str`` as a ``STRING``.
+    """
+    out = {}
+    for k, v in asdict(params).items():
+        if isinstance(v, bool):
+            out[f"param {k} BOOLEAN"] = str(int(v))
+        elif isinstance(v, int):
+            out[f"param {k} INTEGER"] = str(v)
+        elif isinstance(v, float):
+            out[f"param {k} REAL"] = format_real(v)
+        elif v is None:
+            out[f"param {k} STRING"] = "auto"
+        else:
+            out[f"param {k} STRING"] = str(v)
+    return out
