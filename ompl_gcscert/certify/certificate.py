@@ -577,7 +577,7 @@ def ball_chain(
     covered : bool
         The balls cover every segment (False when some segment stalls).
     """
-    L = _resolve(scene, L, phi_min, "global")
+    L = resolve_lipschitz(scene, L, phi_min, "global")
     W = _as_waypoints(scene, waypoints)
     pairs = [(W[0], W[0])] if len(W) == 1 else list(itertools.pairwise(W))
     balls: list[Ball] = []

@@ -33,6 +33,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from ..ompl import ob, ou
     from ..options import parse_assignments
     from ..planners.arms import ARMS, GCS_PLANNERS, make_planner
+    from ..planners.certified import CertifiedGCS
     from ..planners.ompl_io import waypoints
     from ..regions.shipped import scene_library
     from ..scene import load_scene
@@ -53,7 +54,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     ss.setStartAndGoalStates(a, b)
     status = ss.solve(args.time)
     print(f"{args.planner}: {status}")
-    report = getattr(planner, "last_report", None)
+    report = planner.last_result if isinstance(planner, CertifiedGCS) else None
     if report is not None:
         print(f"  {report.status.value}: {report.reason}; cost {report.cost:.4f} (raw {report.raw_cost:.4f}), "
               f"gamma {report.gamma:.3f}, first certified after {report.time_to_first:.3f} s, "
