@@ -343,7 +343,7 @@ def relaxation_scale() -> dict:
 
 def grasp_queries(scene: object, lib: RegionLibrary) -> list[tuple[str, np.ndarray, np.ndarray]]:
     """Pairs of grasp configurations the library connects, in the benchmark harness's order."""
-    from ompl_gcscert.harness.benchmark import grasp_queries as bench_queries
+    from ompl_gcscert.harness.records import grasp_queries as bench_queries
 
     return [(q.name, np.array(q.start), np.array(q.goal)) for q in bench_queries(scene, lib)]
 

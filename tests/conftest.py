@@ -13,7 +13,7 @@ _status = {"code": 0}
 def run_record():
     """``run_record(query, arm, solved, certified, length, t=1.0)``: a judged benchmark run
     (a path that is solved but not certified has probe-confirmed collisions)."""
-    from ompl_gcscert.harness.benchmark import RunRecord
+    from ompl_gcscert.harness.records import RunRecord
 
     def make(q, arm, solved, certified, length, t=1.0):
         r = RunRecord(q, arm, 0, solved=solved, certified=certified, length=length, time=t)

@@ -8,7 +8,9 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from ompl_gcscert.harness.benchmark import JobSpec, Query, launch_job, run_benchmark, summarize
+from ompl_gcscert.harness.benchmark import JobSpec, launch_job, run_benchmark
+from ompl_gcscert.harness.records import Query
+from ompl_gcscert.harness.report import summarize
 from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene

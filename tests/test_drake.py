@@ -19,7 +19,8 @@ pytest.importorskip("pydrake")
 
 from test_reference import brute_force, free_boxes
 
-from ompl_gcscert.harness.benchmark import Query, run_benchmark
+from ompl_gcscert.harness.benchmark import run_benchmark
+from ompl_gcscert.harness.records import Query
 from ompl_gcscert.planners.arms import available_arms
 from ompl_gcscert.certify.certificate import verify_path
 from ompl_gcscert.regions.library import RegionLibrary

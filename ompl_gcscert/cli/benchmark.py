@@ -33,7 +33,7 @@ def configure_benchmark(p: argparse.ArgumentParser) -> None:
 
 def select_queries(scene, lib, spec: str, limit: int | None):
     """The benchmark's queries: ``grasp``, ``named`` or ``A:B,C:D``, spread down to ``limit``."""
-    from ..harness.benchmark import Query, grasp_queries
+    from ..harness.records import Query, grasp_queries
 
     if spec == "grasp":
         qs = grasp_queries(scene, lib)
@@ -59,7 +59,8 @@ def run_benchmark_command(args: argparse.Namespace, *, title: str = "benchmark")
     """Shared by ``benchmark`` and ``demo``: run, print the table, say where the files are."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from ..harness.benchmark import run_benchmark, summary_table
+    from ..harness.benchmark import run_benchmark
+    from ..harness.report import summary_table
     from ..options import parse_assignments
     from ..planners.arms import ARMS, GCS_PLANNERS
     from ..progress import Progress

@@ -36,17 +36,10 @@ from ..planners.arms import ARMS, DRAKE_ARMS, EDGE_RESOLUTION, GCS_PLANNERS, che
 from ..planners.base import PlannerBase
 from ..planners.ompl_io import waypoints
 from ..viz.plots import plot_benchmark
+from .records import Query, RunRecord, record_from_json
+from .report import summarize, write_report
 
 log = logging.getLogger("ompl_gcscert")
-
-@dataclass(frozen=True)
-class Query:
-    """A named start/goal pair (rad / m)."""
-
-    name: str
-    start: tuple[float, ...]
-    goal: tuple[float, ...]
-
 
 @dataclass(frozen=True)
 class JobSpec:
@@ -68,30 +61,6 @@ class JobSpec:
     def stem(self) -> str:
         """File name stem of the job's outputs."""
         return f"{self.query.name}__{self.arm}".replace("/", "_").replace(" ", "_")
-
-
-@dataclass
-class RunRecord:
-    """The judged facts of one run (lengths rad / m, depths mm, times s)."""
-
-    query: str
-    arm: str
-    run: int
-    solved: bool = False
-    time: float = math.nan
-    length: float = math.inf
-    certified: bool = False  # the delivered path passes verify_path
-    raw_certified: bool = False
-    colliding_probes: int = 0
-    max_penetration_mm: float = 0.0
-    colliding_fraction: float = 0.0
-    longest_colliding_share: float = 0.0
-    time_to_first_certified: float = math.inf
-    claimed_cost: float = math.inf
-    refused: bool = False
-    crashed: bool = False
-    error: str = ""
-    anytime: list[tuple[float, float]] = field(default_factory=list)
 
 
 def _limit_memory(gb: float) -> None:
@@ -279,12 +248,6 @@ def launch_job(spec: JobSpec, timeout: float) -> list[RunRecord]:
     return [RunRecord(spec.query.name, spec.arm, i, crashed=True, error=err or "no result") for i in range(spec.runs)]
 
 
-def record_from_json(d: dict[str, Any]) -> RunRecord:
-    """A :class:`RunRecord` from its JSON form (a job's result file or ``runs.json``)."""
-    d["anytime"] = [tuple(x) for x in d.get("anytime", [])]
-    return RunRecord(**d)
-
-
 @dataclass
 class BenchmarkResult:
     """All judged runs of a benchmark and where its files are."""
@@ -384,133 +347,6 @@ def _experiment_id(db: Path, spec: JobSpec) -> int | None:
             if row:
                 return int(row[0])
     return None
-
-
-# ----------------------------------------------------------------------------------------------
-# summaries, report, plots
-
-
-def _median(xs: Sequence[float], *, keep_inf: bool = False) -> float:
-    """Median of the finite values, or (``keep_inf``) of all, where inf means 'never'."""
-    xs = [x for x in xs if (keep_inf and not math.isnan(x)) or math.isfinite(x)]
-    return float(np.median(xs)) if xs else math.inf
-
-
-@dataclass(frozen=True)
-class ArmSummary:
-    """Aggregate of one planner arm over all its runs."""
-
-    arm: str
-    runs: int
-    solved: int
-    certified: int
-    invalid: int  # solved, but the delivered path fails verification
-    colliding: int  # invalid with probe-confirmed collisions (the rest fail on razor-thin margins)
-    refused: int
-    crashed: int
-    time_median: float
-    t_first_certified_median: float
-    cost_median: float
-
-
-def summarize(records: Sequence[RunRecord]) -> list[ArmSummary]:
-    """One :class:`ArmSummary` per arm, in first-seen order."""
-    arms = list(dict.fromkeys(r.arm for r in records))
-    out = []
-    for arm in arms:
-        rs = [r for r in records if r.arm == arm]
-        out.append(ArmSummary(
-            arm, len(rs), sum(r.solved for r in rs), sum(r.certified for r in rs),
-            sum(r.solved and not r.certified for r in rs), sum(r.solved and r.colliding_probes > 0 for r in rs),
-            sum(r.refused and not r.crashed for r in rs),
-            sum(r.crashed for r in rs), _median([r.time for r in rs]),
-            _median(first_certified_times(rs), keep_inf=True), _median([r.length for r in rs if r.certified]),
-        ))
-    return out
-
-
-def first_certified_times(records: Sequence[RunRecord]) -> list[float]:
-    """Per query: time to the first certified answer.
-
-    GCS planners report it per run; for sampling planners it is the restart time: the summed run
-    times (in seed order) until the first run whose delivered path certifies (inf if none does).
-    """
-    out = []
-    for q in dict.fromkeys(r.query for r in records):
-        rs = sorted((r for r in records if r.query == q), key=lambda r: r.run)
-        if rs and rs[0].arm.split("+")[0] in GCS_PLANNERS:
-            out.extend(r.time_to_first_certified for r in rs)
-            continue
-        total = 0.0
-        found = math.inf
-        for r in rs:
-            total += r.time if math.isfinite(r.time) else 0.0
-            if r.certified:
-                found = total
-                break
-        out.append(found)
-    return out
-
-
-def _fmt(x: float, spec: str = ".3f") -> str:
-    return "—" if not math.isfinite(x) else format(x, spec)
-
-
-def summary_table(records: Sequence[RunRecord]) -> str:
-    """A markdown table of :func:`summarize`."""
-    lines = [
-        "| planner | runs | solved | certified | invalid (colliding) | refused | crashed | median time (s) | first certified (s) | median certified cost |",
-        "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
-    ]
-    for s in summarize(records):
-        lines.append(
-            f"| {s.arm} | {s.runs} | {s.solved} | {s.certified} | {s.invalid} ({s.colliding}) | {s.refused} | {s.crashed} | "
-            f"{_fmt(s.time_median)} | {_fmt(s.t_first_certified_median)} | {_fmt(s.cost_median, '.4f')} |"
-        )
-    return "\n".join(lines)
-
-
-def query_table(records: Sequence[RunRecord]) -> str:
-    """Per query and arm: certified/solved runs, deepest penetration, delivered cost."""
-    lines = ["| query | planner | certified / solved | max penetration (mm) | median cost |", "| --- | --- | ---: | ---: | ---: |"]
-    for q in dict.fromkeys(r.query for r in records):
-        for arm in dict.fromkeys(r.arm for r in records):
-            rs = [r for r in records if r.query == q and r.arm == arm]
-            if not rs:
-                continue
-            depth = max((r.max_penetration_mm for r in rs), default=0.0)
-            lines.append(f"| {q} | {arm} | {sum(r.certified for r in rs)} / {sum(r.solved for r in rs)} | {depth:.1f} | {_fmt(_median([r.length for r in rs if r.solved]), '.4f')} |")
-    return "\n".join(lines)
-
-
-def write_report(records: Sequence[RunRecord], path: Path, *, title: str = "benchmark") -> Path:
-    """Markdown report: the summary, then per-query rows."""
-    text = [f"# {title}", "", "Every delivered path judged by `verify_path` (2000 boolean probes + the continuous certificate).",
-            "*invalid* = reported solved but the delivered path fails verification; in brackets those with",
-            "probe-confirmed collisions (the others pass every probe but come closer than the certificate's floor).", "",
-            summary_table(records), "", "## Per query", "", query_table(records), ""]
-    errors = [r for r in records if r.error]
-    if errors:
-        text += ["## Failed runs", ""] + [f"- {r.query} / {r.arm} run {r.run}: {r.error}" for r in errors] + [""]
-    path.write_text("\n".join(text))
-    return path
-
-
-# ----------------------------------------------------------------------------------------------
-# queries
-
-
-def grasp_queries(scene: Any, library: Any = None, *, prefix: str = "grasp", limit: int | None = None) -> list[Query]:
-    """All pairs of named configurations starting with ``prefix`` (that the library connects)."""
-    named = {k: v for k, v in scene.named_configurations.items() if k.startswith(prefix)}
-    names = sorted(named)
-    out = []
-    for i, a in enumerate(names):
-        for b in names[i + 1 :]:
-            if library is not None and not library.connects(named[a], named[b]):
-                continue
-            out.append(Query(f"{a}-{b}", tuple(map(float, named[a])), tuple(map(float, named[b]))))
-    return out[:limit] if limit else out
 
 
 def main(argv: Sequence[str] | None = None) -> None:

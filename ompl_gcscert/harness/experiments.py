@@ -200,7 +200,7 @@ def answer_failure(scene_name: str = "bimanual_shelf", library: str | None = Non
 
 
 def _bench_queries(scene: Any, lib: RegionLibrary, limit: int | None):
-    from .benchmark import grasp_queries
+    from .records import grasp_queries
 
     qs = grasp_queries(scene, lib)
     return qs[:limit] if limit else qs
@@ -265,7 +265,7 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
 def head_to_head_from_runs(out: Path = Path("results/head_to_head"), scene_name: str = "bimanual_shelf") -> dict[str, Any]:
     """Rebuild the head-to-head report from the ``runs.json`` files a previous run wrote."""
     from ..planners.arms import DRAKE_ARMS
-    from .benchmark import record_from_json
+    from .records import record_from_json
 
     def load(d: Path):
         return [record_from_json(r) for r in json.loads((d / "runs.json").read_text())]
@@ -422,7 +422,8 @@ def sampling_planners(scene_name: str = "panda_shelf", library: str | None = Non
                       arms: Sequence[str] = ("CertifiedGCS", "RRTConnect", "RRTConnect+cert", "BITstar", "BITstar+cert", "AITstar", "AITstar+cert"),
                       runs: int = 5, time_limit: float = 10.0, limit: int | None = None, executor=None, progress=None) -> dict[str, Any]:
     """Share of delivered paths that certify, time to first certified, cost ratio to ours."""
-    from .benchmark import first_certified_times, run_benchmark, summary_table
+    from .benchmark import run_benchmark
+    from .report import first_certified_times, summary_table
 
     scene = load_scene(scene_name)
     lib = scene_library(scene, library)

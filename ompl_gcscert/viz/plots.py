@@ -275,7 +275,7 @@ def plot_head_to_head(data: Mapping[str, Any], out_stem: str | os.PathLike) -> F
 
 
 class RunOutcome(Protocol):
-    """What :func:`plot_benchmark` reads of one judged run (``harness.benchmark.RunRecord``)."""
+    """What :func:`plot_benchmark` reads of one judged run (``harness.records.RunRecord``)."""
 
     @property
     def arm(self) -> str: ...

@@ -1,0 +1,61 @@
+"""The data of a benchmark: named queries, the judged record of every run, and their JSON form."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = ["Query", "RunRecord", "grasp_queries", "record_from_json"]
+
+
+@dataclass(frozen=True)
+class Query:
+    """A named start/goal pair (rad / m)."""
+
+    name: str
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+
+
+@dataclass
+class RunRecord:
+    """The judged facts of one run (lengths rad / m, depths mm, times s)."""
+
+    query: str
+    arm: str
+    run: int
+    solved: bool = False
+    time: float = math.nan
+    length: float = math.inf
+    certified: bool = False  # the delivered path passes verify_path
+    raw_certified: bool = False
+    colliding_probes: int = 0
+    max_penetration_mm: float = 0.0
+    colliding_fraction: float = 0.0
+    longest_colliding_share: float = 0.0
+    time_to_first_certified: float = math.inf
+    claimed_cost: float = math.inf
+    refused: bool = False
+    crashed: bool = False
+    error: str = ""
+    anytime: list[tuple[float, float]] = field(default_factory=list)
+
+
+def record_from_json(d: dict[str, Any]) -> RunRecord:
+    """A :class:`RunRecord` from its JSON form (a job's result file or ``runs.json``)."""
+    d["anytime"] = [tuple(x) for x in d.get("anytime", [])]
+    return RunRecord(**d)
+
+
+def grasp_queries(scene: Any, library: Any = None, *, prefix: str = "grasp", limit: int | None = None) -> list[Query]:
+    """All pairs of named configurations starting with ``prefix`` (that the library connects)."""
+    named = {k: v for k, v in scene.named_configurations.items() if k.startswith(prefix)}
+    names = sorted(named)
+    out = []
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            if library is not None and not library.connects(named[a], named[b]):
+                continue
+            out.append(Query(f"{a}-{b}", tuple(map(float, named[a])), tuple(map(float, named[b]))))
+    return out[:limit] if limit else out
