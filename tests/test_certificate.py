@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from ompl_gcscert.certify.certificate import (
     PHI_MIN,
-    _binding_stride,
+    binding_stride,
     ball_chain,
     certify_path,
     certify_segment,
@@ -269,7 +269,7 @@ def test_global_certificate_keeps_half_phi_min_margin(floor):
 
 
 def test_binding_stride_matches_public_directional_stride(klink, panda):
-    # _binding_stride uses Scene.min_distance_ratio; keep it identical to directional_stride
+    # binding_stride uses Scene.min_distance_ratio; keep it identical to directional_stride
     rng = np.random.default_rng(3)
     for s in (klink, panda):
         lo, hi = s.bounds
@@ -278,7 +278,7 @@ def test_binding_stride_matches_public_directional_stride(klink, panda):
             u = rng.normal(size=s.dim)
             u /= np.linalg.norm(u)
             w = np.maximum(s.pair_reaches @ np.abs(u), 1e-12)
-            stride, d = _binding_stride(s, q, w)
+            stride, d = binding_stride(s, q, w)
             assert stride == pytest.approx(s.directional_stride(q, u), abs=1e-6)  # GJK tolerance
             if stride > 0:
                 # the binding pair's distance is one of the pair distances and ≥ φ
@@ -607,3 +607,58 @@ def test_verify_path_catches_what_the_certificate_cannot_judge(floor):
     assert v.colliding_probes >= 1 and v.colliding_segments == (0, 1)
     with pytest.raises(ValueError, match="probes"):
         verify_path(floor, W, probes=1)
+
+
+# ----------------------------------------------------------------------------------------------
+# safety margin (padding)
+
+
+@pytest.mark.parametrize("padding", [0.02, 0.1])
+def test_padding_keeps_clearance_along_accepted_floorplan_segments(floor, padding):
+    """The analytic judge at 10^4 points: accepted segments keep clearance >= padding, both modes;
+    padding rejects chords that a collision-only certificate accepts."""
+    judge = DiscJudge(floor)
+    rng = np.random.default_rng(11)
+    segs = random_segments(floor, 300, rng, 4.0) + grazing_segments(floor, 300, rng, 3.0, depth=padding)
+    accepted = {m: 0 for m in MODES}
+    only_without = 0
+    for a, b in segs:
+        for m in MODES:
+            c = certify_segment(floor, a, b, mode=m, padding=padding)
+            if c.certified:
+                accepted[m] += 1
+                assert judge.clearance(probe_points(a, b)).min() >= padding - 1e-9, (m, a, b)
+            elif certify_segment(floor, a, b, mode=m).certified:
+                only_without += 1
+                assert c.reason in ("margin", "stall"), c.reason
+    assert min(accepted.values()) > 100
+    assert only_without > 20
+
+
+def test_padding_keeps_exact_pair_distances_on_klink(klink):
+    """Coal's exact all-pairs clearance at 2000 points of every accepted segment: >= padding."""
+    padding = 0.01
+    rng = np.random.default_rng(12)
+    segs = random_segments(klink, 25, rng, 1.0) + grazing_segments(klink, 25, rng, 1.0, depth=padding)
+    n = 0
+    for a, b in segs:
+        for m in MODES:
+            if certify_segment(klink, a, b, mode=m, padding=padding).certified:
+                n += 1
+                Q = probe_points(a, b, 2000)
+                assert min(klink.clearance_exact(q, check=False) for q in Q) >= padding - 1e-6, (m, a, b)
+    assert n > 20
+
+
+def test_padding_is_checked_and_reported(floor):
+    a, b = np.array([1.0, 1.0]), np.array([1.0, 4.0])
+    with pytest.raises(ValueError, match="padding"):
+        certify_segment(floor, a, b, padding=-0.1)
+    with pytest.raises(ValueError, match="padding"):
+        certify_segment(floor, a, b, padding=math.nan)
+    phi = floor.clearance(a)
+    c = certify_segment(floor, a, b, padding=phi + 0.05)  # a itself is closer than the margin
+    assert not c.certified and c.reason == "margin" and c.failure_t == 0.0
+    v = verify_path(floor, np.array([a, b]), padding=phi + 0.05)
+    assert not v.certified and v.margin_probes > 0 and v.colliding_probes == 0
+    assert verify_path(floor, np.array([a, b])).certified

@@ -112,8 +112,9 @@ class SegmentCertificate:
     mode : str
         ``"directional"`` or ``"global"``.
     reason : str
-        ``"certified"``, ``"collision"`` (φ ≤ 0 at the stall), ``"stall"`` (0 < φ < φ_min, or a
-        directional stride below φ_min/L) or ``"out_of_bounds"`` (an endpoint outside the bounds).
+        ``"certified"``, ``"collision"`` (φ ≤ 0 at the stall), ``"margin"`` (0 < φ < padding:
+        closer than the safety margin), ``"stall"`` (φ − padding < φ_min, or a directional stride
+        below φ_min/L) or ``"out_of_bounds"`` (an endpoint outside the bounds).
     last_valid_t : float
         Parameter of the farthest configuration from ``a`` that the chain from ``a`` proved free
         (its last queried point that passed the stall rule; 1.0 when certified, 0.0 when ``a``
@@ -189,9 +190,9 @@ class PathVerdict:
     probes : int
         Boolean probes made (equally spaced in arc length, plus every waypoint).
     colliding_probes : int
-        Probes that are invalid (in collision or outside the bounds).
+        Probes inside the joint bounds that are in collision.
     out_of_bounds_probes : int
-        Probes outside the joint bounds (a subset of ``colliding_probes``).
+        Probes outside the joint bounds (not counted as colliding: the path leaves the space).
     max_penetration : float
         Deepest penetration over the colliding probes (m, ≥ 0; 0 when none collides).
     colliding_fraction : float
@@ -207,6 +208,11 @@ class PathVerdict:
         ``(arc length, penetration depth m)`` at each colliding probe (depth = max(0, −φ)).
     length : float
         Path length.
+    padding : float
+        The safety margin judged (m; 0: collisions only).
+    margin_probes : int
+        With ``padding > 0``: collision-free probes closer than ``padding`` to an obstacle
+        (their clearance is queried); 0 otherwise.
     """
 
     certified: bool
@@ -222,11 +228,13 @@ class PathVerdict:
     colliding_segments: tuple[int, ...]
     depth_profile: np.ndarray
     length: float
+    padding: float = 0.0
+    margin_probes: int = 0
 
     @property
     def probes_clean(self) -> bool:
-        """No probe collides."""
-        return self.colliding_probes == 0
+        """No probe collides, leaves the joint bounds or (with a padding) comes closer than it."""
+        return self.colliding_probes == 0 and self.out_of_bounds_probes == 0 and self.margin_probes == 0
 
     @property
     def max_penetration_mm(self) -> float:
@@ -257,6 +265,10 @@ class PathVerdict:
                 f"in_collision={100 * self.colliding_fraction:.2f}% "
                 f"longest={100 * self.longest_colliding_share:.2f}% segments={list(self.colliding_segments)}"
             )
+        if self.out_of_bounds_probes:
+            text += f" outside_bounds={self.out_of_bounds_probes}"
+        if self.padding > 0:
+            text += f" padding={1e3 * self.padding:.1f}mm closer={self.margin_probes}"
         return text
 
 
@@ -264,16 +276,25 @@ class PathVerdict:
 # the ball chain
 
 
-def _binding_stride(scene: Scene, q: np.ndarray, w: np.ndarray) -> tuple[float, float]:
-    """Directional stride ``min_p d_p / w_p`` at ``q`` and the binding pair's distance (m).
+def binding_stride(scene: Scene, q: np.ndarray, w: np.ndarray, padding: float = 0.0) -> tuple[float, float]:
+    """Directional stride ``min_p (d_p − padding) / w_p`` at ``q`` and the binding pair's distance
+    beyond ``padding`` (m).
 
     Same computation (and counters) as ``Scene.directional_stride``, with the rates computed once
     per segment and the binding pair reported (``Scene.min_distance_ratio``).
     """
-    s, k = scene.min_distance_ratio(q, w, check=False)
+    s, k = scene.min_distance_ratio(q, w, offset=padding, check=False)
     if s <= 0 or k < 0:
         return s, s
     return s, s * float(w[k])
+
+
+def check_padding(padding: float) -> float:
+    """A safety margin (m) as a float; ``ValueError`` unless it is finite and ``>= 0``."""
+    value = float(padding)
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"padding must be a finite distance >= 0 (m), got {padding!r}")
+    return value
 
 
 def resolve_lipschitz(scene: Scene, L: float | None, phi_min: float, mode: str) -> float:
@@ -308,6 +329,7 @@ def certify_segment(
     mode: Mode = "directional",
     ends: Ends = "anchored",
     lookahead: float = LOOKAHEAD,
+    padding: float = 0.0,
     check: bool = True,
 ) -> SegmentCertificate:
     """Prove the straight segment ``a → b`` collision-free, or report where the proof stalls.
@@ -337,6 +359,10 @@ def certify_segment(
         stride (0: at the frontier, the plain chain). A query whose ball does not reach back
         over the frontier is followed by one at the frontier, so the proof is the same; only
         the number of queries changes (see the module docstring).
+    padding : float
+        Safety margin (m): prove every collision pair at least ``padding`` apart along the whole
+        segment, in both modes (every distance is reduced by ``padding`` before it proves a
+        stride). 0 (default) proves the segment collision-free.
     check : bool
         Validate the inputs (shape, finiteness; ``ValueError`` otherwise). Pass ``False`` on hot
         paths with arrays already checked.
@@ -346,6 +372,7 @@ def certify_segment(
     SegmentCertificate
     """
     L = resolve_lipschitz(scene, L, phi_min, mode)
+    padding = check_padding(padding)
     if ends not in _ENDS:
         raise ValueError(f"ends must be one of {_ENDS}, got {ends!r}")
     if not (lookahead >= 0 and math.isfinite(lookahead)):
@@ -389,15 +416,17 @@ def certify_segment(
     min_stride = math.inf
 
     def probe(q: np.ndarray) -> tuple[float, float, bool]:
-        """(stride, clearance-ish, passes)."""
+        """(stride, clearance-ish, passes): the stride proven beyond ``padding``, and φ (global)
+        or the binding pair's distance (directional)."""
         nonlocal queries, min_clear, min_stride
         queries += 1
         if w is None:
             phi = scene.clearance(q, check=False)
-            s = phi / L
-            ok = phi >= phi_min
+            s = (phi - padding) / L
+            ok = phi - padding >= phi_min
         else:
-            s, phi = _binding_stride(scene, q, w)
+            s, beyond = binding_stride(scene, q, w, padding)
+            phi = beyond + padding
             ok = s >= stride_min
         min_clear = min(min_clear, phi)
         min_stride = min(min_stride, s)
@@ -409,7 +438,7 @@ def certify_segment(
             phi = scene.clearance(q, check=False)
             queries += 1
             min_clear = min(min_clear, phi)
-        reason = "collision" if phi <= 0 else "stall"
+        reason = "collision" if phi <= 0 else "margin" if phi < padding else "stall"
         return SegmentCertificate(
             False, queries, min_clear, t, q.copy(), phi, length, mode, reason, t_valid, min_stride
         )
@@ -614,15 +643,18 @@ def verify_path(
     """Judge a path: ``probes`` boolean checks equally spaced in arc length, plus the certificate.
 
     Every waypoint is probed too. Colliding probes get an exact clearance query, whose negative
-    is the penetration depth (m). Keyword arguments go to :func:`certify_segment`; the certificate
-    examines every segment (no early stop) so that the verdict names all failing ones.
+    is the penetration depth (m); probes outside the joint bounds are counted apart. Keyword
+    arguments go to :func:`certify_segment` (``padding`` among them: then the certificate proves
+    that margin, and the collision-free probes' clearances are checked against it too); the
+    certificate examines every segment (no early stop) so that the verdict names all failing ones.
 
     Returns
     -------
     PathVerdict
-        ``certified`` is True only when the certificate passes and no probe collides.
+        ``certified`` is True only when the certificate passes and every probe is clean.
     """
     W = _as_waypoints(scene, waypoints)
+    padding = check_padding(kw.get("padding", 0.0))
     if probes < 2:
         raise ValueError(f"probes must be >= 2, got {probes}")
     seg_len = np.linalg.norm(np.diff(W, axis=0), axis=1) if len(W) > 1 else np.zeros(0)
@@ -641,10 +673,14 @@ def verify_path(
     else:
         s, seg, Q = np.zeros(len(W)), np.zeros(len(W), dtype=int), W.copy()
 
-    valid = scene.is_valid_batch(Q, check=False)
     lo, hi = scene.bounds
     oob = ~np.all((Q >= lo) & (Q <= hi), axis=1)
+    valid = scene.is_valid_batch(Q, check=False) | oob  # outside the bounds is counted apart
     bad = np.flatnonzero(~valid)
+    margin = 0
+    if padding > 0:
+        free = np.flatnonzero(valid & ~oob)
+        margin = int(sum(scene.clearance(Q[i], check=False) < padding for i in free))
     depths = np.array([max(0.0, -scene.clearance(Q[i], check=False)) for i in bad])
     profile = np.column_stack([s[bad], depths]) if len(bad) else np.zeros((0, 2))
 
@@ -674,8 +710,9 @@ def verify_path(
     cert = None
     if certify:
         cert = certify_path(scene, W, stop_at_first=False, **kw)
+    clean = len(bad) == 0 and not oob.any() and margin == 0
     return PathVerdict(
-        certified=bool(cert is not None and cert.certified and len(bad) == 0),
+        certified=bool(cert is not None and cert.certified and clean),
         certificate=cert,
         queries=0 if cert is None else cert.queries,
         probes=len(Q),
@@ -688,4 +725,6 @@ def verify_path(
         colliding_segments=tuple(sorted(segs_hit)),
         depth_profile=profile,
         length=total,
+        padding=padding,
+        margin_probes=margin,
     )

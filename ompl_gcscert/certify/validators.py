@@ -35,6 +35,7 @@ from .certificate import (
     Mode,
     SegmentCertificate,
     certify_segment,
+    check_padding,
     resolve_lipschitz,
 )
 from ..ompl import ob, og, ou
@@ -75,6 +76,9 @@ class CoalValidityChecker(ob.StateValidityChecker):
         Space information of a ``RealVectorStateSpace`` of the scene's dimension.
     scene : Scene
         The oracle.
+    padding : float
+        Safety margin (m): with ``padding > 0`` a state is valid only when its clearance is at
+        least ``padding`` (one clearance query per valid state); 0 (default): collision-free.
 
     Attributes
     ----------
@@ -82,9 +86,10 @@ class CoalValidityChecker(ob.StateValidityChecker):
         How often OMPL asked.
     """
 
-    def __init__(self, si: Any, scene: Scene) -> None:
+    def __init__(self, si: Any, scene: Scene, *, padding: float = 0.0) -> None:
         super().__init__(si)
         self.scene = scene
+        self.padding = check_padding(padding)
         self._read = _StateReader(_check_dims(si, scene), scene.dim)
         self._lo, self._hi = scene.bounds
         self.valid_states = 0
@@ -96,11 +101,13 @@ class CoalValidityChecker(ob.StateValidityChecker):
         return self._read(state)
 
     def isValid(self, state: Any) -> bool:
-        """Inside the joint bounds and collision-free."""
+        """Inside the joint bounds and collision-free (and at least ``padding`` from obstacles)."""
         q = self._read(state)
         ok = bool(np.all(q >= self._lo) and np.all(q <= self._hi)) and self.scene.is_valid(
             q, check=False
         )
+        if ok and self.padding > 0:
+            ok = self.scene.clearance(q, check=False) >= self.padding
         if ok:
             self.valid_states += 1
         else:
@@ -108,9 +115,16 @@ class CoalValidityChecker(ob.StateValidityChecker):
         return ok
 
     def clearance(self, state: Any, *rest: Any) -> float:
-        """φ at the state (m): the smallest signed distance over the scene's pairs, ≤ 0 in collision."""
+        """φ at the state (m): the smallest signed distance over the scene's pairs, ≤ 0 in collision.
+
+        Outside the joint bounds there is no configuration to measure: ``-inf`` (the worst value
+        for OMPL's clearance objectives; ``Scene.clearance`` raises ``ValueError`` there).
+        """
         self.clearance_calls += 1
-        return float(self.scene.clearance(self._read(state), check=False))
+        q = self._read(state)
+        if not (np.all(q >= self._lo) and np.all(q <= self._hi)):
+            return -math.inf
+        return float(self.scene.clearance(q, check=False))
 
     def reset_counters(self) -> None:
         """Set the counters to zero."""
@@ -131,9 +145,9 @@ class CertificateMotionValidator(ob.MotionValidator):
         Space information of a ``RealVectorStateSpace`` of the scene's dimension.
     scene : Scene
         The oracle.
-    mode, phi_min, L, lookahead
+    mode, phi_min, L, lookahead, padding
         Passed to :func:`certify_segment` (directional strides, φ_min = 2 mm, the scene's L,
-        look-ahead 0.7).
+        look-ahead 0.7, no safety margin).
 
     Attributes
     ----------
@@ -154,6 +168,7 @@ class CertificateMotionValidator(ob.MotionValidator):
         phi_min: float = PHI_MIN,
         L: float | None = None,
         lookahead: float = LOOKAHEAD,
+        padding: float = 0.0,
     ) -> None:
         super().__init__(si)
         self.scene = scene
@@ -161,7 +176,8 @@ class CertificateMotionValidator(ob.MotionValidator):
         self._read = _StateReader(self._space, scene.dim)
         if not (lookahead >= 0 and math.isfinite(lookahead)):
             raise ValueError(f"lookahead must be a finite number >= 0, got {lookahead!r}")
-        self._kw = {"mode": mode, "phi_min": phi_min, "L": L, "lookahead": lookahead}
+        self.padding = check_padding(padding)
+        self._kw = {"mode": mode, "phi_min": phi_min, "L": L, "lookahead": lookahead, "padding": self.padding}
         resolve_lipschitz(scene, L, phi_min, mode)  # reject bad settings here, not inside a planner
         self.reset_counters()
 
@@ -226,6 +242,7 @@ def make_setup(
     phi_min: float = PHI_MIN,
     L: float | None = None,
     lookahead: float = LOOKAHEAD,
+    padding: float = 0.0,
 ) -> Any:
     """An ``og.SimpleSetup`` for ``scene``: real-vector space, joint bounds, coal checker.
 
@@ -242,6 +259,8 @@ def make_setup(
         certificate it only affects planners' own uses of the fraction, never the motion checks.
     mode, phi_min, L, lookahead
         Certificate settings (see :func:`~ompl_gcscert.certify.certificate.certify_segment`).
+    padding : float
+        Safety margin (m) of the checker and the certificate (0: collision-free).
 
     Returns
     -------
@@ -262,13 +281,15 @@ def make_setup(
     space.setup()
     ss = og.SimpleSetup(space)
     si = ss.getSpaceInformation()
-    checker = CoalValidityChecker(si, scene)
+    checker = CoalValidityChecker(si, scene, padding=padding)
     ss.setStateValidityChecker(checker)
     if resolution is not None:
         si.setStateValidityCheckingResolution(resolution / space.getMaximumExtent())
     mv = None
     if validator == "certificate":
-        mv = CertificateMotionValidator(si, scene, mode=mode, phi_min=phi_min, L=L, lookahead=lookahead)
+        mv = CertificateMotionValidator(
+            si, scene, mode=mode, phi_min=phi_min, L=L, lookahead=lookahead, padding=padding
+        )
         si.setMotionValidator(mv)
     ss.gcscert = SetupObjects(scene, space, checker, mv, validator)
     return ss

@@ -29,6 +29,8 @@ def configure_benchmark(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help="CertifiedGCS parameter (repeatable)")
     p.add_argument("--out", type=Path, default=Path("results/benchmark"), help="output folder (default results/benchmark)")
+    p.add_argument("--padding", type=float, default=0.0, metavar="M",
+                   help="safety margin in m: checker, certificate, CertifiedGCS and the judge prove clearance >= M (default 0)")
 
 
 def select_queries(scene, lib, spec: str, limit: int | None):
@@ -83,7 +85,7 @@ def run_benchmark_command(args: argparse.Namespace, *, title: str = "benchmark")
     ex = ThreadPoolExecutor(max_workers=args.jobs) if args.jobs else None
     res = run_benchmark(str(scene.source), lib_path, queries, arms, runs=args.runs, time_limit=args.time, seed=args.seed,
                         out_dir=args.out, experiment=title, executor=ex, progress=Progress(jobs, "jobs"),
-                        planner_params=parse_assignments(args.param, "--param"))
+                        planner_params=parse_assignments(args.param, "--param"), padding=args.padding)
     print(summary_table(res.records))
     print(f"\nlogs: {args.out / 'logs'}\ndatabase (Planner Arena): {res.db}\nreport: {res.report}\nplots: "
           + ", ".join(map(str, res.plots)) + f"\n({res.wall_time:.0f} s)")
@@ -93,6 +95,7 @@ def run_benchmark_command(args: argparse.Namespace, *, title: str = "benchmark")
 def cmd_benchmark(args: argparse.Namespace) -> int:
     """Run planners head to head in OMPL's Benchmark and judge every answer."""
     check_positive(args, "runs", "time", "limit", "jobs")
+    check_positive(args, "padding", allow_zero=True)
     return run_benchmark_command(args)
 
 
@@ -109,7 +112,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     check_positive(args, "queries", "time")
     bench = argparse.Namespace(
         scene=args.scene, library=None, queries="grasp", limit=args.queries, planners=DEMO_PLANNERS,
-        runs=1, time=args.time, jobs=None, seed=1, param=None, out=Path(args.out),
+        runs=1, time=args.time, jobs=None, seed=1, param=None, out=Path(args.out), padding=0.0,
     )
     return run_benchmark_command(bench, title="demo")
 

@@ -22,6 +22,8 @@ def configure_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planner", default="CertifiedGCS", choices=sorted(ARMS), help="planner arm (default CertifiedGCS)")
     p.add_argument("--time", type=float, default=10.0, help="time limit in seconds (default 10)")
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help="CertifiedGCS parameter (repeatable)")
+    p.add_argument("--padding", type=float, default=0.0, metavar="M",
+                   help="safety margin in m: checker, certificate, CertifiedGCS and the judge prove clearance >= M (default 0)")
     p.add_argument("--seed", type=int, default=1, help="OMPL random seed (sampling planners)")
     p.add_argument("--out", type=Path, help="write the waypoints and the verdict as JSON here")
 
@@ -41,12 +43,16 @@ def cmd_plan(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene)
     qs, qg = parse_configuration(scene, args.start), parse_configuration(scene, args.goal)
     check_positive(args, "time")
+    check_positive(args, "padding", allow_zero=True)
     name, validator = ARMS[args.planner]
     lib = scene_library(scene, args.library) if name in GCS_PLANNERS else None
     ou.RNG.setSeed(args.seed)
     ou.setLogLevel(ou.LOG_INFO if args.verbose else ou.LOG_WARN)
-    ss = make_setup(scene, validator=validator)
-    planner = make_planner(name, ss.getSpaceInformation(), lib, scene, parse_assignments(args.param, "--param"))
+    ss = make_setup(scene, validator=validator, padding=args.padding)
+    params = parse_assignments(args.param, "--param")
+    if name == "CertifiedGCS" and args.padding:
+        params.setdefault("padding", repr(args.padding))
+    planner = make_planner(name, ss.getSpaceInformation(), lib, scene, params)
     ss.setPlanner(planner)
     a, b = ob.State(ss.getStateSpace()), ob.State(ss.getStateSpace())
     for i in range(scene.dim):
@@ -63,7 +69,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print("  no path")
         return EXIT_NO_PATH
     W = waypoints(ss.getSolutionPath(), scene.dim)
-    verdict = verify_path(scene, W)
+    verdict = verify_path(scene, W, padding=args.padding)
     print(f"  judge: {verdict.summary()}")
     if not verdict.certified:
         print("  the delivered path is NOT certified" + (" and collides" if verdict.colliding_probes else ""))

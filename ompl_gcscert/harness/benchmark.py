@@ -56,6 +56,7 @@ class JobSpec:
     experiment: str
     probes: int = 2000
     planner_params: dict[str, str] = field(default_factory=dict)
+    padding: float = 0.0  # safety margin (m) of the setup's checker, the certificate and the judge
 
     @property
     def stem(self) -> str:
@@ -102,7 +103,7 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
     library = RegionLibrary.load(spec.library, scene) if spec.library else None
     ou.RNG.setSeed(spec.seed)
     ou.setLogLevel(ou.LOG_WARN)
-    ss = make_setup(scene, validator=validator, resolution=EDGE_RESOLUTION)
+    ss = make_setup(scene, validator=validator, resolution=EDGE_RESOLUTION, padding=spec.padding)
     si = ss.getSpaceInformation()
     space = ss.getStateSpace()
     start, goal = ob.State(space), ob.State(space)
@@ -135,13 +136,13 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
             if rec.solved:
                 path = pdef.getSolutionPath()
                 raw = waypoints(path, scene.dim)
-                v_raw = verify_path(scene, raw, spec.probes)
+                v_raw = verify_path(scene, raw, spec.probes, padding=spec.padding)
                 rec.raw_certified = v_raw.certified
                 verdict = v_raw
                 if not is_gcs:  # what a SimpleSetup user gets: OMPL's simplified path
                     simp = og.PathGeometric(path)
                     og.PathSimplifier(si).simplify(simp, 1.0)
-                    verdict = verify_path(scene, waypoints(simp, scene.dim), spec.probes)
+                    verdict = verify_path(scene, waypoints(simp, scene.dim), spec.probes, padding=spec.padding)
                 rec.length = verdict.length
                 rec.certified = verdict.certified
                 rec.colliding_probes = verdict.colliding_probes
@@ -275,6 +276,7 @@ def run_benchmark(
     progress: Callable[[int, int], None] | None = None,
     planner_params: dict[str, str] | None = None,
     probes: int = 2000,
+    padding: float = 0.0,
 ) -> BenchmarkResult:
     """Run every (query, arm) job, merge logs into SQLite, write report and plots."""
     unknown = [a for a in arms if a not in ARMS]
@@ -291,7 +293,7 @@ def run_benchmark(
         (out / sub).mkdir(parents=True, exist_ok=True)
     specs = [
         JobSpec(scene, str(library) if library else None, q, arm, runs, time_limit, seed, str(out), experiment, probes,
-                dict(planner_params or {}) if ARMS[arm][0] == "CertifiedGCS" else {})
+                _arm_params(arm, planner_params, padding), padding)
         for q in queries for arm in arms
     ]
     timeout = 120.0 + runs * (time_limit * 3 + 60.0)
@@ -316,6 +318,16 @@ def run_benchmark(
     (out / "runs.json").write_text(json.dumps([asdict(r) for r in records], default=_json_float, indent=0))
     result.wall_time = time.perf_counter() - t0
     return result
+
+
+def _arm_params(arm: str, planner_params: dict[str, str] | None, padding: float) -> dict[str, str]:
+    """CertifiedGCS's ``--param`` strings (with the run's padding unless given); none for others."""
+    if ARMS[arm][0] != "CertifiedGCS":
+        return {}
+    out = dict(planner_params or {})
+    if padding:
+        out.setdefault("padding", repr(float(padding)))
+    return out
 
 
 def _write_db(out: Path, specs: Sequence[JobSpec], records: Sequence[RunRecord]) -> Path | None:

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..ompl import ob
 from .checks import check_planner_inputs
-from .ompl_io import goal_states, path_from_waypoints, read_state
+from .ompl_io import goal_states, path_from_waypoints, read_state, space_bounds
 from .properties import param_properties
 
 __all__ = ["PlannerBase"]
@@ -155,9 +155,18 @@ class PlannerBase(ob.Planner):
             return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
         qs = read_state(s0, dim)
         goals = goal_states(pdef.getGoal(), dim)
-        if not goals:
+        if goals is None:
             log.error("%s needs a GoalState or GoalStates goal", self.NAME)
             return ob.PlannerStatus(ob.PlannerStatus.UNRECOGNIZED_GOAL_TYPE)
+        lo, hi = space_bounds(self._si)
+        inside = lambda q: bool(np.all(np.isfinite(q)) and np.all(q >= lo) and np.all(q <= hi))  # noqa: E731
+        if not inside(qs):
+            log.error("%s: the start lies outside the state space's bounds", self.NAME)
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_START)
+        goals = [q for q in goals if inside(q)]
+        if not goals:
+            log.error("%s: every goal configuration lies outside the state space's bounds", self.NAME)
+            return ob.PlannerStatus(ob.PlannerStatus.INVALID_GOAL)
         log.info(
             "%s: solving on %d regions (%d goal configurations)",
             self.NAME,

@@ -156,6 +156,7 @@ class CertifiedEngine:
             phi_min=p.phi_min,
             mode=p.certificate,
             lookahead=p.lookahead,
+            padding=p.padding,
             check=False,
         )
 

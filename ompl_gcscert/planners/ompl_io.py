@@ -14,6 +14,14 @@ def read_state(state: Any, dim: int) -> np.ndarray:
     return np.array([state[i] for i in range(dim)], dtype=float)
 
 
+def space_bounds(si: Any) -> tuple[np.ndarray, np.ndarray]:
+    """``(lower, upper)`` of a real-vector space (rad / m)."""
+    space = si.getStateSpace()
+    b = space.getBounds()
+    n = space.getDimension()
+    return np.array([b.low[i] for i in range(n)], dtype=float), np.array([b.high[i] for i in range(n)], dtype=float)
+
+
 def goal_states(goal: Any, dim: int) -> list[np.ndarray] | None:
     """The goal configurations of a ``GoalState`` or ``GoalStates``; None for other goal types."""
     if hasattr(goal, "getStateCount"):

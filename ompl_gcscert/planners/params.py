@@ -29,7 +29,11 @@ class PlannerParams:
     rounds : int
         Number of sampling rounds (the paper: eight doubling rounds).
     phi_min : float
-        Certificate stall floor φ_min (m).
+        Certificate stall floor φ_min (m). It bounds the certificate's work; it is not a
+        distance the path keeps from obstacles (see ``padding``).
+    padding : float
+        Safety margin (m): every certificate proves all collision pairs at least this far apart
+        along the whole path (0: collision-free, the paper's guarantee).
     L : float or None
         Lipschitz constant of clearance (m per rad); ``None`` uses the scene's sound bound.
     certificate : str
@@ -78,6 +82,7 @@ class PlannerParams:
     m0: int = 1
     rounds: int = 8
     phi_min: float = PHI_MIN
+    padding: float = 0.0
     L: float | None = None
     certificate: str = "directional"
     lookahead: float = LOOKAHEAD
@@ -109,6 +114,8 @@ class PlannerParams:
             raise ValueError("repair_trials must be >= 0")
         if not self.phi_min > 0:
             raise ValueError("phi_min must be > 0")
+        if not (self.padding >= 0 and np.isfinite(self.padding)):
+            raise ValueError("padding must be a finite distance >= 0 (m)")
         if not (self.lookahead >= 0 and np.isfinite(self.lookahead)):
             raise ValueError("lookahead must be a finite number >= 0 (0 = the plain chain)")
         if self.L is not None and not self.L > 0:

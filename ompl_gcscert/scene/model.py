@@ -671,8 +671,9 @@ class Scene:
         """Smallest signed distance over all pairs, every pair computed (the naive reference)."""
         return float(self.pair_distances(q, check=check).min())
 
-    def _min_ratio(self, q: np.ndarray, weights: np.ndarray | None) -> tuple[float, int]:
-        """min over pairs of d_p / w_p with exact distances only where a pair can be the minimum.
+    def _min_ratio(self, q: np.ndarray, weights: np.ndarray | None, offset: float = 0.0) -> tuple[float, int]:
+        """min over pairs of (d_p − offset) / w_p with exact distances only where a pair can be the
+        minimum (a non-positive d_p − offset is taken as it is, unweighted).
 
         Returns the minimum and the index of the pair attaining it. Pairs are visited in order of
         their lower bound; the loop stops once the next lower bound exceeds the running minimum.
@@ -680,11 +681,11 @@ class Scene:
         import pinocchio as pin
 
         if self.num_pairs < ALL_PAIRS_BELOW:
-            d = self.pair_distances(q, check=False)
+            d = self.pair_distances(q, check=False) - offset
             val = d if weights is None else np.where(d > 0, d / weights, d)
             k = int(np.argmin(val))
             return float(val[k]), k
-        lb = self._sphere_bounds(q)
+        lb = self._sphere_bounds(q) - offset
         # a non-positive bound says nothing about how deep a pair penetrates: compute those always
         keys = lb if weights is None else lb / weights
         keys[lb <= 0] = -np.inf
@@ -693,7 +694,7 @@ class Scene:
         # the pair with the smallest bound first; its value caps which other pairs can matter,
         # so only those few are sorted
         k0 = int(np.argmin(keys))
-        d = pin.computeDistance(gm, gd, k0).min_distance - DISTANCE_MARGIN
+        d = pin.computeDistance(gm, gd, k0).min_distance - DISTANCE_MARGIN - offset
         best = d if weights is None or d <= 0 else d / weights[k0]
         best_k, n = k0, 1
         cand = np.flatnonzero(keys < best)
@@ -702,7 +703,7 @@ class Scene:
                 break
             if k == k0:
                 continue
-            d = pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN
+            d = pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN - offset
             n += 1
             val = d if weights is None or d <= 0 else d / weights[k]
             if val < best:
@@ -711,11 +712,15 @@ class Scene:
         self.counters.pair_distances += n
         return best, best_k
 
-    def min_distance_ratio(self, q: Any, weights: np.ndarray | None = None, *, check: bool = True) -> tuple[float, int]:
-        """``min_p d_p(q) / w_p`` over pairs (``d_p`` if negative) and the index of the binding pair.
+    def min_distance_ratio(
+        self, q: Any, weights: np.ndarray | None = None, *, offset: float = 0.0, check: bool = True
+    ) -> tuple[float, int]:
+        """``min_p (d_p(q) − offset) / w_p`` over pairs (unweighted where not positive) and the index
+        of the binding pair.
 
         ``weights`` (n_pairs,) are positive rates (e.g. ``pair_reaches @ |u|``); ``None`` gives the
-        clearance. Exact, with the same culling as :meth:`clearance`.
+        clearance minus ``offset`` (m, a safety margin). Exact, with the same culling as
+        :meth:`clearance`.
         """
         if check:
             q = self.check_configuration(q, bounds=True)
@@ -723,7 +728,7 @@ class Scene:
             weights = np.asarray(weights, dtype=float)
             if weights.shape != (self.num_pairs,) or not np.all(weights > 0):
                 raise ValueError(f"weights must be {self.num_pairs} positive rates")
-        return self._min_ratio(q, weights)
+        return self._min_ratio(q, weights, float(offset))
 
     def clearance(self, q: Any, *, check: bool = True) -> float:
         """Clearance φ(q) (m): smallest signed distance over all filtered pairs; ≤ 0 in collision.
