@@ -4,7 +4,7 @@
 (``ompl_benchmark_statistics.py``) that turns such logs into an SQLite database; the ``ompl==1.7.0``
 wheel does not contain it, so this module provides its own parser and writer.
 
-The database has the layout the script produces (checked against it in ``tests/test_arena.py``):
+The database has the layout the script produces (checked against it in ``tests/harness/test_arena.py``):
 
 * ``experiments`` -- one row per log; experiment parameters become extra columns,
 * ``plannerConfigs`` -- one row per distinct (planner name, settings text),

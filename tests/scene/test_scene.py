@@ -11,7 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ompl_gcscert.scene import DISTANCE_MARGIN, Scene, estimate_lipschitz, load_scene
+from ompl_gcscert.scene import DISTANCE_MARGIN, Scene, estimate_lipschitz, load_scene, scenes_dir
 
 SCENES = ["floorplan2d", "klink", "panda_shelf", "bimanual_shelf"]
 GJK_TOL = 1e-6  # coal's default GJK tolerance: two runs may differ by this much
@@ -168,7 +168,7 @@ def test_directional_stride_is_sound_and_not_shorter(scene):
 
 
 def test_attached_object_is_part_of_the_robot(tmp_path):
-    base = Path(__file__).resolve().parent.parent / "scenes" / "panda_shelf.toml"
+    base = scenes_dir() / "panda_shelf.toml"
     text = base.read_text()
     with_bottle = text.replace(
         "[named_configurations]",
@@ -283,7 +283,7 @@ def test_scene_pickles_for_process_pools():
 
 
 def test_geometry_hash_tracks_collision_geometry(tmp_path):
-    base = Path(__file__).resolve().parent.parent / "scenes" / "floorplan2d.toml"
+    base = scenes_dir() / "floorplan2d.toml"
     a = load_scene(base)
     renamed = tmp_path / "renamed.toml"
     renamed.write_text(base.read_text().replace("room_sw = [2.5, 2.5]", "room_sw = [2.4, 2.5]"))
