@@ -181,6 +181,12 @@ class CertificateMotionValidator(ob.MotionValidator):
         resolve_lipschitz(scene, L, phi_min, mode)  # reject bad settings here, not inside a planner
         self.reset_counters()
 
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The certificate settings every motion is checked with (``mode``, ``phi_min``, ``L``,
+        ``lookahead``, ``padding``)."""
+        return dict(self._kw)
+
     def checkMotion(self, s1: Any, s2: Any, lastValid: Any = None) -> bool:
         """True when the motion ``s1 → s2`` is certified collision-free.
 

@@ -15,7 +15,7 @@ Programs
 - :func:`informed_bound` / :func:`informed_bound_batch` — ℓ(F) of the paper's Eq. (ell).
 - :func:`max_volume_inscribed_ellipsoid` — the MVIE of a polytope, for the IRIS-ZO grower.
 
-The path programs (the first three) are one SOCP family, built by :func:`_path_program`: a chain of
+The path programs (the first three) are one SOCP family, built by :func:`path_program`: a chain of
 knots, each either fixed or free in an intersection of polytopes, with the sum of the Euclidean
 lengths of consecutive knot differences as cost (epigraph variables in second-order cones).
 
@@ -29,12 +29,26 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Literal, Protocol, TypeAlias
+from typing import Any, Literal
 
 import clarabel
 import numpy as np
 import scipy.sparse as sp
 
+from .programs import (
+    Knot,
+    PolytopeLike,
+    chain_knots,
+    clean_rows,
+    fixed_knots_ok,
+    informed_data,
+    informed_program,
+    path_program,
+    point,
+    polytope_rows,
+    read_knots,
+    stacked_csc,
+)
 from .clarabel import (
     DUAL_INFEASIBLE_OR_ALMOST,
     PRIMAL_INFEASIBLE_OR_ALMOST,
@@ -48,6 +62,7 @@ __all__ = [
     "ConvexResult",
     "ConvexStatus",
     "PolytopeLike",
+    "chebyshev_ball",
     "corridor_polish",
     "informed_bound",
     "informed_bound_batch",
@@ -57,22 +72,7 @@ __all__ = [
 
 _LOG = logging.getLogger("ompl_gcscert")
 
-#: A fixed point (start / goal) counts as inside ``{A x <= b}`` when every row, normalised to a
-#: unit normal, is violated by at most this distance (configuration units).
-MEMBERSHIP_TOL = 1e-7
-
 _SQRT2 = math.sqrt(2.0)
-
-
-class _HasAB(Protocol):
-    @property
-    def A(self) -> np.ndarray: ...  # noqa: D102
-
-    @property
-    def b(self) -> np.ndarray: ...  # noqa: D102
-
-
-PolytopeLike: TypeAlias = "_HasAB | tuple[np.ndarray, np.ndarray]"
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,7 @@ class ConvexResult:
     ----------
     status
         ``"optimal"`` (Clarabel Solved / AlmostSolved), ``"infeasible"`` (PrimalInfeasible, or a
-        fixed endpoint outside its region by more than :data:`MEMBERSHIP_TOL`), else ``"failed"``.
+        fixed endpoint outside its region by more than :data:`~ompl_gcscert.geometry.programs.MEMBERSHIP_TOL`), else ``"failed"``.
     cost
         Length of the returned polyline (configuration units); ``inf`` unless optimal.
     waypoints
@@ -102,235 +102,29 @@ class ConvexResult:
 
 
 # ---------------------------------------------------------------------------------------------
-# Input handling
-# ---------------------------------------------------------------------------------------------
-
-
-def _stacked_csc(rows: list, cols: list, vals: list, shape: tuple[int, int]) -> sp.csc_matrix:
-    """CSC matrix from lists of COO triplet blocks (duplicates summed)."""
-    return sp.coo_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=shape
-    ).tocsc()
-
-
-def _ab(p: PolytopeLike) -> tuple[np.ndarray, np.ndarray]:
-    """Return ``(A, b)`` as float arrays of shapes ``(m, d)`` and ``(m,)`` from a polytope-like."""
-    if hasattr(p, "A") and hasattr(p, "b"):
-        A, b = p.A, p.b  # type: ignore[union-attr]
-    else:
-        try:
-            A, b = p  # type: ignore[misc]
-        except (TypeError, ValueError):
-            raise TypeError(
-                f"expected an object with .A and .b or a tuple (A, b), got {type(p).__name__}"
-            ) from None
-    A = np.asarray(A, dtype=float)
-    b = np.asarray(b, dtype=float).reshape(-1)
-    if A.ndim != 2 or A.shape[0] != b.shape[0]:
-        raise ValueError(f"polytope needs A of shape (m, d) and b of shape (m,), got "
-                         f"{A.shape} and {b.shape}")
-    if not np.all(np.isfinite(A)) or np.any(np.isnan(b)):
-        raise ValueError("polytope data must be finite (b may hold +inf for absent rows)")
-    return A, b
-
-
-def _clean(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """Rows normalised to unit normals, absent (b = +inf) and vacuous zero rows dropped.
-
-    Returns ``None`` when a row alone proves the polytope empty (b = -inf, or 0 <= b < 0).
-    """
-    keep = b < np.inf
-    A, b = A[keep], b[keep]
-    if np.any(b == -np.inf):
-        return None
-    norms = np.linalg.norm(A, axis=1)
-    zero = norms <= 1e-14 * max(1.0, float(norms.max(initial=0.0)))
-    if np.any(b[zero] < 0.0):
-        return None
-    A, b, norms = A[~zero], b[~zero], norms[~zero]
-    return A / norms[:, None], b / norms
-
-
-def _point(q: Any, d: int | None, name: str) -> np.ndarray:
-    """A finite configuration of dimension ``d`` (any dimension when ``d`` is None)."""
-    x = np.asarray(q, dtype=float).reshape(-1)
-    if d is not None and x.shape[0] != d:
-        raise ValueError(f"{name} has dimension {x.shape[0]}, expected {d}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError(f"{name} must be finite")
-    return x
-
-
-def _stack(polys: Sequence[tuple[np.ndarray, np.ndarray] | None], d: int):
-    """Intersection of cleaned polytopes as one stacked ``(A, b)``; None if any is empty."""
-    if any(p is None for p in polys):
-        return None
-    if not polys:
-        return np.zeros((0, d)), np.zeros(0)
-    return np.vstack([p[0] for p in polys]), np.concatenate([p[1] for p in polys])
-
-
-# ---------------------------------------------------------------------------------------------
 # The path SOCP family (shared by corridor_polish, region_path_restriction, informed_bound)
 # ---------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class _Knot:
-    """A knot of a path program: ``fixed`` point or free (None), constrained to ``A x <= b``.
-
-    For a fixed knot the constraint is only checked (to :data:`MEMBERSHIP_TOL`); ``A is None``
-    marks a provably empty constraint set.
-    """
-
-    fixed: np.ndarray | None
-    A: np.ndarray | None
-    b: np.ndarray | None
-
-
-@dataclass(frozen=True)
-class _Program:
-    """Assembled Clarabel data of a path program, plus how to read the knots back."""
-
-    d: int
-    knots: tuple[_Knot, ...]
-    offsets: tuple[int, ...]  # column offset of each knot's variables, -1 when fixed
-    P: sp.csc_matrix
-    q: np.ndarray
-    A: sp.csc_matrix
-    b: np.ndarray
-    cones: list
-
-
-def _path_program(knots: Sequence[_Knot], d: int, *, dense_pattern: bool = False) -> _Program:
-    """Assemble ``min Σ_j ||p_j − p_{j−1}||`` over the free knots, each in its polytope.
-
-    Variables: the free knots (``d`` each) then one epigraph ``t_j`` per segment touching a free
-    knot.  Rows: the knots' half-spaces (nonnegative cone), then ``(t_j, p_j − p_{j−1})`` in a
-    second-order cone of dimension ``d + 1`` per segment.  With ``dense_pattern`` every entry of
-    the half-space blocks is stored (explicit zeros too) so that polytopes of equal shape share
-    one sparsity pattern for :meth:`clarabel.DefaultSolver.update`.
-    """
-    offsets, n_free = [], 0
-    for k in knots:
-        offsets.append(-1 if k.fixed is not None else n_free * d)
-        n_free += k.fixed is None
-    nx = n_free * d
-    # Segments between two fixed knots are constants: left out (the caller measures the polyline).
-    segs = [j for j in range(1, len(knots)) if offsets[j] >= 0 or offsets[j - 1] >= 0]
-    n = nx + len(segs)
-
-    rows, cols, vals, rhs = [], [], [], []
-    r0 = 0
-    for k, off in zip(knots, offsets):
-        if off < 0 or k.A.shape[0] == 0:
-            continue
-        if dense_pattern:
-            rr, cc = np.indices(k.A.shape).reshape(2, -1)
-        else:
-            rr, cc = np.nonzero(k.A)
-        rows.append(r0 + rr)
-        cols.append(off + cc)
-        vals.append(k.A[rr, cc])
-        rhs.append(k.b)
-        r0 += k.A.shape[0]
-    m_lin = r0
-
-    eye = np.arange(d)
-    for s, j in enumerate(segs):
-        base = m_lin + s * (d + 1)
-        rows.append(np.array([base]))
-        cols.append(np.array([nx + s]))
-        vals.append(np.array([-1.0]))
-        # s[1:] = p_j − p_{j−1} = b − A z: free p_j contributes −I, free p_{j−1} contributes +I.
-        const = np.zeros(d)
-        for knot_idx, sign in ((j, 1.0), (j - 1, -1.0)):
-            off = offsets[knot_idx]
-            if off >= 0:
-                rows.append(base + 1 + eye)
-                cols.append(off + eye)
-                vals.append(np.full(d, -sign))
-            else:
-                const += sign * knots[knot_idx].fixed
-        rhs.append(np.concatenate([[0.0], const]))
-    m = m_lin + len(segs) * (d + 1)
-
-    A = sp.coo_matrix(
-        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, n)
-    ).tocsc()
-    q = np.concatenate([np.zeros(nx), np.ones(len(segs))])
-    cones = ([clarabel.NonnegativeConeT(m_lin)] if m_lin else []) + [
-        clarabel.SecondOrderConeT(d + 1) for _ in segs
-    ]
-    return _Program(d, tuple(knots), tuple(offsets), sp.csc_matrix((n, n)), q, A,
-                    np.concatenate(rhs), cones)
-
-
-def _fixed_knots_ok(knots: Sequence[_Knot]) -> bool:
-    """Whether every constraint set is non-trivially-empty and every fixed knot lies in its own."""
-    for k in knots:
-        if k.A is None:
-            return False
-        if k.fixed is not None and k.A.shape[0] and np.max(k.A @ k.fixed - k.b) > MEMBERSHIP_TOL:
-            return False
-    return True
-
-
-def _read_knots(prog: _Program, x: np.ndarray) -> np.ndarray:
-    """The ``(len(knots), d)`` polyline from a primal solution ``x``."""
-    d = prog.d
-    return np.array(
-        [k.fixed if off < 0 else x[off : off + d] for k, off in zip(prog.knots, prog.offsets)]
-    )
-
-
-def _solve_path(knots: Sequence[_Knot], d: int, settings: SettingsLike, t0: float) -> ConvexResult:
+def _solve_path(knots: Sequence[Knot], d: int, settings: SettingsLike, t0: float) -> ConvexResult:
     """Solve a path program and package the polyline as a :class:`ConvexResult`."""
     empty = np.zeros((0, d))
-    if not _fixed_knots_ok(knots):
+    if not fixed_knots_ok(knots):
         return ConvexResult(ConvexStatus.INFEASIBLE, math.inf, empty, time.perf_counter() - t0, 0)
     if all(k.fixed is not None for k in knots):
         pts = np.array([k.fixed for k in knots])
         cost = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
         return ConvexResult(ConvexStatus.OPTIMAL, cost, pts, time.perf_counter() - t0, 0)
-    prog = _path_program(knots, d)
+    prog = path_program(knots, d)
     sol = clarabel.DefaultSolver(prog.P, prog.q, prog.A, prog.b, prog.cones,
                                  as_settings(settings)).solve()
     status = convex_status(sol.status)
     if status is not ConvexStatus.OPTIMAL:
         _LOG.debug("path program (%d knots, d=%d): Clarabel %s", len(knots), d, sol.status)
         return ConvexResult(status, math.inf, empty, time.perf_counter() - t0, int(sol.iterations))
-    pts = _read_knots(prog, np.asarray(sol.x))
+    pts = read_knots(prog, np.asarray(sol.x))
     cost = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
     return ConvexResult(status, cost, pts, time.perf_counter() - t0, int(sol.iterations))
-
-
-def _chain_knots(
-    regions: Sequence[PolytopeLike], q_start: Any, q_goal: Any, goal_in_last: bool
-) -> tuple[list[_Knot], int]:
-    """Knots of the restriction: q_s ∈ X_1, one free knot per interface X_i ∩ X_{i+1}, then
-    q_g ∈ X_k (``goal_in_last``) or a free knot in X_k followed by an unconstrained q_g."""
-    if len(regions) == 0:
-        raise ValueError("need at least one region")
-    raw = [_ab(r) for r in regions]
-    d = raw[0][0].shape[1]
-    if any(A.shape[1] != d for A, _ in raw):
-        raise ValueError("regions have different dimensions")
-    qs, qg = _point(q_start, d, "q_start"), _point(q_goal, d, "q_goal")
-    polys = [_clean(A, b) for A, b in raw]
-
-    def knot(fixed: np.ndarray | None, members: list) -> _Knot:
-        ab = _stack(members, d)
-        return _Knot(fixed, None, None) if ab is None else _Knot(fixed, ab[0], ab[1])
-
-    k = len(polys)
-    knots = [knot(qs, [polys[0]])]
-    knots += [knot(None, [polys[i - 1], polys[i]]) for i in range(1, k)]
-    if goal_in_last:
-        knots.append(knot(qg, [polys[-1]]))
-    else:
-        knots += [knot(None, [polys[-1]]), knot(qg, [])]
-    return knots, d
 
 
 def corridor_polish(
@@ -345,11 +139,11 @@ def corridor_polish(
     One free waypoint ``x_i ∈ X_i ∩ X_{i+1}`` per interface, ``x_0 = q_start ∈ X_1`` and
     ``x_k = q_goal ∈ X_k``; minimises ``Σ ||x_i − x_{i−1}||₂``, so segment ``i`` lies in ``X_i``
     by convexity.  ``k = 1`` gives the straight segment without a solve.  ``waypoints`` has shape
-    ``(k + 1, d)``.  A start or goal outside its region (by more than :data:`MEMBERSHIP_TOL`)
+    ``(k + 1, d)``.  A start or goal outside its region (by more than :data:`~ompl_gcscert.geometry.programs.MEMBERSHIP_TOL`)
     yields status ``"infeasible"``.
     """
     t0 = time.perf_counter()
-    knots, d = _chain_knots(regions, q_start, q_goal, goal_in_last=True)
+    knots, d = chain_knots(regions, q_start, q_goal, goal_in_last=True)
     return _solve_path(knots, d, settings, t0)
 
 
@@ -371,7 +165,7 @@ def region_path_restriction(
     GCS* path ending short of the goal (waypoints ``(k + 2, d)``, the last one ``q_goal``).
     """
     t0 = time.perf_counter()
-    knots, d = _chain_knots(regions, q_start, q_goal, goal_in_last=goal_in_last)
+    knots, d = chain_knots(regions, q_start, q_goal, goal_in_last=goal_in_last)
     return _solve_path(knots, d, settings, t0)
 
 
@@ -397,47 +191,6 @@ def _bound_from_solution(sol: Any, qs: np.ndarray, qg: np.ndarray) -> float:
     return min(max(floor, float(sol.obj_val_dual)), max(floor, float(sol.obj_val)))
 
 
-def _informed_data(
-    A: np.ndarray, b: np.ndarray, qs: np.ndarray, qg: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """CSC values and right-hand side of :func:`_informed_program` (what a data update needs).
-
-    Column ``j < d`` holds rows ``0..m-1`` (``A[:, j]``), ``m+1+j`` (−1, from ``x − q_s``) and
-    ``m+d+2+j`` (+1, from ``q_g − x``); the columns of ``t_1``, ``t_2`` hold one −1 each.
-    """
-    d = A.shape[1]
-    data = np.concatenate(
-        [np.vstack([A, -np.ones((1, d)), np.ones((1, d))]).T.reshape(-1), [-1.0, -1.0]]
-    )
-    return data, np.concatenate([b, [0.0], -qs, [0.0], qg])
-
-
-def _informed_program(
-    A: np.ndarray, b: np.ndarray, qs: np.ndarray, qg: np.ndarray
-) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray, list]:
-    """Clarabel data ``(A, b, q, cones)`` of ℓ(F), written straight in CSC form.
-
-    The same program as ``_path_program([q_s, F, q_g])`` — variables ``[x (d), t_1, t_2]``, rows
-    ``A x <= b`` then ``(t_1, x − q_s)`` and ``(t_2, q_g − x)`` in second-order cones — but with a
-    dense, shape-only sparsity pattern (so equal-shape polytopes can share a solver) and at less
-    than half the generic builder's Python cost (0.17 ms against 0.4 ms for 100 rows in 14-D;
-    the values alone, :func:`_informed_data`, take 25 µs).
-    """
-    m, d = A.shape
-    n = d + 2
-    data, rhs = _informed_data(A, b, qs, qg)
-    j = np.arange(d)
-    idx_x = np.hstack(
-        [np.tile(np.arange(m), (d, 1)), (m + 1 + j)[:, None], (m + d + 2 + j)[:, None]]
-    )
-    indices = np.concatenate([idx_x.reshape(-1), [m, m + d + 1]])
-    indptr = np.concatenate([np.arange(d + 1) * (m + 2), [d * (m + 2) + 1, d * (m + 2) + 2]])
-    Am = sp.csc_matrix((data, indices, indptr), shape=(m + 2 * (d + 1), n))
-    q = np.concatenate([np.zeros(d), [1.0, 1.0]])
-    cones = ([clarabel.NonnegativeConeT(m)] if m else []) + [clarabel.SecondOrderConeT(d + 1)] * 2
-    return Am, rhs, q, cones
-
-
 def informed_bound(
     poly: PolytopeLike, q_start: Any, q_goal: Any, *, settings: SettingsLike = None
 ) -> float:
@@ -448,13 +201,13 @@ def informed_bound(
     :func:`informed_bound_batch`) and ~1.2 ms the ~11 interior-point iterations.  See
     :func:`_bound_from_solution` for how the value is read (a lower bound, lossless for pruning).
     """
-    A, b = _ab(poly)
+    A, b = polytope_rows(poly)
     d = A.shape[1]
-    qs, qg = _point(q_start, d, "q_start"), _point(q_goal, d, "q_goal")
-    clean = _clean(A, b)
+    qs, qg = point(q_start, d, "q_start"), point(q_goal, d, "q_goal")
+    clean = clean_rows(A, b)
     if clean is None:
         return math.inf
-    Am, rhs, q, cones = _informed_program(*clean, qs, qg)
+    Am, rhs, q, cones = informed_program(*clean, qs, qg)
     sol = clarabel.DefaultSolver(sp.csc_matrix((d + 2, d + 2)), q, Am, rhs, cones,
                                  as_settings(settings)).solve()
     return _bound_from_solution(sol, qs, qg)
@@ -475,14 +228,14 @@ def informed_bound_batch(
     out = np.full(len(polys), math.inf)
     if len(polys) == 0:
         return out
-    raw = [_ab(p) for p in polys]
+    raw = [polytope_rows(p) for p in polys]
     d = raw[0][0].shape[1]
     if any(A.shape[1] != d for A, _ in raw):
         raise ValueError("polytopes have different dimensions")
-    qs, qg = _point(q_start, d, "q_start"), _point(q_goal, d, "q_goal")
+    qs, qg = point(q_start, d, "q_start"), point(q_goal, d, "q_goal")
     groups: dict[int, list[tuple[int, np.ndarray, np.ndarray]]] = {}
     for i, (A, b) in enumerate(raw):
-        clean = _clean(A, b)
+        clean = clean_rows(A, b)
         if clean is not None:
             groups.setdefault(clean[0].shape[0], []).append((i, *clean))
     st = as_settings(settings, presolve_enable=False, input_sparse_dropzeros=False)
@@ -491,14 +244,14 @@ def informed_bound_batch(
         solver = None
         for i, A, b in members:
             if solver is None:
-                Am, rhs, q, cones = _informed_program(A, b, qs, qg)
+                Am, rhs, q, cones = informed_program(A, b, qs, qg)
                 solver = clarabel.DefaultSolver(P, q, Am, rhs, cones, st)
                 if not solver.is_data_update_allowed():  # the caller's settings forbid it
                     out[i] = _bound_from_solution(solver.solve(), qs, qg)
                     solver = None
                     continue
             else:
-                data, rhs = _informed_data(A, b, qs, qg)
+                data, rhs = informed_data(A, b, qs, qg)
                 solver.update(A=data, b=rhs)
             out[i] = _bound_from_solution(solver.solve(), qs, qg)
     return out
@@ -549,7 +302,7 @@ def _mvie_socp(A: np.ndarray, b: np.ndarray, st: clarabel.DefaultSettings):
     cols += [ow + np.arange(d), idx[np.arange(d), np.arange(d)]]
     vals += [-np.ones(d), -np.ones(d)]
     rhs = np.concatenate([rhs, np.tile([0.0, 1.0, 0.0], d)])
-    Am = _stacked_csc(rows, cols, vals, (rhs.size, n))
+    Am = stacked_csc(rows, cols, vals, (rhs.size, n))
     q = np.zeros(n)
     q[ow:] = -1.0
     cones = [clarabel.SecondOrderConeT(d + 1)] * m + [clarabel.ExponentialConeT()] * d
@@ -618,7 +371,7 @@ def _mvie_psd(A: np.ndarray, b: np.ndarray, st: clarabel.DefaultSettings):
     vals += [-np.ones(d), -np.ones(d)]
     rhs.append(np.tile([0.0, 1.0, 0.0], d))
     rhs = np.concatenate(rhs)
-    Am = _stacked_csc(rows, cols, vals, (rhs.size, n))
+    Am = stacked_csc(rows, cols, vals, (rhs.size, n))
     q = np.zeros(n)
     q[ow:] = -1.0
     cones = ([clarabel.SecondOrderConeT(d + 1)] * m + [clarabel.PSDTriangleConeT(N)]
@@ -631,7 +384,7 @@ def _mvie_psd(A: np.ndarray, b: np.ndarray, st: clarabel.DefaultSettings):
     return sol, C, x[oc:ow]
 
 
-def _chebyshev_ball(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, float]:
+def chebyshev_ball(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, float]:
     """Centre and radius of the largest ball in ``{A x <= b}`` (unit rows), by an LP.
 
     Radius ``-inf`` (centre None) when the polytope is empty, ``+inf`` when balls of any radius
@@ -700,11 +453,11 @@ def max_volume_inscribed_ellipsoid(
     RuntimeError
         If Clarabel fails on a polytope that has an interior and is bounded.
     """
-    A, b = _ab((A, b))
+    A, b = polytope_rows((A, b))
     d = A.shape[1]
     if method not in ("socp", "psd"):
         raise ValueError(f"unknown method {method!r}")
-    clean = _clean(A, b)
+    clean = clean_rows(A, b)
     if clean is None:
         raise ValueError("polytope is empty (a row reads 0 <= b with b < 0)")
     An, bn = clean
@@ -712,7 +465,7 @@ def max_volume_inscribed_ellipsoid(
         raise ValueError(
             f"polytope with {An.shape[0]} rows in {d}-D is empty or unbounded (needs >= d + 1)"
         )
-    x0, r = _chebyshev_ball(An, bn)
+    x0, r = chebyshev_ball(An, bn)
     if math.isnan(r):
         raise RuntimeError("MVIE: Clarabel failed on the Chebyshev-ball LP")
     if r == -math.inf or r < -MIN_INTERIOR_RADIUS:

@@ -457,8 +457,9 @@ class _HitAndRun:
 # one region
 
 
-class _Grower:
-    """State of one region's growth (see :func:`grow_region`)."""
+class RegionGrower:
+    """State of one region's growth: the machinery of :func:`grow_region` (public for tests that
+    check its steps: :meth:`plane`, :meth:`bisect_and_place`, :meth:`separating_planes`)."""
 
     def __init__(
         self, scene: Any, seed: np.ndarray, params: GeneratorParams, rng: np.random.Generator
@@ -475,7 +476,7 @@ class _Grower:
 
     # -- the plane against one collision ---------------------------------------------------------
 
-    def _plane(self, q: np.ndarray, c: np.ndarray, ATA: np.ndarray) -> tuple[np.ndarray, float]:
+    def plane(self, q: np.ndarray, c: np.ndarray, ATA: np.ndarray) -> tuple[np.ndarray, float]:
         """Plane ``a x <= b`` excluding ``q``: tangent to E at q's level set, margin m.
 
         If that plane would leave the seed within ``2 m`` of it (or beyond it), the margin
@@ -493,7 +494,7 @@ class _Grower:
 
     # -- the separating-planes step ------------------------------------------------------------
 
-    def _bisect_and_place(
+    def bisect_and_place(
         self, Pc: np.ndarray, c: np.ndarray, ATA: np.ndarray
     ) -> tuple[list[np.ndarray], list[float]]:
         """Planes against the colliding particles ``Pc``, exactly as the eager procedure places them.
@@ -529,7 +530,7 @@ class _Grower:
                 q = c + hi[j] * D[j]
                 if As and np.any(np.array(As) @ q - np.array(bs) >= 0.0):
                     continue  # excluded by a plane of this round: redundant
-                a, b = self._plane(q, c, ATA)
+                a, b = self.plane(q, c, ATA)
                 As.append(a)
                 bs.append(b)
                 # drop undone particles whose every possible q is already excluded by this plane
@@ -568,7 +569,7 @@ class _Grower:
             x0 = self.seed
         return np.tile(np.asarray(x0, dtype=float), (K, 1))
 
-    def _separating_planes(
+    def separating_planes(
         self, iteration: int, c: np.ndarray, ATA: np.ndarray
     ) -> tuple[HPolytope, bool, int, float]:
         """One outer iteration's rounds; returns (P, passed, rounds, last colliding fraction)."""
@@ -607,7 +608,7 @@ class _Grower:
                 break
             if n_col == 0:
                 break
-            As, bs = self._bisect_and_place(np.vstack(colliding), c, ATA)
+            As, bs = self.bisect_and_place(np.vstack(colliding), c, ATA)
             log.debug(
                 "iteration %d round %d: N=%d drawn=%d colliding=%d (test %d, threshold %.1f) rows=%d planes+%d",
                 iteration,
@@ -682,7 +683,7 @@ def grow_region(
     rng = np.random.default_rng(0) if rng is None else rng
     q0 = scene.check_configuration(seed, bounds=True).copy()
     label = f" {name!r}" if name else ""
-    g = _Grower(scene, q0, params, rng)
+    g = RegionGrower(scene, q0, params, rng)
     if not g.checker.free(q0[None, :])[0]:
         raise ValueError(f"seed{label} {np.array2string(q0, precision=4)} is in collision")
     if check_clearance:
@@ -699,7 +700,7 @@ def grow_region(
     P = g.box
     fraction = 1.0
     for it in range(params.max_iterations):
-        P, passed, r, fraction = g._separating_planes(it, c, ATA)
+        P, passed, r, fraction = g.separating_planes(it, c, ATA)
         rounds += r
         tests.append(passed)
         if it + 1 >= params.max_iterations:

@@ -288,7 +288,7 @@ def test_make_setup_configuration(panda):
     with pytest.raises(ValueError, match="lookahead"):
         make_setup(panda, lookahead=float("nan"))
     plain = make_setup(panda, lookahead=0.0).gcscert.motion_validator
-    assert plain._kw["lookahead"] == 0.0
+    assert plain.settings["lookahead"] == 0.0
 
 
 # ----------------------------------------------------------------------------------------------

@@ -11,6 +11,7 @@ import pytest
 from scipy.optimize import minimize
 
 from ompl_gcscert.geometry import convex as cv
+from ompl_gcscert.geometry import programs
 
 
 def box(lo, hi) -> tuple[np.ndarray, np.ndarray]:
@@ -356,9 +357,9 @@ def test_informed_program_matches_generic_builder():
     d = 5
     A, b = random_polytope(rng, np.zeros(d), 20, 1.0)
     qs, qg = rng.normal(size=d), rng.normal(size=d)
-    Am, rhs, q, _ = cv._informed_program(A, b, qs, qg)
+    Am, rhs, q, _ = programs.informed_program(A, b, qs, qg)
     none = (np.zeros((0, d)), np.zeros(0))
-    prog = cv._path_program([cv._Knot(qs, *none), cv._Knot(None, A, b), cv._Knot(qg, *none)], d)
+    prog = programs.path_program([programs.Knot(qs, *none), programs.Knot(None, A, b), programs.Knot(qg, *none)], d)
     assert abs(Am - prog.A).max() == 0.0
     np.testing.assert_array_equal(rhs, prog.b)
     np.testing.assert_array_equal(q, prog.q)
@@ -416,7 +417,7 @@ def test_mvie_random_polytope_inside_and_locally_maximal(d, m, seed):
     assert np.all((c + u @ C.T) @ A.T <= b + 1e-7)
     logdet = np.linalg.slogdet(C)[1]
     # at least the Chebyshev ball
-    x0, r = cv._chebyshev_ball(A / np.linalg.norm(A, axis=1)[:, None],
+    x0, r = cv.chebyshev_ball(A / np.linalg.norm(A, axis=1)[:, None],
                                b / np.linalg.norm(A, axis=1))
     assert logdet >= d * math.log(r) - 1e-7
     # and no perturbed candidate, shrunk to fit, is larger

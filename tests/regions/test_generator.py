@@ -16,7 +16,7 @@ from ompl_gcscert.regions.generator import (
     FastChecker,
     GeneratorParams,
     RegionStatus,
-    _Grower,
+    RegionGrower,
     grow_library,
     grow_region,
     test_samples,
@@ -175,7 +175,7 @@ def test_fast_checker_agrees_with_the_scene():
 
 
 def _eager_planes(
-    g: _Grower, Pc: np.ndarray, c: np.ndarray, ATA: np.ndarray
+    g: RegionGrower, Pc: np.ndarray, c: np.ndarray, ATA: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Drake's procedure as written: bisect every particle fully, sort, walk, skip redundant."""
     p = g.p
@@ -197,7 +197,7 @@ def _eager_planes(
     for i in np.argsort(key, kind="stable"):
         if As and np.any(np.array(As) @ Q[i] - np.array(bs) >= 0):
             continue
-        a, b = g._plane(Q[i], c, ATA)
+        a, b = g.plane(Q[i], c, ATA)
         As.append(a)
         bs.append(b)
         if len(As) == p.max_separating_planes_per_iteration:
@@ -217,8 +217,8 @@ def test_lazy_bisection_places_the_eager_planes(scene_name):
     Pc = X[~scene.is_valid_batch(X)][:150]
     M = rng.standard_normal((scene.dim, scene.dim))
     ATA = M @ M.T + np.eye(scene.dim)
-    g = _Grower(scene, c, GeneratorParams(), rng)
-    As, bs = g._bisect_and_place(Pc, c, ATA)
+    g = RegionGrower(scene, c, GeneratorParams(), rng)
+    As, bs = g.bisect_and_place(Pc, c, ATA)
     n_lazy = g.checker.checks
     A_ref, b_ref = _eager_planes(g, Pc, c, ATA)
     assert len(As) == len(A_ref) > 0

@@ -221,7 +221,7 @@ def test_audit_with_more_interfaces_than_samples_draws_one_each_on_a_random_subs
     assert [r.samples for r in again.per_interface] == counts
 
 
-def test_chebyshev_lp_matrix_and_the_clearly_empty_shortcut():
+def test_chebyshev_lp_matrix_and_the_clearly_empty_shortcut(monkeypatch):
     import clarabel
     import scipy.sparse as sp
 
@@ -249,6 +249,10 @@ def test_chebyshev_lp_matrix_and_the_clearly_empty_shortcut():
     # two boxes 0.5 apart: the interior-point radius is -0.25, so no simplex LP is asked
     P = HPolytope.from_box([0.0, 0.0], [1.0, 1.0]).intersect(HPolytope.from_box([1.5, 0.0], [2.5, 1.0]))
     assert chebyshev_ipm(P.A, P.b)[1] == pytest.approx(-0.25, abs=1e-6)
-    assert classify_intersection(P, 2)[0] == "empty" and "stage1" not in P._cache and P.is_empty()
+    with monkeypatch.context() as m:  # the clearly-empty shortcut asks no simplex LP
+        m.setattr(HPolytope, "is_empty", lambda self: pytest.fail("the simplex emptiness LP was asked"))
+        m.setattr(HPolytope, "chebyshev", lambda self: pytest.fail("the simplex Chebyshev LP was asked"))
+        assert classify_intersection(P, 2)[0] == "empty"
+    assert P.is_empty()
     touching = HPolytope.from_box([0.0, 0.0], [1.0, 1.0]).intersect(HPolytope.from_box([1.0, 0.0], [2.0, 1.0]))
     assert classify_intersection(touching, 2)[0] == "face"
