@@ -1140,12 +1140,7 @@ def grow_library(
     checks = sum(r.checks for r in regions)
     check_time = sum(r.check_time for r in regions)
     info = {
-        "scene": scene.name,
-        "scene_hash": scene.geometry_hash,
-        "scene_source": scene.reference,
-        "generator": "iris_zo",
-        "generator_params": dataclasses.asdict(params),
-        "root_seed": int(seed),
+        **ck_meta,  # scene identity, generator and its settings, root seed
         "reused": len(qs) - len(todo),
         "accepted": sum(r.accepted for r in regions),
         "unfinished": sum(not r.accepted for r in regions),
