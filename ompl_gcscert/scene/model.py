@@ -315,7 +315,7 @@ class Scene:
         bad = [n for n, q in named.items() if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9)]
         if bad:
             raise scene_error(src, f"named configurations outside the joint bounds: {bad}")
-        self._named_in_collision = tuple(n for n, q in named.items() if self.clearance_exact(q, check=False) <= 0.0)
+        self._named_in_collision = tuple(n for n, q in named.items() if self.clearance(q, check=False) <= 0.0)
         self.counters.reset()
         if self._named_in_collision:
             log.warning("%s: named configuration(s) in collision: %s", src, ", ".join(self._named_in_collision))
