@@ -3,8 +3,9 @@
 Every figure and plot of the package is made with :func:`new_figure` (a bare
 :class:`matplotlib.figure.Figure` on the Agg canvas: no pyplot, no display, no global backend
 switch), labels its legends with :func:`legend_below` or :func:`figure_legend` (outside the
-axes, so a legend never covers data) and is written by :func:`save_figure` as ``<stem>.png``
-(:data:`DPI`, a 256-colour palette) and ``<stem>.svg`` (reproducible element ids).
+axes, so a legend never covers data; :func:`legend_overlaps` checks it) and is written by
+:func:`save_figure` as ``<stem>.png`` (:data:`DPI`, a 256-colour palette) and ``<stem>.svg``
+(reproducible element ids). Planner arms keep one look across plots (:func:`arm_style`).
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 __all__ = [
+    "ARM_COLORS",
     "BALL_EDGE",
     "BALL_FACE",
     "COLORS",
@@ -27,8 +29,10 @@ __all__ = [
     "REGION_PALETTE",
     "SYMBOL_SIZE",
     "TITLE_SIZE",
+    "arm_style",
     "figure_legend",
     "legend_below",
+    "legend_overlaps",
     "new_figure",
     "region_colors",
     "save_figure",
@@ -97,6 +101,33 @@ REGION_PALETTE = (
 #: Single region hue where colours belong to the paths (the failure figure).
 REGION_MONO = "#4a6fa5"
 
+#: One hue per planner in the benchmark plots (no red, green, orange or grey: those are the
+#: outcomes). An arm's motion validator is its line style: solid for OMPL's discrete check,
+#: dashed for our certificate (``+cert``).
+ARM_COLORS = {
+    "CertifiedGCS": "#1f5fbf",
+    "GCSStar": "#7b3fa0",
+    "GCSRelaxation": "#b07cc6",
+    "DrakeGCS": "#8c564b",
+    "DrakeGCS-full": "#c49c94",
+    "RRTConnect": "#17becf",
+    "BITstar": "#bcbd22",
+    "AITstar": "#e377c2",
+}
+_EXTRA_ARM_COLORS = ("#000000", "#4b6cb7", "#6b8e23", "#008b8b")
+
+
+def arm_style(arm: str) -> dict[str, Any]:
+    """Colour and line style of a planner arm (``"BITstar+cert"``: BIT*'s hue, dashed).
+
+    Returns keyword arguments for ``Axes.plot``: ``color``, ``linestyle``.
+    """
+    planner, _, variant = arm.partition("+")
+    color = ARM_COLORS.get(planner)
+    if color is None:  # a stable hue for planners without one: by the name's bytes
+        color = _EXTRA_ARM_COLORS[sum(planner.encode()) % len(_EXTRA_ARM_COLORS)]
+    return {"color": color, "linestyle": "--" if variant == "cert" else "-"}
+
 
 def region_colors(n: int) -> list[tuple[float, float, float, float]]:
     """RGBA colours of ``n`` regions, cycling through :data:`REGION_PALETTE`."""
@@ -105,8 +136,10 @@ def region_colors(n: int) -> list[tuple[float, float, float, float]]:
     return [to_rgba(REGION_PALETTE[i % len(REGION_PALETTE)]) for i in range(n)]
 
 
-def new_figure(ncols: int, *, width: float = 4.6, height: float = 5.3) -> tuple[Any, list[Any]]:
-    """A figure of ``ncols`` panels side by side, each ``width`` × ``height`` inches.
+def new_figure(
+    ncols: int, *, nrows: int = 1, width: float = 4.6, height: float = 5.3
+) -> tuple[Any, list[Any]]:
+    """A figure of ``nrows`` × ``ncols`` panels, each ``width`` × ``height`` inches.
 
     A bare :class:`matplotlib.figure.Figure` with its own Agg canvas and constrained layout;
     it is not registered with pyplot, so nothing has to close it.
@@ -115,14 +148,14 @@ def new_figure(ncols: int, *, width: float = 4.6, height: float = 5.3) -> tuple[
     -------
     fig : matplotlib.figure.Figure
     axes : list of matplotlib.axes.Axes
-        The panels, left to right.
+        The panels, row by row, left to right.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width * ncols, height), dpi=DPI, layout="constrained")
+    fig = Figure(figsize=(width * ncols, height * nrows), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
-    axes = [fig.add_subplot(1, ncols, k + 1) for k in range(ncols)]
+    axes = [fig.add_subplot(nrows, ncols, k + 1) for k in range(nrows * ncols)]
     return fig, axes
 
 
@@ -155,16 +188,52 @@ def figure_legend(
     *,
     ncol: int = 3,
     side: str = "center",
+    edge: str = "lower",
 ) -> list[str]:
-    """A frameless legend under the panels of ``fig`` (outside every axes).
+    """A frameless legend under (``edge="upper"``: above) the panels of ``fig``, outside every axes.
 
     ``side`` = ``"center"`` (under all panels), ``"left"`` or ``"right"`` (under the first or
     last panel: two legends of a two-panel figure, each under its panel). Returns the texts.
     """
+    if edge not in ("lower", "upper"):
+        raise ValueError(f"legend edge {edge!r}: 'lower' or 'upper'")
     leg = fig.legend(
-        handles, labels, loc=f"outside lower {side}", fontsize=LABEL_SIZE, ncol=ncol, frameon=False
+        handles, labels, loc=f"outside {edge} {side}", fontsize=LABEL_SIZE, ncol=ncol, frameon=False
     )
     return [t.get_text() for t in leg.get_texts()]
+
+
+def legend_overlaps(fig: Any) -> list[str]:
+    """What the legends of ``fig`` cover: ``"<legend> over <what>"`` for every overlap.
+
+    Renders ``fig`` and compares each legend's box (figure and axes legends) with the other
+    legends, the plotting area of every panel and the visible box of every data artist (lines,
+    patches, collections, images, texts) of every panel. An empty list: no legend covers data.
+    """
+    from matplotlib.transforms import Bbox
+
+    fig.draw_without_rendering()
+    renderer = fig.canvas.get_renderer()
+    legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+    out = []
+    boxes = [leg.get_window_extent(renderer) for leg in legends]
+    for k, leg in enumerate(legends):
+        box = boxes[k]
+        name = f"legend {k} ({', '.join(t.get_text() for t in leg.get_texts()[:2])}, ...)"
+        out += [f"{name} over legend {j}" for j in range(k + 1, len(legends)) if box.overlaps(boxes[j])]
+        for i, ax in enumerate(fig.axes):
+            panel = ax.get_window_extent(renderer)
+            if box.overlaps(panel):
+                out.append(f"{name} over panel {i}")
+            for a in [*ax.lines, *ax.patches, *ax.collections, *ax.images, *ax.texts]:
+                if not a.get_visible():
+                    continue
+                ext = a.get_window_extent(renderer)
+                if a.get_clip_on():  # only the part inside the panel is drawn
+                    ext = Bbox.intersection(ext, panel)
+                if ext is not None and ext.width > 0 and ext.height > 0 and box.overlaps(ext):
+                    out.append(f"{name} over {type(a).__name__} {a.get_gid() or a.get_label()!r}")
+    return out
 
 
 def save_figure(fig: Any, out_stem: str | os.PathLike) -> tuple[Path, Path]:
