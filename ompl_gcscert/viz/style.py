@@ -220,7 +220,9 @@ def legend_overlaps(fig: Any) -> list[str]:
     for k, leg in enumerate(legends):
         box = boxes[k]
         name = f"legend {k} ({', '.join(t.get_text() for t in leg.get_texts()[:2])}, ...)"
-        out += [f"{name} over legend {j}" for j in range(k + 1, len(legends)) if box.overlaps(boxes[j])]
+        out += [
+            f"{name} over legend {j}" for j in range(k + 1, len(legends)) if box.overlaps(boxes[j])
+        ]
         for i, ax in enumerate(fig.axes):
             panel = ax.get_window_extent(renderer)
             if box.overlaps(panel):

@@ -1,10 +1,16 @@
-"""The one plot style: grids of panels, legends above or below, the legend-overlap check, arm looks."""
+"""The one plot style: grids of panels, legends above or below, the overlap check, arm looks."""
 
 from __future__ import annotations
 
 import pytest
 
-from ompl_gcscert.viz.style import arm_style, figure_legend, legend_below, legend_overlaps, new_figure
+from ompl_gcscert.viz.style import (
+    arm_style,
+    figure_legend,
+    legend_below,
+    legend_overlaps,
+    new_figure,
+)
 
 
 def test_new_figure_grid_is_row_major():
@@ -15,7 +21,7 @@ def test_new_figure_grid_is_row_major():
     (x0, y0), (x1, _), (x2, y2) = (axes[k].get_position().p0 for k in (0, 1, 2))
     assert x1 > x0 and abs(y0 - axes[1].get_position().p0[1]) < 1e-9  # first row: left, right
     assert y2 < y0 and abs(x2 - x0) < 1e-9  # second row under the first
-    one, [ax] = new_figure(1)
+    one, _ = new_figure(1)
     assert tuple(one.get_size_inches()) == (4.6, 5.3)  # the default panel, as before
 
 
@@ -52,7 +58,12 @@ def test_figure_legend_edges():
 
 def test_arm_style_hue_by_planner_dash_by_validator():
     assert arm_style("BITstar")["color"] == arm_style("BITstar+cert")["color"]
-    assert arm_style("BITstar")["linestyle"] == "-" and arm_style("BITstar+cert")["linestyle"] == "--"
-    hues = {arm_style(a)["color"] for a in ("CertifiedGCS", "GCSStar", "RRTConnect", "BITstar", "AITstar")}
+    assert (
+        arm_style("BITstar")["linestyle"] == "-" and arm_style("BITstar+cert")["linestyle"] == "--"
+    )
+    hues = {
+        arm_style(a)["color"]
+        for a in ("CertifiedGCS", "GCSStar", "RRTConnect", "BITstar", "AITstar")
+    }
     assert len(hues) == 5
     assert arm_style("SomethingNew") == arm_style("SomethingNew")  # stable for unknown planners
