@@ -314,7 +314,7 @@ def run_benchmark(
     label = Path(scene).stem if str(scene).endswith(".toml") else scene
     result.report = write_report(records, out / "report.md", title=f"{experiment}: {label}")
     if records:
-        result.plots = list(plot_benchmark(records, summarize(records), out / "benchmark").files)
+        result.plots = list(plot_benchmark(summarize(records), out / "benchmark").files)
     (out / "runs.json").write_text(json.dumps([asdict(r) for r in records], default=_json_float, indent=0))
     result.wall_time = time.perf_counter() - t0
     return result

@@ -4,8 +4,9 @@
   experiment's JSON).
 * :func:`plot_head_to_head` — outcomes, time to first answer and cost ratio per planner (the
   head-to-head experiment's JSON).
-* :func:`plot_benchmark` — solve time, outcome shares and certified path length per planner arm
-  (the judged runs of :func:`~ompl_gcscert.harness.benchmark.run_benchmark`).
+* :func:`plot_benchmark` — outcome shares, paired cost ratios, time to the first certified answer
+  and the anytime curves per planner arm (the per-arm summaries of
+  :func:`~ompl_gcscert.harness.report.summarize`).
 
 Each takes plain data (mappings, or records with the named attributes), draws on
 :func:`~ompl_gcscert.viz.style.new_figure`, keeps its legend outside the panels, writes
@@ -28,6 +29,7 @@ from .style import (
     LABEL_SIZE,
     NOTE_SIZE,
     TITLE_SIZE,
+    arm_style,
     figure_legend,
     new_figure,
     save_figure,
@@ -35,8 +37,8 @@ from .style import (
 )
 
 __all__ = [
+    "AnytimeData",
     "ArmOutcomes",
-    "RunOutcome",
     "plot_benchmark",
     "plot_dimension_law",
     "plot_head_to_head",
@@ -274,117 +276,319 @@ def plot_head_to_head(data: Mapping[str, Any], out_stem: str | os.PathLike) -> F
 # the benchmark harness
 
 
-class RunOutcome(Protocol):
-    """What :func:`plot_benchmark` reads of one judged run (``harness.records.RunRecord``)."""
+class AnytimeData(Protocol):
+    """What :func:`plot_benchmark` reads of an anytime curve (``harness.report.AnytimeCurve``)."""
 
     @property
-    def arm(self) -> str: ...
+    def times(self) -> Sequence[float]: ...  # s since the solve began
     @property
-    def time(self) -> float: ...  # solve time (s; NaN when not measured)
+    def ratios(self) -> Sequence[float]: ...  # median cost ratio at each time (inf: none yet)
     @property
-    def length(self) -> float: ...  # delivered path length (rad or m)
-    @property
-    def certified(self) -> bool: ...  # the delivered path passes verify_path
+    def measured(self) -> bool: ...  # False: the runs recorded no anytime data
 
 
 class ArmOutcomes(Protocol):
-    """What :func:`plot_benchmark` reads of one arm's totals (``harness.benchmark.ArmSummary``)."""
+    """What :func:`plot_benchmark` reads of one arm (``harness.report.ArmSummary``)."""
 
     @property
     def arm(self) -> str: ...
     @property
     def runs(self) -> int: ...
     @property
-    def certified(self) -> int: ...
+    def certified(self) -> int: ...  # runs whose delivered path passes verify_path
     @property
-    def invalid(self) -> int: ...  # solved, but the delivered path fails verification
+    def colliding(self) -> int: ...  # runs whose delivered path has probe-confirmed collisions
     @property
-    def colliding(self) -> int: ...  # invalid with probe-confirmed collisions
+    def uncertified(
+        self,
+    ) -> int: ...  # runs with a path that passes the probes, not the certificate
+    @property
+    def no_answer(self) -> int: ...  # runs without an answer
+    @property
+    def cost_ratios(self) -> Sequence[float]: ...  # per query; inf: none certified; NaN: no best
+    @property
+    def cost_ratio_median(self) -> float: ...
+    @property
+    def t_first_certified(self) -> Sequence[float]: ...  # per query, s; inf: never
+    @property
+    def t_first_certified_median(self) -> float: ...
+    @property
+    def t_final_median(self) -> float: ...  # s
+    @property
+    def anytime_planner(self) -> bool: ...
+    @property
+    def anytime(self) -> AnytimeData | None: ...
 
 
-def plot_benchmark(
-    records: Sequence[RunOutcome], arms: Sequence[ArmOutcomes], out_stem: str | os.PathLike
-) -> FigureResult:
-    """Solve time, outcomes and certified path length per planner arm of a benchmark.
+#: The outcome bars of :func:`plot_benchmark`: (attribute, label, colour key).
+OUTCOME_BARS = (
+    ("certified", "certified", "certified"),
+    ("colliding", "colliding", "invalid"),
+    ("uncertified", "uncertified, probes clean", "uncertified"),
+    ("no_answer", "no answer", "refused"),
+)
 
-    ``records`` are the judged runs, ``arms`` the per-arm totals in plotting order (the harness
-    passes its ``RunRecord`` list and ``summarize(records)``). Panels: (a) solve time of each
-    run (box plot, log scale; s), (b) share of runs certified (green), colliding (red) and
-    invalid without a colliding probe (orange: the path passes the probes but not the
-    certificate), stacked; the rest refused, crashed or gave no answer, (c) length of the
-    certified paths (box plot; rad or m). Arms without a value in a panel get an empty slot.
 
-    Raises ``ValueError`` when ``arms`` is empty.
+def _strip(
+    ax: Any,
+    y: np.ndarray,
+    arms: Sequence[ArmOutcomes],
+    values: list[np.ndarray],
+    medians: Sequence[float],
+    what: str,
+) -> list[int]:
+    """Per-query points of each arm on its row (a small fixed jitter), the median as a bar.
+
+    Returns the number of finite points per arm; the row's right margin says ``k/n``.
     """
-    from matplotlib.colors import to_rgba
+    drawn = []
+    for yi, a, v, med in zip(y, arms, values, medians):
+        fin = v[np.isfinite(v)]
+        jitter = (np.arange(len(fin)) % 5 - 2) * 0.07
+        ax.scatter(
+            fin,
+            yi + jitter,
+            s=14,
+            color=arm_style(a.arm)["color"],
+            alpha=0.75,
+            linewidths=0,
+            zorder=3,
+            gid=f"{what}:{a.arm}",
+        )
+        if math.isfinite(med):
+            ax.plot(
+                [med],
+                [yi],
+                marker="|",
+                markersize=14,
+                markeredgewidth=2,
+                color="black",
+                linestyle="none",
+                zorder=4,
+                gid=f"median:{what}:{a.arm}",
+            )
+        n = int(np.sum(~np.isnan(v)))
+        ax.annotate(
+            f"{len(fin)}/{n}",
+            (1.01, yi),
+            xycoords=("axes fraction", "data"),
+            va="center",
+            fontsize=NOTE_SIZE,
+            annotation_clip=False,
+        )
+        drawn.append(len(fin))
+    return drawn
+
+
+def _log_limits(ax: Any, values: np.ndarray, *, pad: float = 1.6) -> None:
+    """Log x axis around the finite positive ``values`` (nothing to show: leave it linear)."""
+    pos = values[np.isfinite(values) & (values > 0)]
+    if len(pos):
+        ax.set_xscale("log")
+        lo, hi = float(pos.min()), float(pos.max())
+        ax.set_xlim(lo / pad, max(hi * pad, lo * pad * pad))
+
+
+def plot_benchmark(arms: Sequence[ArmOutcomes], out_stem: str | os.PathLike) -> FigureResult:
+    """Outcomes, paired cost ratios, time to the first certified answer and anytime curves.
+
+    ``arms`` are the per-arm summaries in plotting order (the harness passes
+    ``harness.report.summarize(records)``; per-query tuples in the same query order for every
+    arm). Panels:
+
+    (a) share of runs per outcome (certified green, colliding red, uncertified although every
+        probe was clean orange, no answer grey), stacked;
+    (b) each query's cost ratio (the arm's certified cost over the best certified cost any arm
+        found on that query; log axis when it spans more than 3×), the median as a black bar;
+        ``k/n`` at the right: queries with a certified answer of those some arm certified;
+    (c) each query's time to the first certified answer (log axis; s), the median as a black
+        bar, the median time to the final answer as an open square;
+    (d) for anytime arms, the median over queries of the cost ratio of the best certified answer
+        held at each moment (log time axis); an anytime arm whose runs recorded no anytime data
+        is drawn as one open diamond at (median final time, median cost ratio) and named under
+        the panel.
+
+    Legends sit above and below the panels, never over them. Raises ``ValueError`` when ``arms``
+    is empty.
+    """
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
     if not arms:
         raise ValueError("benchmark plot: no planner arms")
     names = [a.arm for a in arms]
-    x = np.arange(len(names))
-    fig, (ax_a, ax_b, ax_c) = new_figure(3, width=4.3, height=3.8)
+    y = np.arange(len(names))
+    fig, (ax_a, ax_b, ax_c, ax_d) = new_figure(
+        2, nrows=2, width=5.0, height=1.3 + 0.32 * len(names)
+    )
 
-    def boxes(ax: Any, values: list[list[float]], color: str, gid: str) -> None:
-        box = ax.boxplot(
-            [v or [math.nan] for v in values],
-            positions=x,
-            widths=0.6,
-            patch_artist=True,
-            boxprops={"facecolor": (*to_rgba(color)[:3], 0.35), "edgecolor": color},
-            medianprops={"color": "black"},
-            flierprops={"marker": ".", "markersize": 3, "markeredgecolor": color},
-        )
-        for p in box["boxes"]:
-            p.set_gid(gid)
-
-    times = [[r.time for r in records if r.arm == a and math.isfinite(r.time)] for a in names]
-    boxes(ax_a, times, COLORS["time"], "box:time")
-    if any(t > 0 for v in times for t in v):
-        ax_a.set_yscale("log")
-    ax_a.set_title("(a) solve time", fontsize=TITLE_SIZE)
-    ax_a.set_ylabel("seconds")
-
+    # (a) outcomes
     runs = np.array([max(a.runs, 1) for a in arms], dtype=float)
-    share = np.array([a.certified for a in arms]) / runs
-    coll = np.array([a.colliding for a in arms]) / runs
-    thin = np.array([a.invalid - a.colliding for a in arms]) / runs
-    bars = 0
-    for vals, bottom, color, label, gid in (
-        (share, 0 * share, COLORS["certified"], "certified", "bar:certified"),
-        (coll, share, COLORS["invalid"], "collides", "bar:colliding"),
-        (thin, share + coll, COLORS["uncertified"], "uncertified, probes clean", "bar:thin"),
-    ):
-        cont = ax_b.bar(x, vals, bottom=bottom, color=color, label=label, width=0.6)
+    shares = {
+        attr: np.array([getattr(a, attr) for a in arms], dtype=float) / runs
+        for attr, _, _ in OUTCOME_BARS
+    }
+    left = np.zeros(len(names))
+    outcome_handles = []
+    for attr, label, color in OUTCOME_BARS:
+        cont = ax_a.barh(y, shares[attr], left=left, color=COLORS[color], height=0.65, label=label)
         for p in cont.patches:
-            p.set_gid(gid)
-        bars += len(cont.patches)
-    ax_b.set_ylim(0, 1)
-    ax_b.set_title("(b) outcomes", fontsize=TITLE_SIZE)
-    ax_b.set_ylabel("share of runs")
+            p.set_gid(f"bar:{attr}")
+        for yi, v, lft, a in zip(y, shares[attr], left, arms):
+            if v >= 0.12:
+                ax_a.text(
+                    lft + v / 2,
+                    yi,
+                    str(getattr(a, attr)),
+                    ha="center",
+                    va="center",
+                    fontsize=NOTE_SIZE,
+                    color="white",
+                    clip_on=True,
+                )
+        outcome_handles.append(Patch(color=COLORS[color], label=label))
+        left = left + shares[attr]
+    ax_a.set_xlim(0, 1)
+    ax_a.set_xlabel("share of runs", fontsize=LABEL_SIZE)
+    ax_a.set_title("(a) outcomes, as the judge sees them", fontsize=TITLE_SIZE)
 
-    lengths = [[r.length for r in records if r.arm == a and r.certified] for a in names]
-    boxes(ax_c, lengths, COLORS["certified"], "box:length")
-    ax_c.set_title("(c) certified path length", fontsize=TITLE_SIZE)
-    ax_c.set_ylabel("path length (rad or m)")
+    # (b) paired cost ratios
+    ratios = [np.asarray(a.cost_ratios, dtype=float) for a in arms]
+    drawn_ratio = _strip(ax_b, y, arms, ratios, [a.cost_ratio_median for a in arms], "ratio")
+    fin = np.concatenate([r[np.isfinite(r)] for r in ratios]) if ratios else np.array([])
+    if len(fin) and fin.max() > 3 * max(fin.min(), 1e-9):
+        _log_limits(ax_b, fin, pad=1.15)
+    elif len(fin):
+        ax_b.set_xlim(min(0.97, float(fin.min()) - 0.03), float(fin.max()) * 1.06 + 0.02)
+    ax_b.axvline(1.0, color="black", linewidth=0.8, linestyle=":", gid="ratio:one")
+    ax_b.set_xlabel("certified cost / best certified cost on the query", fontsize=LABEL_SIZE)
+    ax_b.set_title("(b) paired cost ratio per query", fontsize=TITLE_SIZE)
+
+    # (c) time to the first certified answer
+    t_first = [np.asarray(a.t_first_certified, dtype=float) for a in arms]
+    drawn_time = _strip(
+        ax_c, y, arms, t_first, [a.t_first_certified_median for a in arms], "t_first"
+    )
+    t_final = np.array([a.t_final_median for a in arms], dtype=float)
+    ok = np.isfinite(t_final) & (t_final > 0)
+    ax_c.plot(
+        t_final[ok],
+        y[ok],
+        marker="s",
+        markersize=6,
+        markerfacecolor="none",
+        markeredgecolor=COLORS["secondary"],
+        linestyle="none",
+        zorder=4,
+        gid="t_final",
+    )
+    _log_limits(ax_c, np.concatenate([*t_first, t_final]))
+    ax_c.set_xlabel("seconds (log)", fontsize=LABEL_SIZE)
+    ax_c.set_title("(c) time to the first certified answer", fontsize=TITLE_SIZE)
 
     for ax in (ax_a, ax_b, ax_c):
-        style_plot_axes(ax, grid_axis="y")
-        ax.set_xticks(x, names, rotation=35, ha="right", fontsize=LABEL_SIZE)
-    handles, labels = ax_b.get_legend_handles_labels()
-    legend = figure_legend(fig, handles, labels, ncol=3)
+        ax.set_yticks(y)
+        ax.set_yticklabels(names if ax is not ax_b else [""] * len(names), fontsize=LABEL_SIZE)
+        ax.set_ylim(len(names) - 0.5, -0.5)
+        style_plot_axes(ax, grid_axis="x")
+
+    # (d) anytime curves
+    curve_arms, final_only, missing = [], [], []
+    for a in arms:
+        if a.anytime is not None and a.anytime.measured:
+            t = np.asarray(a.anytime.times, dtype=float)
+            r = np.asarray(a.anytime.ratios, dtype=float)
+            ax_d.plot(
+                t,
+                np.where(np.isfinite(r), r, np.nan),
+                drawstyle="steps-post",
+                linewidth=1.6,
+                gid=f"anytime:{a.arm}",
+                label=a.arm,
+                **arm_style(a.arm),
+            )
+            curve_arms.append(a.arm)
+        elif a.anytime_planner:
+            missing.append(a.arm)
+            if math.isfinite(a.t_final_median) and math.isfinite(a.cost_ratio_median):
+                ax_d.plot(
+                    [a.t_final_median],
+                    [a.cost_ratio_median],
+                    marker="D",
+                    markersize=6,
+                    markerfacecolor="none",
+                    markeredgewidth=1.4,
+                    linestyle="none",
+                    color=arm_style(a.arm)["color"],
+                    gid=f"final:{a.arm}",
+                    label=f"{a.arm} (final answer)",
+                )
+                final_only.append(a.arm)
+    ax_d.set_title("(d) anytime: median cost ratio over time", fontsize=TITLE_SIZE)
+    ax_d.set_ylabel("cost / best certified cost", fontsize=LABEL_SIZE)
+    xlabel = "seconds since the solve began (log)"
+    if missing:
+        xlabel += "\nno anytime data recorded: " + ", ".join(missing) + " (final answers only)"
+    if curve_arms or final_only:
+        ax_d.set_xscale("log")
+        ax_d.axhline(1.0, color="black", linewidth=0.8, linestyle=":", gid="anytime:one")
+    else:
+        xlabel = "no anytime arm answered" if missing else "no anytime arm in this line-up"
+        ax_d.set_xticks([])
+        ax_d.set_yticks([])
+    ax_d.set_xlabel(xlabel, fontsize=LABEL_SIZE)
+    style_plot_axes(ax_d)
+
+    legend = figure_legend(
+        fig, outcome_handles, [h.get_label() for h in outcome_handles], ncol=4, edge="upper"
+    )
+    marks = [
+        Line2D(
+            [],
+            [],
+            marker="o",
+            color=COLORS["secondary"],
+            linestyle="none",
+            markersize=4,
+            label="one query (arm's colour)",
+        ),
+        Line2D(
+            [],
+            [],
+            marker="|",
+            color="black",
+            linestyle="none",
+            markersize=10,
+            markeredgewidth=2,
+            label="median over queries",
+        ),
+        Line2D(
+            [],
+            [],
+            marker="s",
+            color=COLORS["secondary"],
+            markerfacecolor="none",
+            linestyle="none",
+            label="final answer, median (c)",
+        ),
+    ]
+    handles = marks + list(ax_d.get_legend_handles_labels()[0])
+    legend += figure_legend(fig, handles, [h.get_label() for h in handles], ncol=4)
     png, svg = save_figure(fig, out_stem)
     return FigureResult(
         "benchmark",
         png,
         svg,
         legend=tuple(legend),
-        costs={n: float(np.median(v)) if v else math.nan for n, v in zip(names, lengths)},
+        costs={a.arm: float(a.cost_ratio_median) for a in arms},
         facts={
             "arms": names,
-            "bars": bars,
-            "certified_share": share.tolist(),
-            "colliding_share": coll.tolist(),
-            "uncertified_share": thin.tolist(),
+            "outcome_shares": {attr: shares[attr].tolist() for attr, _, _ in OUTCOME_BARS},
+            "ratio_points": drawn_ratio,
+            "time_points": drawn_time,
+            "anytime_curves": curve_arms,
+            "anytime_final_only": final_only,
+            "anytime_missing": missing,
         },
         figure=fig,
     )

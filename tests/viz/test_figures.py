@@ -1,6 +1,6 @@
 """Figures: what they draw (patches per region and interface, samples, paths, balls, costs), not
-only that they run; the planar models they draw; the experiment and benchmark plots on synthetic
-data. (The certificate balls' chain is tested with the certificate, in test_certificate.py.)"""
+only that they run; the planar models they draw; the experiment plots on synthetic data (the
+benchmark plot: test_plots.py). (The certificate balls' chain is tested with the certificate, in test_certificate.py.)"""
 
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ from ompl_gcscert.viz.planar import (
     residual_grid,
     residual_library,
 )
-from ompl_gcscert.viz.plots import plot_benchmark, plot_dimension_law, plot_head_to_head
+from ompl_gcscert.viz.plots import plot_dimension_law, plot_head_to_head
 from ompl_gcscert.viz.style import COLORS, legend_overlaps
 
 # a tiny floorplan2d library: the south-west room in two halves (a shared face at x = 2.5), the
@@ -365,40 +365,6 @@ def test_plot_head_to_head(tmp_path):
     assert legend_overlaps(res.figure) == []  # no legend covers a panel or its data
     with pytest.raises(ValueError, match="missing"):
         plot_head_to_head({"planners": [{"name": "x"}]}, tmp_path / "bad")
-
-
-def test_plot_benchmark(tmp_path):
-    from types import SimpleNamespace as NS
-
-    # two arms of four runs: A certifies 3 (one refused); B certifies 1, collides twice and once
-    # passes the probes without the certificate
-    runs = [NS(arm="A", time=t, length=c, certified=ok) for t, c, ok in
-            [(0.1, 2.0, True), (0.2, 3.0, True), (0.4, 4.0, True), (math.nan, math.inf, False)]]
-    runs += [NS(arm="B", time=t, length=c, certified=ok) for t, c, ok in
-             [(1.0, 5.0, True), (2.0, 1.0, False), (3.0, 1.5, False), (4.0, 1.8, False)]]
-    arms = [NS(arm="A", runs=4, certified=3, invalid=0, colliding=0),
-            NS(arm="B", runs=4, certified=1, invalid=3, colliding=2)]
-    res = plot_benchmark(runs, arms, tmp_path / "bench")
-    fig = res.figure
-    assert res.facts["arms"] == ["A", "B"] and res.facts["bars"] == 6
-    assert res.facts["certified_share"] == [0.75, 0.25]
-    assert res.facts["colliding_share"] == [0.0, 0.5]
-    assert res.facts["uncertified_share"] == [0.0, 0.25]
-    heights = {}
-    for p in fig.axes[1].patches:
-        heights.setdefault(p.get_gid(), []).append(p.get_height())
-    assert heights == {"bar:certified": [0.75, 0.25], "bar:colliding": [0.0, 0.5],
-                       "bar:thin": [0.0, 0.25]}
-    # panel (c) only holds certified lengths: medians 3.0 (A) and 5.0 (B)
-    assert res.costs == {"A": 3.0, "B": 5.0}
-    assert fig.axes[0].get_yscale() == "log"
-    assert len([a for a in fig.axes[0].patches if a.get_gid() == "box:time"]) == 2
-    assert [t.get_text() for t in fig.axes[2].get_xticklabels()] == ["A", "B"]
-    assert res.legend == ("certified", "collides", "uncertified, probes clean")
-    _png_ok(res.png)
-    assert res.files == (res.png, res.svg) and res.svg.is_file()
-    with pytest.raises(ValueError, match="no planner arms"):
-        plot_benchmark(runs, [], tmp_path / "bad")
 
 
 # ----------------------------------------------------------------------------------------------
