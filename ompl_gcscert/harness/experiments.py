@@ -421,9 +421,13 @@ def _planner_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 def sampling_planners(scene_name: str = "panda_shelf", library: str | None = None, out: Path = Path("results/sampling"), *,
                       arms: Sequence[str] = ("CertifiedGCS", "RRTConnect", "RRTConnect+cert", "BITstar", "BITstar+cert", "AITstar", "AITstar+cert"),
                       runs: int = 5, time_limit: float = 10.0, limit: int | None = None, executor=None, progress=None) -> dict[str, Any]:
-    """Share of delivered paths that certify, time to first certified, cost ratio to ours."""
+    """Share of delivered paths that certify, time to first certified, paired cost ratio.
+
+    The cost ratio is paired by query (``harness.report``): an arm's certified cost over the best
+    certified cost any arm found on the query, its median over the same queries for every arm.
+    """
     from .benchmark import run_benchmark
-    from .report import first_certified_times, summary_table
+    from .report import summarize, summary_table
 
     scene = load_scene(scene_name)
     lib = scene_library(scene, library)
@@ -432,27 +436,19 @@ def sampling_planners(scene_name: str = "panda_shelf", library: str | None = Non
     res = run_benchmark(scene_name, str(path), queries, list(arms), runs=runs, time_limit=time_limit, out_dir=out,
                         experiment="sampling", executor=executor, progress=progress)
     recs = res.records
-    rows = []
-    for arm in arms:
-        rs = [r for r in recs if r.arm == arm]
-        ratios = []
-        for q in queries:
-            ours = [r.length for r in recs if r.arm == "CertifiedGCS" and r.query == q.name and r.certified]
-            theirs = [r.length for r in rs if r.query == q.name and r.certified]
-            if ours and theirs:
-                ratios.append(float(np.median(theirs)) / min(ours))
-        t = [x for x in first_certified_times(rs) if math.isfinite(x)]
-        rows.append({"arm": arm, "runs": len(rs), "solved": sum(r.solved for r in rs), "certified": sum(r.certified for r in rs),
-                     "certified_share": sum(r.certified for r in rs) / max(len(rs), 1),
-                     "queries_never_certified": sum(not any(r.certified for r in rs if r.query == q.name) for q in queries),
-                     "t_first_certified_median": float(np.median(t)) if t else math.inf,
-                     "cost_ratio_median": float(np.median(ratios)) if ratios else math.nan})
+    rows = [{"arm": s.arm, "runs": s.runs, "solved": s.solved, "certified": s.certified,
+             "certified_share": s.certified / max(s.runs, 1),
+             "queries_never_certified": len(s.queries) - s.certified_queries,
+             "t_first_certified_median": s.t_first_certified_median,
+             "t_final_median": s.t_final_median,
+             "cost_ratio_median": s.cost_ratio_median} for s in summarize(recs)]
     md = [f"# Sampling-based planners on {scene_name}", "", (f"{len(queries)} queries x {runs} runs, {time_limit:g} s per run. "
           "Delivered path = OMPL's simplified path (raw path for the GCS planners)."), "",
-          "| planner | runs | certified share | queries never certified | first certified (median s) | cost / ours (median) |",
-          "| --- | ---: | ---: | ---: | ---: | ---: |"]
+          "| planner | runs | certified share | queries never certified | first certified (median s) | "
+          "final answer (median s) | cost / best certified (median) |",
+          "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     md += [f"| {r['arm']} | {r['runs']} | {_pct(r['certified_share'])} | {r['queries_never_certified']} | "
-           f"{r['t_first_certified_median']:.3f} | {r['cost_ratio_median']:.3f} |" for r in rows]
+           f"{r['t_first_certified_median']:.3f} | {r['t_final_median']:.3f} | {r['cost_ratio_median']:.3f} |" for r in rows]
     md += ["", "## Benchmark summary", "", summary_table(recs)]
     data = {"scene": scene_name, "rows": rows, "db": str(res.db), "report": str(res.report)}
     data["files"] = {k: str(v) for k, v in _write(out, "sampling", data, "\n".join(md)).items()}
