@@ -4,13 +4,49 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .common import Command, UserError, check_positive, parse_configuration
 
-__all__ = ["COMMANDS", "DEMO_PLANNERS", "cmd_benchmark", "cmd_demo", "run_benchmark_command", "select_queries"]
+if TYPE_CHECKING:
+    from ..harness.benchmark import BenchmarkResult
 
-#: The demo's line-up and the benchmark's default.
-DEMO_PLANNERS = "CertifiedGCS,GCSStar,RRTConnect,RRTConnect+cert"
+__all__ = [
+    "COMMANDS",
+    "DEMO_PLANNERS",
+    "DEMO_QUERIES",
+    "DEMO_SCENE",
+    "DEMO_TIME",
+    "FULL_RUNS",
+    "FULL_TIME",
+    "closing_lines",
+    "cmd_benchmark",
+    "cmd_demo",
+    "full_benchmark_command",
+    "run_benchmark_command",
+    "select_queries",
+]
+
+#: The demo's line-up and the benchmark's default: our planner, GCS*, and OMPL's RRT-Connect, BIT*
+#: and AIT*, each with OMPL's discrete motion validator and with our certificate (``+cert``).
+DEMO_PLANNERS = (
+    "CertifiedGCS,GCSStar,RRTConnect,RRTConnect+cert,BITstar,BITstar+cert,AITstar,AITstar+cert"
+)
+#: The demo's scene (the shipped default), grasp queries and time limit per run (s): sized so a
+#: fresh clone installs and runs ``make demo`` in about 5 minutes on 2 cores.
+DEMO_SCENE = "panda_shelf"
+DEMO_QUERIES = 5
+DEMO_TIME = 4.0
+#: The full benchmark of the demo's line-up (``gcscert benchmark``'s default planners): every
+#: grasp query, this many runs of this many seconds each.
+FULL_RUNS, FULL_TIME = 5, 10.0
+
+
+def full_benchmark_command(scene: str) -> str:
+    """The command of the full benchmark on ``scene``: the demo's line-up on every grasp query."""
+    return (
+        f"gcscert benchmark {scene} --runs {FULL_RUNS} --time {FULL_TIME:g} --out results/benchmark"
+    )
 
 
 def configure_benchmark(p: argparse.ArgumentParser) -> None:
@@ -18,19 +54,43 @@ def configure_benchmark(p: argparse.ArgumentParser) -> None:
     from ..planners.arms import ARMS
 
     p.add_argument("scene", help="scene name or TOML path")
-    p.add_argument("--library", help="region library: path, SCENE/NAME or SCENE (default: the scene's default library)")
-    p.add_argument("--queries", default="grasp", help="'grasp' (pairs of grasp_* configurations the library connects), "
-                   "'named' (all named pairs) or A:B,C:D of named configurations (default grasp)")
+    p.add_argument(
+        "--library",
+        help="region library: path, SCENE/NAME or SCENE (default: the scene's default library)",
+    )
+    p.add_argument(
+        "--queries",
+        default="grasp",
+        help="'grasp' (pairs of grasp_* configurations the library connects), "
+        "'named' (all named pairs) or A:B,C:D of named configurations (default grasp)",
+    )
     p.add_argument("--limit", type=int, default=None, help="use at most this many queries")
-    p.add_argument("--planners", default=DEMO_PLANNERS, help=f"comma-separated arms from: {', '.join(ARMS)}")
+    p.add_argument(
+        "--planners", default=DEMO_PLANNERS, help=f"comma-separated arms from: {', '.join(ARMS)}"
+    )
     p.add_argument("--runs", type=int, default=1, help="runs per query and planner (default 1)")
-    p.add_argument("--time", type=float, default=10.0, help="time limit per run in seconds (default 10)")
+    p.add_argument(
+        "--time", type=float, default=10.0, help="time limit per run in seconds (default 10)"
+    )
     p.add_argument("--jobs", type=int, default=None, help="parallel jobs (default: one per core)")
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--param", action="append", metavar="NAME=VALUE", help="CertifiedGCS parameter (repeatable)")
-    p.add_argument("--out", type=Path, default=Path("results/benchmark"), help="output folder (default results/benchmark)")
-    p.add_argument("--padding", type=float, default=0.0, metavar="M",
-                   help="safety margin in m: checker, certificate, CertifiedGCS and the judge prove clearance >= M (default 0)")
+    p.add_argument(
+        "--param", action="append", metavar="NAME=VALUE", help="CertifiedGCS parameter (repeatable)"
+    )
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("results/benchmark"),
+        help="output folder (default results/benchmark)",
+    )
+    p.add_argument(
+        "--padding",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="safety margin in m: checker, certificate, CertifiedGCS and the judge prove "
+        "clearance >= M (default 0)",
+    )
 
 
 def select_queries(scene, lib, spec: str, limit: int | None):
@@ -50,14 +110,19 @@ def select_queries(scene, lib, spec: str, limit: int | None):
             qa, qb = parse_configuration(scene, a), parse_configuration(scene, b)
             qs.append(Query(f"{a}-{b}", tuple(map(float, qa)), tuple(map(float, qb))))
     if not qs:
-        raise UserError(f"no queries: {spec!r} gives none on {scene.name}" + (" that the library connects" if lib else ""))
+        raise UserError(
+            f"no queries: {spec!r} gives none on {scene.name}"
+            + (" that the library connects" if lib else "")
+        )
     if limit and len(qs) > limit:  # spread the chosen queries over the whole list
         step = len(qs) / limit
         qs = [qs[int(i * step)] for i in range(limit)]
     return qs
 
 
-def run_benchmark_command(args: argparse.Namespace, *, title: str = "benchmark") -> int:
+def run_benchmark_command(
+    args: argparse.Namespace, *, title: str = "benchmark", full_benchmark: str | None = None
+) -> int:
     """Shared by ``benchmark`` and ``demo``: run, print the table, say where the files are."""
     from concurrent.futures import ThreadPoolExecutor
 
@@ -80,16 +145,63 @@ def run_benchmark_command(args: argparse.Namespace, *, title: str = "benchmark")
         lib_path = str(lib.path)
     queries = select_queries(scene, lib, args.queries, args.limit)
     jobs = len(queries) * len(arms)
-    print(f"{title}: {scene.name}, {len(queries)} queries x {len(arms)} planners x {args.runs} runs, "
-          f"{args.time:g} s limit -> {args.out}")
+    print(
+        f"{title}: {scene.name}, {len(queries)} queries x {len(arms)} planners x {args.runs} runs, "
+        f"{args.time:g} s limit, in OMPL's Benchmark -> {args.out}"
+    )
+    print(f"planners: {', '.join(arms)}")
     ex = ThreadPoolExecutor(max_workers=args.jobs) if args.jobs else None
-    res = run_benchmark(str(scene.source), lib_path, queries, arms, runs=args.runs, time_limit=args.time, seed=args.seed,
-                        out_dir=args.out, experiment=title, executor=ex, progress=Progress(jobs, "jobs"),
-                        planner_params=parse_assignments(args.param, "--param"), padding=args.padding)
+    res = run_benchmark(
+        str(scene.source),
+        lib_path,
+        queries,
+        arms,
+        runs=args.runs,
+        time_limit=args.time,
+        seed=args.seed,
+        out_dir=args.out,
+        experiment=title,
+        executor=ex,
+        progress=Progress(jobs, "jobs"),
+        planner_params=parse_assignments(args.param, "--param"),
+        padding=args.padding,
+    )
     print(summary_table(res.records))
-    print(f"\nlogs: {args.out / 'logs'}\ndatabase (Planner Arena): {res.db}\nreport: {res.report}\nplots: "
-          + ", ".join(map(str, res.plots)) + f"\n({res.wall_time:.0f} s)")
+    print(
+        f"\n{res.wall_time:.0f} s. cost / best: a planner's certified cost over the best "
+        "certified cost any planner found on the query, median over the same queries for every "
+        "planner (— : certified at most half of them)."
+    )
+    if full_benchmark:  # say how big it is
+        n_all = len(select_queries(scene, lib, args.queries, None))
+        full_benchmark += (
+            f"   (all {n_all} queries x {len(arms)} planners x {FULL_RUNS} runs,"
+            f" up to {FULL_TIME:g} s each)"
+        )
+    for line in closing_lines(res, full_benchmark=full_benchmark):
+        print(line)
     return 0
+
+
+def closing_lines(res: BenchmarkResult, *, full_benchmark: str | None = None) -> list[str]:
+    """What a newcomer can do next: open the database, read the report and plots, run more.
+
+    The third line (the command for the full benchmark) only when ``full_benchmark`` is given.
+    """
+    logs = res.out_dir / "logs"
+    if res.db is not None:
+        db = (
+            f"database: {res.db} - upload it at https://plannerarena.org or open it in a local "
+            f"Planner Arena (OMPL's plannerarena); ompl_benchmark_statistics.py {logs}/*.log "
+            "makes one from the OMPL logs"
+        )
+    else:
+        db = f"database: none (no job wrote an OMPL log in {logs})"
+    plots = ", ".join(str(p) for p in res.plots) or "none"
+    lines = [db, f"report: {res.report}; plots: {plots}"]
+    if full_benchmark:
+        lines.append(f"full benchmark: {full_benchmark}")
+    return lines
 
 
 def cmd_benchmark(args: argparse.Namespace) -> int:
@@ -101,24 +213,54 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
 
 def configure_demo(p: argparse.ArgumentParser) -> None:
     """Options of ``gcscert demo``."""
-    p.add_argument("--scene", default="panda_shelf", help="scene (default: the shipped default, panda_shelf)")
-    p.add_argument("--queries", type=int, default=6, help="grasp queries to run (default 6)")
-    p.add_argument("--time", type=float, default=10.0, help="time limit per run in seconds (default 10)")
+    p.add_argument(
+        "--scene", default=DEMO_SCENE, help=f"scene (default: the shipped default, {DEMO_SCENE})"
+    )
+    p.add_argument(
+        "--queries",
+        type=int,
+        default=DEMO_QUERIES,
+        help=f"grasp queries to run, spread over all of them (default {DEMO_QUERIES})",
+    )
+    p.add_argument(
+        "--time",
+        type=float,
+        default=DEMO_TIME,
+        help=f"time limit per run in seconds (default {DEMO_TIME:g})",
+    )
     p.add_argument("--out", default="results/demo", help="output folder (default results/demo)")
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """The main job: a short head to head on the default scene's grasp queries, every answer judged."""
+    """The main job: CertifiedGCS, GCS* and OMPL's RRT-Connect, BIT* and AIT* (each with OMPL's
+    motion check and with our certificate) on the default scene's grasp queries, every answer
+    judged."""
     check_positive(args, "queries", "time")
     bench = argparse.Namespace(
-        scene=args.scene, library=None, queries="grasp", limit=args.queries, planners=DEMO_PLANNERS,
-        runs=1, time=args.time, jobs=None, seed=1, param=None, out=Path(args.out), padding=0.0,
+        scene=args.scene,
+        library=None,
+        queries="grasp",
+        limit=args.queries,
+        planners=DEMO_PLANNERS,
+        runs=1,
+        time=args.time,
+        jobs=None,
+        seed=1,
+        param=None,
+        out=Path(args.out),
+        padding=0.0,
     )
-    return run_benchmark_command(bench, title="demo")
+    return run_benchmark_command(
+        bench, title="demo", full_benchmark=full_benchmark_command(args.scene)
+    )
 
 
 COMMANDS = (
     Command("demo", "run the main job on the shipped default scene", configure_demo, cmd_demo),
-    Command("benchmark", "run planners head to head in OMPL's Benchmark, judge every answer", configure_benchmark,
-            cmd_benchmark),
+    Command(
+        "benchmark",
+        "run planners head to head in OMPL's Benchmark, judge every answer",
+        configure_benchmark,
+        cmd_benchmark,
+    ),
 )
