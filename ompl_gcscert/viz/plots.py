@@ -31,6 +31,7 @@ from .style import (
     TITLE_SIZE,
     arm_style,
     figure_legend,
+    log_axis,
     new_figure,
     save_figure,
     style_plot_axes,
@@ -384,9 +385,19 @@ def _log_limits(ax: Any, values: np.ndarray, *, pad: float = 1.6) -> None:
     """Log x axis around the finite positive ``values`` (nothing to show: leave it linear)."""
     pos = values[np.isfinite(values) & (values > 0)]
     if len(pos):
-        ax.set_xscale("log")
-        lo, hi = float(pos.min()), float(pos.max())
-        ax.set_xlim(lo / pad, max(hi * pad, lo * pad * pad))
+        log_axis(ax, float(pos.min()) / pad, float(pos.max()) * pad)
+
+
+def _ratio_log_axis(ax: Any, lo: float, hi: float) -> None:
+    """A log x axis for cost ratios, labelled at round ratios (1, 1.5, 2, 3, 5, 10, ...)."""
+    from matplotlib.ticker import NullFormatter
+
+    ax.set_xscale("log")
+    ax.set_xlim(lo, hi)
+    steps = (1, 2, 5, 10, 20, 50, 100, 200, 500) if hi / lo > 20 else (1, 1.5, 2, 3, 5, 10, 20)
+    ticks = [t for t in steps if lo <= t <= hi]
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.xaxis.set_minor_formatter(NullFormatter())
 
 
 def plot_benchmark(arms: Sequence[ArmOutcomes], out_stem: str | os.PathLike) -> FigureResult:
@@ -399,7 +410,8 @@ def plot_benchmark(arms: Sequence[ArmOutcomes], out_stem: str | os.PathLike) -> 
     (a) share of runs per outcome (certified green, colliding red, uncertified although every
         probe was clean orange, no answer grey), stacked;
     (b) each query's cost ratio (the arm's certified cost over the best certified cost any arm
-        found on that query; log axis when it spans more than 3×), the median as a black bar;
+        found on that query; a log axis labelled at round ratios when it spans more than 3×),
+        the median as a black bar;
         ``k/n`` at the right: queries with a certified answer of those some arm certified;
     (c) each query's time to the first certified answer (log axis; s), the median as a black
         bar, the median time to the final answer as an open square;
@@ -457,7 +469,7 @@ def plot_benchmark(arms: Sequence[ArmOutcomes], out_stem: str | os.PathLike) -> 
     drawn_ratio = _strip(ax_b, y, arms, ratios, [a.cost_ratio_median for a in arms], "ratio")
     fin = np.concatenate([r[np.isfinite(r)] for r in ratios]) if ratios else np.array([])
     if len(fin) and fin.max() > 3 * max(fin.min(), 1e-9):
-        _log_limits(ax_b, fin, pad=1.15)
+        _ratio_log_axis(ax_b, float(fin.min()) / 1.15, float(fin.max()) * 1.15)
     elif len(fin):
         ax_b.set_xlim(min(0.97, float(fin.min()) - 0.03), float(fin.max()) * 1.06 + 0.02)
     ax_b.axvline(1.0, color="black", linewidth=0.8, linestyle=":", gid="ratio:one")
@@ -530,7 +542,9 @@ def plot_benchmark(arms: Sequence[ArmOutcomes], out_stem: str | os.PathLike) -> 
     if missing:
         xlabel += "\nno anytime data recorded: " + ", ".join(missing) + " (final answers only)"
     if curve_arms or final_only:
-        ax_d.set_xscale("log")
+        times = [t for a in arms if a.anytime is not None for t in a.anytime.times if t > 0]
+        times += [a.t_final_median for a in arms if a.arm in final_only]
+        log_axis(ax_d, min(times), max(times) * 1.1)
         ax_d.axhline(1.0, color="black", linewidth=0.8, linestyle=":", gid="anytime:one")
     else:
         xlabel = "no anytime arm answered" if missing else "no anytime arm in this line-up"

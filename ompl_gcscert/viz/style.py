@@ -33,7 +33,9 @@ __all__ = [
     "figure_legend",
     "legend_below",
     "legend_overlaps",
+    "log_axis",
     "new_figure",
+    "tick_label_overlaps",
     "region_colors",
     "save_figure",
     "style_plot_axes",
@@ -160,9 +162,27 @@ def new_figure(
 
 
 def style_plot_axes(ax: Any, *, grid_axis: str = "both") -> None:
-    """The look of a data plot's panel: small tick labels and a faint grid along ``grid_axis``."""
-    ax.tick_params(labelsize=LABEL_SIZE)
+    """The look of a data plot's panel: small tick labels (minor ones of a log axis too) and a
+    faint grid along ``grid_axis``."""
+    ax.tick_params(which="both", labelsize=LABEL_SIZE)
     ax.grid(True, axis=grid_axis, alpha=GRID_ALPHA)
+
+
+def log_axis(ax: Any, lo: float, hi: float, *, axis: str = "x", decades: float = 2.0) -> None:
+    """A log ``axis`` ("x" or "y") showing ``[lo, hi]`` (> 0), widened about its geometric middle to
+    at least ``decades`` decades, labelled at the powers of ten only (minor ticks unlabelled: on a
+    short log axis matplotlib labels them, and they run into each other)."""
+    from matplotlib.ticker import NullFormatter
+
+    if not (0 < lo <= hi):
+        raise ValueError(f"log axis limits must satisfy 0 < lo <= hi, got {lo}, {hi}")
+    span = 10.0**decades
+    if hi / lo < span:
+        mid = (lo * hi) ** 0.5
+        lo, hi = mid / span**0.5, mid * span**0.5
+    getattr(ax, f"set_{axis}scale")("log")
+    getattr(ax, f"set_{axis}lim")(lo, hi)
+    getattr(ax, f"{axis}axis").set_minor_formatter(NullFormatter())
 
 
 def legend_below(ax: Any, handles: Sequence[Any] | None = None, *, ncol: int = 1) -> list[str]:
@@ -235,6 +255,30 @@ def legend_overlaps(fig: Any) -> list[str]:
                     ext = Bbox.intersection(ext, panel)
                 if ext is not None and ext.width > 0 and ext.height > 0 and box.overlaps(ext):
                     out.append(f"{name} over {type(a).__name__} {a.get_gid() or a.get_label()!r}")
+    return out
+
+
+def tick_label_overlaps(fig: Any) -> list[str]:
+    """Tick labels of ``fig`` that run into each other: ``"panel i x: 'a' / 'b'"`` per pair.
+
+    Renders ``fig`` and compares the boxes of the visible, non-empty tick labels (major and
+    minor) of each axis of each panel. An empty list: every label can be read.
+    """
+    fig.draw_without_rendering()
+    renderer = fig.canvas.get_renderer()
+    out = []
+    for i, ax in enumerate(fig.axes):
+        for name, axis in (("x", ax.xaxis), ("y", ax.yaxis)):
+            labels = [
+                t for t in axis.get_ticklabels(which="both") if t.get_visible() and t.get_text()
+            ]
+            boxes = [t.get_window_extent(renderer) for t in labels]
+            for a in range(len(labels)):
+                for b in range(a + 1, len(labels)):
+                    if boxes[a].overlaps(boxes[b]):
+                        out.append(
+                            f"panel {i} {name}: {labels[a].get_text()!r} / {labels[b].get_text()!r}"
+                        )
     return out
 
 

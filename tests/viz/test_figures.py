@@ -29,7 +29,7 @@ from ompl_gcscert.viz.planar import (
     residual_library,
 )
 from ompl_gcscert.viz.plots import plot_dimension_law, plot_head_to_head
-from ompl_gcscert.viz.style import COLORS, legend_overlaps
+from ompl_gcscert.viz.style import COLORS, legend_overlaps, tick_label_overlaps
 
 # a tiny floorplan2d library: the south-west room in two halves (a shared face at x = 2.5), the
 # south door (overlaps both the room and the south-east room), the south-east room west of the
@@ -147,7 +147,7 @@ def test_decomposition_draws_one_patch_per_region_and_interface(scene, tiny, tmp
     assert f"{n_over} volume overlaps" in res.legend and f"{n_face} shared faces" in res.legend
     assert any("5 seeds" == t for t in res.legend)
     _png_ok(res.png)
-    assert legend_overlaps(res.figure) == []  # no legend covers a panel or its data
+    assert legend_overlaps(res.figure) == [] and tick_label_overlaps(res.figure) == []
     svg = res.svg.read_text()
     assert svg.count('id="region"') + svg.count("id='region'") >= 1 and "<svg" in svg
 
@@ -201,7 +201,7 @@ def test_method_draws_rounds_ellipse_pruning_and_costs(scene, tiny, tmp_path):
     assert res.interfaces["overlap"] + res.interfaces["face"] == len(tiny.interfaces)
     assert res.facts["round1_samples"] <= len(tiny.interfaces) and res.facts["roundN_samples"] >= 1
     _png_ok(res.png)
-    assert legend_overlaps(res.figure) == []  # no legend covers a panel or its data
+    assert legend_overlaps(res.figure) == [] and tick_label_overlaps(res.figure) == []
 
 
 def test_method_rejects_a_query_without_a_path(scene, tiny, tmp_path):
@@ -272,7 +272,7 @@ def test_failure_draws_residual_reference_certified_path_and_balls(scene, tiny, 
         assert circ.radius == pytest.approx(scene.clearance(c) / L, abs=1e-6)
     assert res.regions == grown.num_regions
     _png_ok(res.png)
-    assert legend_overlaps(res.figure) == []  # no legend covers a panel or its data
+    assert legend_overlaps(res.figure) == [] and tick_label_overlaps(res.figure) == []
 
 
 # ----------------------------------------------------------------------------------------------
@@ -332,7 +332,7 @@ def test_plot_dimension_law(tmp_path):
         "answers colliding",
     }
     _png_ok(res.png)
-    assert legend_overlaps(res.figure) == []  # no legend covers a panel or its data
+    assert legend_overlaps(res.figure) == [] and tick_label_overlaps(res.figure) == []
     # the contamination experiment's row form, with a row lacking answer counts
     rows = [{key: DIMLAW[key][i] for key in DIMLAW} for i in range(len(DIMLAW["k"]))]
     del rows[0]["answers_total"], rows[0]["answers_colliding"]
@@ -362,7 +362,7 @@ def test_plot_head_to_head(tmp_path):
     assert res.legend == ("invalid", "certified", "refused")
     assert math.isnan(res.costs["GCSRelaxation"]) and res.costs["GCSStar"] == pytest.approx(0.97)
     _png_ok(res.png)
-    assert legend_overlaps(res.figure) == []  # no legend covers a panel or its data
+    assert legend_overlaps(res.figure) == [] and tick_label_overlaps(res.figure) == []
     with pytest.raises(ValueError, match="missing"):
         plot_head_to_head({"planners": [{"name": "x"}]}, tmp_path / "bad")
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ompl_gcscert.viz.plots import plot_benchmark
-from ompl_gcscert.viz.style import legend_overlaps
+from ompl_gcscert.viz.style import legend_overlaps, tick_label_overlaps
 
 INF, NAN = math.inf, math.nan
 
@@ -156,6 +156,7 @@ def test_anytime_panel_draws_curves_and_names_arms_without_data(res):
 
 def test_no_legend_covers_anything_and_files_are_written(arms, res, tmp_path):
     assert legend_overlaps(res.figure) == []
+    assert tick_label_overlaps(res.figure) == []
     assert res.png.is_file() and res.svg.is_file() and res.files == (res.png, res.svg)
     assert res.costs["RRTConnect"] == 1.5 and res.costs["BITstar"] == INF
     # many arms with long names: the legends still stay off the panels
@@ -163,7 +164,13 @@ def test_no_legend_covers_anything_and_files_are_written(arms, res, tmp_path):
         _arm(f"{a}+cert", (1, 1, 1, 1), (1.0, 2.0, NAN, INF), (0.1, 1.0, INF, INF), 2.0)
         for a in ("RRTConnect", "BITstar", "AITstar", "GCSStar", "GCSRelaxation", "DrakeGCS-full")
     ]
-    assert legend_overlaps(plot_benchmark(arms + many, tmp_path / "many").figure) == []
+    many.append(
+        _arm("RRTConnect+slow", (1, 0, 0, 3), (30.0, INF, NAN, INF), (0.2, INF, INF, INF), 9.0)
+    )
+    fig = plot_benchmark(arms + many, tmp_path / "many").figure
+    assert legend_overlaps(fig) == [] and tick_label_overlaps(fig) == []
+    assert fig.axes[1].get_xscale() == "log"  # ratios from 1 to 30
+    assert [t.get_text() for t in fig.axes[1].get_xticklabels()] == ["1", "2", "5", "10", "20"]
 
 
 def test_without_anytime_arms_and_without_arms(tmp_path, arms):

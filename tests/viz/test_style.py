@@ -9,7 +9,9 @@ from ompl_gcscert.viz.style import (
     figure_legend,
     legend_below,
     legend_overlaps,
+    log_axis,
     new_figure,
+    tick_label_overlaps,
 )
 
 
@@ -67,3 +69,23 @@ def test_arm_style_hue_by_planner_dash_by_validator():
     }
     assert len(hues) == 5
     assert arm_style("SomethingNew") == arm_style("SomethingNew")  # stable for unknown planners
+
+
+def test_tick_label_overlaps_finds_crowded_labels_and_log_axis_avoids_them():
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    fig, [ax] = new_figure(1, width=2.5, height=2.0)
+    ax.plot([0.2, 4.0], [1, 2])
+    ax.set_xscale("log")
+    ax.set_xlim(0.2, 4.0)  # 1.3 decades: matplotlib labels the minor ticks
+    ax.xaxis.set_minor_formatter(LogFormatterSciNotation(labelOnlyBase=False))
+    ax.tick_params(which="both", labelsize=10)
+    assert any(f.startswith("panel 0 x:") for f in tick_label_overlaps(fig))
+    fig2, [ax2] = new_figure(1, width=2.5, height=2.0)
+    ax2.plot([0.2, 4.0], [1, 2])
+    log_axis(ax2, 0.2, 4.0)
+    assert tick_label_overlaps(fig2) == []
+    lo, hi = ax2.get_xlim()
+    assert hi / lo == pytest.approx(100.0) and lo < 0.2 and hi > 4.0  # widened to two decades
+    with pytest.raises(ValueError, match="0 < lo"):
+        log_axis(ax2, 0.0, 1.0)
