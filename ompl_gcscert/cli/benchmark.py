@@ -35,7 +35,7 @@ DEMO_PLANNERS = (
 #: The demo's scene (the shipped default), grasp queries and time limit per run (s): sized so a
 #: fresh clone installs and runs ``make demo`` in about 5 minutes on 2 cores.
 DEMO_SCENE = "panda_shelf"
-DEMO_QUERIES = 5
+DEMO_QUERIES = 4
 DEMO_TIME = 4.0
 #: The full benchmark of the demo's line-up (``gcscert benchmark``'s default planners): every
 #: grasp query, this many runs of this many seconds each.
