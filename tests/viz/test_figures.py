@@ -1,6 +1,6 @@
 """Figures: what they draw (patches per region and interface, samples, paths, balls, costs), not
-only that they run; the planar models they draw; the experiment and benchmark plots on synthetic
-data. (The certificate balls' chain is tested with the certificate, in test_certificate.py.)"""
+only that they run; the planar models they draw; the experiment plots on synthetic data (the
+benchmark plot: test_plots.py). (The certificate balls' chain is tested with the certificate, in test_certificate.py.)"""
 
 from __future__ import annotations
 
@@ -28,8 +28,8 @@ from ompl_gcscert.viz.planar import (
     residual_grid,
     residual_library,
 )
-from ompl_gcscert.viz.plots import plot_benchmark, plot_dimension_law, plot_head_to_head
-from ompl_gcscert.viz.style import COLORS
+from ompl_gcscert.viz.plots import plot_dimension_law, plot_head_to_head
+from ompl_gcscert.viz.style import COLORS, legend_overlaps, tick_label_overlaps
 
 # a tiny floorplan2d library: the south-west room in two halves (a shared face at x = 2.5), the
 # south door (overlaps both the room and the south-east room), the south-east room west of the
@@ -147,6 +147,7 @@ def test_decomposition_draws_one_patch_per_region_and_interface(scene, tiny, tmp
     assert f"{n_over} volume overlaps" in res.legend and f"{n_face} shared faces" in res.legend
     assert any("5 seeds" == t for t in res.legend)
     _png_ok(res.png)
+    assert legend_overlaps(res.figure) == [] and tick_label_overlaps(res.figure) == []
     svg = res.svg.read_text()
     assert svg.count('id="region"') + svg.count("id='region'") >= 1 and "<svg" in svg
 
@@ -200,6 +201,7 @@ def test_method_draws_rounds_ellipse_pruning_and_costs(scene, tiny, tmp_path):
     assert res.interfaces["overlap"] + res.interfaces["face"] == len(tiny.interfaces)
     assert res.facts["round1_samples"] <= len(tiny.interfaces) and res.facts["roundN_samples"] >= 1
     _png_ok(res.png)
+    assert legend_overlaps(res.figure) == [] and tick_label_overlaps(res.figure) == []
 
 
 def test_method_rejects_a_query_without_a_path(scene, tiny, tmp_path):
@@ -270,6 +272,7 @@ def test_failure_draws_residual_reference_certified_path_and_balls(scene, tiny, 
         assert circ.radius == pytest.approx(scene.clearance(c) / L, abs=1e-6)
     assert res.regions == grown.num_regions
     _png_ok(res.png)
+    assert legend_overlaps(res.figure) == [] and tick_label_overlaps(res.figure) == []
 
 
 # ----------------------------------------------------------------------------------------------
@@ -329,6 +332,7 @@ def test_plot_dimension_law(tmp_path):
         "answers colliding",
     }
     _png_ok(res.png)
+    assert legend_overlaps(res.figure) == [] and tick_label_overlaps(res.figure) == []
     # the contamination experiment's row form, with a row lacking answer counts
     rows = [{key: DIMLAW[key][i] for key in DIMLAW} for i in range(len(DIMLAW["k"]))]
     del rows[0]["answers_total"], rows[0]["answers_colliding"]
@@ -358,42 +362,9 @@ def test_plot_head_to_head(tmp_path):
     assert res.legend == ("invalid", "certified", "refused")
     assert math.isnan(res.costs["GCSRelaxation"]) and res.costs["GCSStar"] == pytest.approx(0.97)
     _png_ok(res.png)
+    assert legend_overlaps(res.figure) == [] and tick_label_overlaps(res.figure) == []
     with pytest.raises(ValueError, match="missing"):
         plot_head_to_head({"planners": [{"name": "x"}]}, tmp_path / "bad")
-
-
-def test_plot_benchmark(tmp_path):
-    from types import SimpleNamespace as NS
-
-    # two arms of four runs: A certifies 3 (one refused); B certifies 1, collides twice and once
-    # passes the probes without the certificate
-    runs = [NS(arm="A", time=t, length=c, certified=ok) for t, c, ok in
-            [(0.1, 2.0, True), (0.2, 3.0, True), (0.4, 4.0, True), (math.nan, math.inf, False)]]
-    runs += [NS(arm="B", time=t, length=c, certified=ok) for t, c, ok in
-             [(1.0, 5.0, True), (2.0, 1.0, False), (3.0, 1.5, False), (4.0, 1.8, False)]]
-    arms = [NS(arm="A", runs=4, certified=3, invalid=0, colliding=0),
-            NS(arm="B", runs=4, certified=1, invalid=3, colliding=2)]
-    res = plot_benchmark(runs, arms, tmp_path / "bench")
-    fig = res.figure
-    assert res.facts["arms"] == ["A", "B"] and res.facts["bars"] == 6
-    assert res.facts["certified_share"] == [0.75, 0.25]
-    assert res.facts["colliding_share"] == [0.0, 0.5]
-    assert res.facts["uncertified_share"] == [0.0, 0.25]
-    heights = {}
-    for p in fig.axes[1].patches:
-        heights.setdefault(p.get_gid(), []).append(p.get_height())
-    assert heights == {"bar:certified": [0.75, 0.25], "bar:colliding": [0.0, 0.5],
-                       "bar:thin": [0.0, 0.25]}
-    # panel (c) only holds certified lengths: medians 3.0 (A) and 5.0 (B)
-    assert res.costs == {"A": 3.0, "B": 5.0}
-    assert fig.axes[0].get_yscale() == "log"
-    assert len([a for a in fig.axes[0].patches if a.get_gid() == "box:time"]) == 2
-    assert [t.get_text() for t in fig.axes[2].get_xticklabels()] == ["A", "B"]
-    assert res.legend == ("certified", "collides", "uncertified, probes clean")
-    _png_ok(res.png)
-    assert res.files == (res.png, res.svg) and res.svg.is_file()
-    with pytest.raises(ValueError, match="no planner arms"):
-        plot_benchmark(runs, [], tmp_path / "bad")
 
 
 # ----------------------------------------------------------------------------------------------
