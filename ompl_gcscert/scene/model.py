@@ -15,7 +15,7 @@ import math
 import os
 import time
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import robots as _robots
-from .spec import check_keys, find_scene_file, parse_scene_name, resolve_path, robot_data_share, scene_error, substitute, typed_parameter, vector
+from .spec import check_keys, check_obstacle_tables, find_scene_file, parse_scene_name, resolve_path, robot_data_share, scene_error, substitute, typed_parameter, vector
 
 log = logging.getLogger("ompl_gcscert")
 
@@ -69,6 +69,22 @@ class GeometryInfo:
     radius: float  # bounding-sphere radius (m)
     points: np.ndarray = field(repr=False)  # support points in the parent joint frame (m)
     pad: float = 0.0  # geometry is inside the union of balls of radius pad around conv(points)
+
+
+@dataclass(frozen=True, eq=False)
+class _RobotStage:
+    """What a scene keeps when its obstacles change: the parsed robot, never modified."""
+
+    model: Any  # pinocchio Model (shared by every scene derived from this one)
+    geom_model: Any  # pinocchio GeometryModel of the robot's own geometry (copied per world)
+    srdfs: tuple[str, ...]  # prefixed SRDF texts (disabled collision pairs)
+    hash_parts: tuple[str, ...]  # URDF texts, part of the geometry hash
+    urdf_text: str
+    lower: np.ndarray
+    upper: np.ndarray
+    joint_names: list[str]
+    named: dict[str, np.ndarray]
+    meshes: dict = field(default_factory=dict)  # (path, scale) -> (convex hull, file bytes)
 
 
 def load_scene(name_or_path: str | os.PathLike, **overrides: Any) -> Scene:
@@ -140,12 +156,21 @@ class Scene:
         self.description = str(spec.get("description", ""))
         self.workspace_units = str(spec.get("units", "m"))
         self._spec = spec
+        #: The scene this one was changed from (:meth:`with_obstacles`, :meth:`without_obstacles`).
+        self.parent: Scene | None = None
+        self._changes: tuple[dict[str, list], ...] = ()
         self._build(spec, src, base)
         self.load_time = time.perf_counter() - t0
 
-    # -- construction ---------------------------------------------------------------------------
+    # -- construction: the robot stage (parsed once) and the world stage (redone per change) ----
 
     def _build(self, spec: Mapping[str, Any], src: str, base: Path) -> None:
+        self._robot = self._build_robot(spec, src, base)
+        self._build_world(spec, src, base)
+
+    def _build_robot(self, spec: Mapping[str, Any], src: str, base: Path) -> _RobotStage:
+        """Parse the URDFs and SRDFs, lock joints, convexify meshes, read bounds and named
+        configurations: everything a change of obstacles leaves as it is."""
         import coal
         import pinocchio as pin
 
@@ -216,14 +241,51 @@ class Scene:
         for jid in range(1, model.njoints):
             if model.joints[jid].nq != 1 or model.joints[jid].nv != 1:
                 raise scene_error(src, f"joint {model.names[jid]!r} is not a 1-DOF revolute/prismatic joint")
-
-        kinds: dict[int, str] = {}
-        for gid, go in enumerate(gmodel.geometryObjects):
+        for go in gmodel.geometryObjects:  # collision meshes become their convex hulls
             g = go.geometry
-            if isinstance(g, coal.BVHModelBase):  # collision meshes become their convex hulls
+            if isinstance(g, coal.BVHModelBase):
                 g.buildConvexHull(True, "Qt")
                 go.geometry = g.convex
-            kinds[gid] = "robot"
+
+        joint_names = [model.names[j] for j in range(1, model.njoints)]
+        lo = np.array(model.lowerPositionLimit, dtype=float)
+        hi = np.array(model.upperPositionLimit, dtype=float)
+        for jname, (blo, bhi) in dict(spec.get("bounds", {})).items():
+            if jname not in joint_names:
+                raise scene_error(src, f"bounds for unknown joint {jname!r}; joints: {joint_names}")
+            i = joint_names.index(jname)
+            lo[i], hi[i] = float(blo), float(bhi)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)):
+            raise scene_error(src, f"joint bounds must be finite and increasing: {lo}, {hi}")
+        lo.flags.writeable = False
+        hi.flags.writeable = False
+
+        dim = model.nq
+        named = {}
+        for cname, values in dict(spec.get("named_configurations", {})).items():
+            if isinstance(values, Mapping):  # {base, bend}: first joint, bend spread over the rest
+                try:
+                    base_angle, bend = float(values["base"]), float(values["bend"])
+                except (KeyError, TypeError, ValueError):
+                    raise scene_error(src, f"named configuration {cname!r}: table form needs base and bend") from None
+                values = [base_angle] + [bend / max(dim - 1, 1)] * (dim - 1)
+            named[cname] = vector(src, values, dim, f"named configuration {cname!r}")
+        bad = [n for n, q in named.items() if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9)]
+        if bad:
+            raise scene_error(src, f"named configurations outside the joint bounds: {bad}")
+        return _RobotStage(model, gmodel, tuple(srdfs), tuple(hash_parts), urdf_text, lo, hi, joint_names, named)
+
+    def _build_world(self, spec: Mapping[str, Any], src: str, base: Path) -> None:
+        """Add the obstacles and attached objects to a copy of the robot's geometry, filter the
+        collision pairs, and derive what depends on them (broadphase, bounding volumes, reaches,
+        culling, named configurations in collision)."""
+        import pinocchio as pin
+
+        robot = self._robot
+        model = robot.model
+        gmodel = robot.geom_model.copy()  # the robot's geometry objects; their shapes are shared
+        kinds: dict[int, str] = dict.fromkeys(range(gmodel.ngeoms), "robot")
+        self._hash_mesh = []
 
         # obstacles and attached objects
         for kind_key, kind in (("obstacle", "obstacle"), ("attached", "attached")):
@@ -248,12 +310,13 @@ class Scene:
 
         # collision pairs: all, minus SRDF-disabled, adjacent/same-joint robot parts, static-static
         gmodel.addAllCollisionPairs()
-        for srdf in srdfs:
+        for srdf in robot.srdfs:
             pin.removeCollisionPairsFromXML(model, gmodel, srdf, False)
         keep = []
+        parent_joint = [go.parentJoint for go in gmodel.geometryObjects]
         for cp in gmodel.collisionPairs:
             a, b = cp.first, cp.second
-            ja, jb = gmodel.geometryObjects[a].parentJoint, gmodel.geometryObjects[b].parentJoint
+            ja, jb = parent_joint[a], parent_joint[b]
             if ja == 0 and jb == 0:
                 continue
             if kinds[a] != "obstacle" and kinds[b] != "obstacle":
@@ -277,45 +340,20 @@ class Scene:
             model, gmodel, self.geom_data
         )
         self.dim = model.nq
-        self.joint_names = [model.names[j] for j in range(1, model.njoints)]
+        self.joint_names = list(robot.joint_names)
         self.pairs = np.array(keep, dtype=np.int64)
         self.counters = OracleCounters()
         self._geometry_kinds = kinds
-        self._urdf_text = urdf_text
-        self._hash_parts = hash_parts
-
-        lo = np.array(model.lowerPositionLimit, dtype=float)
-        hi = np.array(model.upperPositionLimit, dtype=float)
-        for jname, (blo, bhi) in dict(spec.get("bounds", {})).items():
-            if jname not in self.joint_names:
-                raise scene_error(src, f"bounds for unknown joint {jname!r}; joints: {self.joint_names}")
-            i = self.joint_names.index(jname)
-            lo[i], hi[i] = float(blo), float(bhi)
-        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi)):
-            raise scene_error(src, f"joint bounds must be finite and increasing: {lo}, {hi}")
-        self._lower, self._upper = lo, hi
-        self._lower.flags.writeable = False
-        self._upper.flags.writeable = False
+        self._urdf_text = robot.urdf_text
+        self._hash_parts = list(robot.hash_parts)
+        self._lower, self._upper = robot.lower, robot.upper
 
         self._geometry = [self._geometry_info(gid) for gid in range(gmodel.ngeoms)]
         self._compute_reaches(float(spec.get("reach_pad", 0.005)))
         self._prepare_culling()
 
-        named = {}
-        for cname, values in dict(spec.get("named_configurations", {})).items():
-            if isinstance(values, Mapping):  # {base, bend}: first joint, bend spread over the rest
-                try:
-                    base_angle, bend = float(values["base"]), float(values["bend"])
-                except (KeyError, TypeError, ValueError):
-                    raise scene_error(src, f"named configuration {cname!r}: table form needs base and bend") from None
-                values = [base_angle] + [bend / max(self.dim - 1, 1)] * (self.dim - 1)
-            q = vector(src, values, self.dim, f"named configuration {cname!r}")
-            named[cname] = q
-        self._named = named
-        bad = [n for n, q in named.items() if np.any(q < lo - 1e-9) or np.any(q > hi + 1e-9)]
-        if bad:
-            raise scene_error(src, f"named configurations outside the joint bounds: {bad}")
-        self._named_in_collision = tuple(n for n, q in named.items() if self.clearance(q, check=False) <= 0.0)
+        self._named = {k: v.copy() for k, v in robot.named.items()}
+        self._named_in_collision = tuple(n for n, q in self._named.items() if self.clearance(q, check=False) <= 0.0)
         self.counters.reset()
         if self._named_in_collision:
             log.warning("%s: named configuration(s) in collision: %s", src, ", ".join(self._named_in_collision))
@@ -348,11 +386,14 @@ class Scene:
         if not path.is_file():
             raise FileNotFoundError(f"{src}: {where}: mesh not found: {path}")
         scale = vector(src, spec.get("scale", [1, 1, 1]), 3, f"{where}: scale")
-        loader = coal.MeshLoader()
-        mesh = loader.load(str(path), scale)
-        mesh.buildConvexHull(True, "Qt")
-        self._hash_mesh = getattr(self, "_hash_mesh", []) + [path.read_bytes()]
-        return mesh.convex
+        key = (str(path.resolve()), tuple(float(x) for x in scale))
+        hit = self._robot.meshes.get(key)  # a changed scene reuses the hulls of its meshes
+        if hit is None:
+            mesh = coal.MeshLoader().load(str(path), scale)
+            mesh.buildConvexHull(True, "Qt")
+            hit = self._robot.meshes[key] = (mesh.convex, path.read_bytes())
+        self._hash_mesh.append(hit[1])
+        return hit[0]
 
     @staticmethod
     def _positive(src: str, where: str, spec: Mapping[str, Any], key: str) -> float:
@@ -484,6 +525,126 @@ class Scene:
         lb -= self._cull_r
         return lb
 
+    # -- changing the world at run time ----------------------------------------------------------
+
+    def with_obstacles(self, obstacles: Mapping[str, Any] | Sequence[Mapping[str, Any]]) -> Scene:
+        """A new scene: this one with ``obstacles`` added. The robot model is shared, not parsed again.
+
+        Parameters
+        ----------
+        obstacles : table or sequence of tables
+            Tables as a scene file's ``[[obstacle]]`` takes them (``{"name": "box1", "shape":
+            "box", "size": [0.05, 0.05, 0.1], "xyz": [0.6, 0.1, 0.3]}``; spheres, cylinders,
+            capsules, meshes; m, rad), checked by the same schema. A table with ``link`` is an
+            ``[[attached]]`` object carried by that link. Every table needs a ``name`` unique in
+            the scene (:meth:`without_obstacles` removes by name).
+
+        Returns
+        -------
+        Scene
+            Its own geometry hash, collision pairs, bounding volumes and reaches; the same robot,
+            bounds and named configurations. It pickles (and goes to worker processes) as this
+            scene's recipe plus the change, and :attr:`changes` lists what was changed.
+
+        Raises
+        ------
+        ValueError
+            For a table the schema rejects, a missing or duplicate name, or an unknown link.
+        """
+        entries = [obstacles] if isinstance(obstacles, Mapping) else list(obstacles)
+        entries = [_plain(e) for e in entries]
+        where = f"{self._source_label()}: with_obstacles"
+        check_obstacle_tables(entries, where)
+        taken = set(self.obstacle_names)
+        for n, e in enumerate(entries, start=1):
+            name = e.get("name")
+            if not isinstance(name, str) or not name:
+                raise ValueError(f"{where}: table {n} needs a 'name' (without_obstacles removes by name)")
+            if name in taken:
+                raise ValueError(f"{where}: the scene already has an object named {name!r}")
+            taken.add(name)
+        spec = dict(self._spec)
+        for key, part in (("obstacle", [e for e in entries if "link" not in e]), ("attached", [e for e in entries if "link" in e])):
+            if part:
+                spec[key] = [*spec.get(key, []), *part]
+        return self._changed(spec, {"add": entries})
+
+    def without_obstacles(self, names: str | Sequence[str]) -> Scene:
+        """A new scene: this one without the obstacles or attached objects ``names``.
+
+        ``ValueError`` listing the scene's objects for a name it does not have. The robot model is
+        shared, not parsed again (see :meth:`with_obstacles`).
+        """
+        names = [names] if isinstance(names, str) else [str(n) for n in names]
+        known = self.obstacle_names
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            raise ValueError(
+                f"{self._source_label()}: without_obstacles: no object named {', '.join(map(repr, unknown))}; "
+                f"the scene has {', '.join(known) or 'none'}"
+            )
+        drop = set(names)
+        spec = dict(self._spec)
+        for key in ("obstacle", "attached"):
+            if key in spec:
+                kept = [e for n, e in enumerate(spec[key]) if _entry_name(e, key, n) not in drop]
+                if kept:
+                    spec[key] = kept
+                else:
+                    del spec[key]
+        return self._changed(spec, {"remove": names})
+
+    def apply_changes(self, changes: Sequence[Mapping[str, Any]]) -> Scene:
+        """This scene with :attr:`changes` of another scene replayed (``{"add": [tables]}``,
+        ``{"remove": [names]}``, in order); what library headers record and pickling uses."""
+        scene = self
+        for op in changes:
+            if set(op) == {"add"}:
+                scene = scene.with_obstacles(op["add"])
+            elif set(op) == {"remove"}:
+                scene = scene.without_obstacles(op["remove"])
+            else:
+                raise ValueError(f"a scene change is {{'add': [...]}} or {{'remove': [...]}}, not {dict(op)!r}")
+        return scene
+
+    @property
+    def changes(self) -> list[dict[str, list]]:
+        """What was added to and removed from the scene file's world, in order (JSON-ready)."""
+        return [dict(op) for op in self._changes]
+
+    @property
+    def obstacle_names(self) -> list[str]:
+        """Names of the obstacles and attached objects, in model order."""
+        return [
+            _entry_name(e, key, n) for key in ("obstacle", "attached") for n, e in enumerate(self._spec.get(key, []))
+        ]
+
+    def ancestor(self, geometry_hash: str) -> Scene | None:
+        """This scene or the one it was changed from (or that one's, ...) with ``geometry_hash``."""
+        scene: Scene | None = self
+        while scene is not None:
+            if scene.geometry_hash == geometry_hash:
+                return scene
+            scene = scene.parent
+        return None
+
+    def _source_label(self) -> str:
+        return str(self.source) if self.source else "<scene>"
+
+    def _changed(self, spec: dict[str, Any], op: dict[str, list]) -> Scene:
+        """A scene sharing this one's robot stage, with ``spec``'s world built anew."""
+        t0 = time.perf_counter()
+        new = Scene.__new__(Scene)
+        new.source, new._overrides, new.parameters = self.source, dict(self._overrides), dict(self.parameters)
+        new.name, new.description, new.workspace_units = self.name, self.description, self.workspace_units
+        new._spec = spec
+        new.parent = self
+        new._changes = (*self._changes, op)
+        new._robot = self._robot
+        new._build_world(spec, f"{self._source_label()} (changed)", self.source.parent if self.source else Path.cwd())
+        new.load_time = time.perf_counter() - t0
+        return new
+
     # -- properties -----------------------------------------------------------------------------
 
     @property
@@ -571,6 +732,11 @@ class Scene:
         return f"Scene({self.name!r}, dim={self.dim}, pairs={self.num_pairs}, L={self.lipschitz:.3f})"
 
     def __reduce__(self):
+        if self._changes:  # the scene file's recipe and the changes, replayed
+            root = self
+            while root.parent is not None:
+                root = root.parent
+            return (_changed_scene, (root, self.changes))
         if self.source is None:
             return (Scene, (self._spec,), None)
         return (load_scene, (str(self.source),), None, None, None) if not self._overrides else (
@@ -762,6 +928,28 @@ class Scene:
 
 def _load_with_overrides(path: str, items: tuple[tuple[str, Any], ...]) -> Scene:
     return load_scene(path, **dict(items))
+
+
+def _changed_scene(root: Scene, changes: Sequence[Mapping[str, Any]]) -> Scene:
+    return root.apply_changes(changes)
+
+
+def _entry_name(entry: Mapping[str, Any], key: str, n: int) -> str:
+    """The name an [[obstacle]] / [[attached]] entry gets in the model (as ``_build_world``)."""
+    return str(entry.get("name", f"{key}{n}"))
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with NumPy arrays and scalars as plain lists and numbers (tables stay dicts)."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
 
 
 def estimate_lipschitz(

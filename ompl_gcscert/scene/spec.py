@@ -12,7 +12,7 @@ import difflib
 import os
 import re
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +27,9 @@ __all__ = [
     "SHAPES",
     "KeyLines",
     "check_keys",
+    "check_obstacle_tables",
     "find_scene_file",
+    "load_obstacles",
     "parse_scene_name",
     "resolve_path",
     "robot_data_share",
@@ -268,3 +270,57 @@ def check_keys(spec: Mapping[str, Any], source: str, text: str | None = None) ->
                 missing.append("link")
             if missing:
                 raise ValueError(f"{where(table, n, None)}: {label}: missing {', '.join(map(repr, missing))}")
+
+
+def check_obstacle_tables(entries: Sequence[Any], source: str) -> None:
+    """Check obstacle tables given in code by the scene file's schema (:func:`check_keys`).
+
+    A table with ``link`` is checked as an ``[[attached]]`` entry, any other as an
+    ``[[obstacle]]``; the message names ``source`` and the table's name.
+    """
+    for n, entry in enumerate(entries, start=1):
+        if not isinstance(entry, Mapping):
+            raise ValueError(f"{source}: obstacle {n} must be a table (a dict), not {type(entry).__name__}")
+    check_keys(
+        {
+            "obstacle": [e for e in entries if "link" not in e],
+            "attached": [e for e in entries if "link" in e],
+        },
+        source,
+    )
+
+
+#: Top-level tables of an obstacles file (``gcscert refine-library --obstacles FILE``).
+OBSTACLE_FILE_KEYS = frozenset({"obstacle", "attached"})
+
+
+def load_obstacles(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """The ``[[obstacle]]`` and ``[[attached]]`` tables of a TOML file, checked by the scene schema.
+
+    Returns them as one list (obstacles first; attached objects keep their ``link``), ready for
+    :meth:`Scene.with_obstacles`. ``FileNotFoundError`` / ``ValueError`` naming the file, the line
+    and the key otherwise.
+    """
+    import tomllib
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"obstacles file not found: {path}")
+    text = path.read_text()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{path}: malformed TOML: {exc}") from None
+    lines = KeyLines(text)
+    for key in data:
+        if key not in OBSTACLE_FILE_KEYS:
+            n = lines.line("", 0, key)
+            at = f"{path}:{n}" if n else str(path)
+            raise ValueError(
+                f"{at}: unknown table or key {key!r}; an obstacles file holds [[obstacle]] and [[attached]] tables"
+            )
+    check_keys(data, str(path), text)
+    entries = [*data.get("obstacle", []), *data.get("attached", [])]
+    if not entries:
+        raise ValueError(f"{path}: no [[obstacle]] or [[attached]] tables")
+    return [dict(e) for e in entries]
