@@ -26,6 +26,7 @@ _EXPORTS = {
     "make_setup": "certify.validators",
     "HPolytope": "geometry.polytope",
     "RegionLibrary": "regions.library",
+    "refine_library": "regions.refine",
     "CertifiedGCS": "planners.certified",
     "GCSStar": "planners.reference",
     "GCSRelaxation": "planners.reference",

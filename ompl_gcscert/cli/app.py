@@ -13,7 +13,7 @@ import sys
 import traceback
 from collections.abc import Sequence
 
-from . import benchmark, build_library, experiment, library, plan, scene, visual
+from . import benchmark, build_library, experiment, library, plan, refine, scene, visual
 from .common import Command, UserError
 
 __all__ = ["COMMANDS", "build_parser", "main", "run"]
@@ -25,6 +25,7 @@ COMMANDS: dict[str, Command] = {
         *benchmark.COMMANDS[:1],  # demo first: the main job
         *scene.COMMANDS,
         *build_library.COMMANDS,
+        *refine.COMMANDS,
         *library.COMMANDS,
         *plan.COMMANDS,
         *benchmark.COMMANDS[1:],

@@ -57,6 +57,8 @@ class JobSpec:
     probes: int = 2000
     planner_params: dict[str, str] = field(default_factory=dict)
     padding: float = 0.0  # safety margin (m) of the setup's checker, the certificate and the judge
+    scene_changes: list = field(default_factory=list)  # Scene.changes applied to the loaded scene
+    stale_library: bool = False  # use the library with the changed scene on purpose (used_with)
 
     @property
     def stem(self) -> str:
@@ -99,8 +101,10 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
     from ..certify.validators import make_setup
 
     planner_name, validator = ARMS[spec.arm]
-    scene = load_scene(spec.scene)
-    library = RegionLibrary.load(spec.library, scene) if spec.library else None
+    scene = load_scene(spec.scene).apply_changes(spec.scene_changes)
+    library = RegionLibrary.load(spec.library, None if spec.stale_library else scene) if spec.library else None
+    if library is not None and spec.stale_library:
+        library = library.used_with(scene)
     ou.RNG.setSeed(spec.seed)
     ou.setLogLevel(ou.LOG_WARN)
     ss = make_setup(scene, validator=validator, resolution=EDGE_RESOLUTION, padding=spec.padding)
@@ -277,8 +281,15 @@ def run_benchmark(
     planner_params: dict[str, str] | None = None,
     probes: int = 2000,
     padding: float = 0.0,
+    scene_changes: Sequence[dict[str, Any]] = (),
+    stale_library: bool = False,
 ) -> BenchmarkResult:
-    """Run every (query, arm) job, merge logs into SQLite, write report and plots."""
+    """Run every (query, arm) job, merge logs into SQLite, write report and plots.
+
+    ``scene_changes`` (a changed scene's ``Scene.changes``) are applied to ``scene`` in every
+    job; ``stale_library`` uses the library with that changed scene on purpose
+    (``RegionLibrary.used_with``) instead of requiring it to be built for it.
+    """
     unknown = [a for a in arms if a not in ARMS]
     if unknown:
         raise ValueError(f"unknown planner arm(s) {unknown}; known: {', '.join(ARMS)}")
@@ -293,7 +304,7 @@ def run_benchmark(
         (out / sub).mkdir(parents=True, exist_ok=True)
     specs = [
         JobSpec(scene, str(library) if library else None, q, arm, runs, time_limit, seed, str(out), experiment, probes,
-                _arm_params(arm, planner_params, padding), padding)
+                _arm_params(arm, planner_params, padding), padding, list(scene_changes), stale_library)
         for q in queries for arm in arms
     ]
     timeout = 120.0 + runs * (time_limit * 3 + 60.0)

@@ -34,7 +34,7 @@ import numpy as np
 from ..ompl import ob
 from .checks import check_planner_inputs
 from .ompl_io import goal_states, path_from_waypoints, read_state, space_bounds
-from .properties import param_properties
+from .properties import library_properties, param_properties
 
 __all__ = ["PlannerBase"]
 
@@ -200,6 +200,7 @@ class PlannerBase(ob.Planner):
     def run_properties(self) -> dict[str, str]:
         """Parameters, planner facts and the last solve's facts as ``"name TYPE" -> str``."""
         out = param_properties(self.params)
+        out.update(library_properties(self.library, self.scene))
         out.update(self.planner_properties())
         if self.last_result is not None:
             out.update(self.last_result.as_properties())

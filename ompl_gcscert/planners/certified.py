@@ -98,8 +98,10 @@ class CertifiedGCS(PlannerBase):
     # -- reporting ------------------------------------------------------------------------------
 
     def planner_properties(self) -> dict[str, str]:
-        """``setup time REAL``: seconds of the last ``setup`` (round-one samples, their checks)."""
-        return {"setup time REAL": repr(float(self.setup_time))}
+        """``setup time REAL``: seconds of the last ``setup`` (round-one samples, their checks);
+        ``stale regions dropped INTEGER``: regions a stale library lost up front."""
+        dropped = len(self.engine.dropped_regions) if self.engine is not None else 0
+        return {"setup time REAL": repr(float(self.setup_time)), "stale regions dropped INTEGER": str(dropped)}
 
     def getPlannerData(self, data: Any) -> None:
         """Write parameters and solve facts into ``data.properties``; export the roadmap nodes

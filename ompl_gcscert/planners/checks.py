@@ -24,8 +24,9 @@ def check_planner_inputs(
     library : RegionLibrary
         Its ``dim`` must match; its recorded geometry hash ``meta["scene_hash"]`` (written by
         ``RegionLibrary.save`` / ``from_arrays(scene=...)``, so present for file-loaded and for
-        in-memory libraries) must equal ``scene.geometry_hash``.  A library without a recorded
-        hash passes.
+        in-memory libraries) must equal ``scene.geometry_hash``, unless the library was chosen
+        for this scene on purpose (``library.used_with(scene)`` records the scene's hash in
+        ``meta["used_with"]``).  A library without a recorded hash passes.
     scene : Scene, optional
         The collision scene; without one only the dimensions of space and library are compared.
     space_dim : int, optional
@@ -45,9 +46,10 @@ def check_planner_inputs(
         return
     meta = getattr(library, "meta", None) or {}
     recorded = meta.get("scene_hash")
-    if recorded is not None and recorded != scene.geometry_hash:
+    chosen = (meta.get("used_with") or {}).get("scene_hash")
+    if recorded is not None and scene.geometry_hash not in (recorded, chosen):
         raise ValueError(
             f"{who}: the library was built for scene {meta.get('scene')!r} (geometry hash "
             f"{str(recorded)[:12]}…), not for {scene.name!r} ({scene.geometry_hash[:12]}…); "
-            "load the library that belongs to this scene"
+            "load the library that belongs to this scene (or, on purpose, library.used_with(scene))"
         )

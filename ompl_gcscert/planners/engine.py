@@ -33,6 +33,9 @@ from .roadmap import GOAL, START, EdgeRecord, InterfaceRoadmap
 
 log = logging.getLogger("ompl_gcscert")
 
+#: Samples per region of the up-front screen of a stale library (``stale_regions="drop"``).
+STALE_SCREEN_SAMPLES = 256
+
 
 @dataclass
 class _QueryStats:
@@ -89,9 +92,13 @@ class CertifiedEngine:
         self, library: RegionLibrary, scene: Any, params: PlannerParams | None = None
     ) -> None:
         check_planner_inputs("CertifiedGCS", library, scene)
-        self.library = library
         self.scene = scene
         self.params = params or PlannerParams()
+        #: Regions of a stale library dropped up front (``stale_regions="drop"``), by index.
+        self.dropped_regions: tuple[int, ...] = ()
+        if self.params.stale_regions == "drop":
+            library = self._drop_invaded(library)
+        self.library = library
         self.L = self.params.L or scene.lipschitz
         self.roadmap = InterfaceRoadmap(library, scene, self.params)
         self._if_box = self._interface_boxes()
@@ -100,6 +107,29 @@ class CertifiedEngine:
         self._ptc: Callable[[], bool] | None = None
 
     # -- setup ----------------------------------------------------------------------------------
+
+    def _drop_invaded(self, library: RegionLibrary) -> RegionLibrary:
+        """A stale library without the regions the scene's change invades (found by
+        :func:`~ompl_gcscert.regions.refine.screen_regions` with ``STALE_SCREEN_SAMPLES`` samples
+        per region against the change only; the library as it is when it is not stale, when the
+        scene it was built for is not an ancestor of this one, or when every region is invaded)."""
+        from ..regions.refine import screen_regions
+
+        recorded = library.meta.get("scene_hash")
+        if recorded is None or recorded == self.scene.geometry_hash:
+            return library
+        before = self.scene.ancestor(recorded)
+        if before is None:
+            log.warning("CertifiedGCS: stale_regions=drop needs the scene the library was built for "
+                        "among the ancestors of the scene; keeping every region")
+            return library
+        screens = screen_regions(library, self.scene, before, samples=STALE_SCREEN_SAMPLES, seed=self.params.seed)
+        bad = {i for i, scr in screens.items() if scr.invaded}
+        if not bad or len(bad) == len(library.regions):
+            return library
+        self.dropped_regions = tuple(sorted(bad))
+        log.info("CertifiedGCS: %d of %d regions invaded by the change are dropped", len(bad), len(library.regions))
+        return library.subset([i for i in range(len(library.regions)) if i not in bad])
 
     def _interface_boxes(self) -> tuple[np.ndarray, np.ndarray]:
         """Outer boxes of the interfaces: intersections of the two regions' boxes (cheap, sound)."""

@@ -13,6 +13,7 @@ from .properties import format_real, param_properties
 
 SAMPLERS = ("center", "area", "contour", "contour_in")
 INFORMED = ("exact", "box", "off")
+STALE_REGIONS = ("keep", "drop")
 
 
 @dataclass(frozen=True)
@@ -76,6 +77,12 @@ class PlannerParams:
         Inward pull of the ``contour_in`` sampler (fraction of the way to the centre).
     seed : int
         Seed of every random choice (interface samples, repair via points).
+    stale_regions : str
+        What a library used with a changed scene (``RegionLibrary.used_with``) does with the
+        regions the change invades: ``keep`` (default: invalidated interface samples and edges
+        are found lazily, by the oracle and the certificate, as queries meet them), ``drop``
+        (found up front at setup by a screen of every region against the change, and not used).
+        Either way every answer is certified against the current scene.
     """
 
     sampler: str = "center"
@@ -99,10 +106,13 @@ class PlannerParams:
     lam: float = 0.1
     mixing: int = 20
     seed: int = 0
+    stale_regions: str = "keep"
 
     def __post_init__(self) -> None:
         if self.sampler not in SAMPLERS:
             raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
+        if self.stale_regions not in STALE_REGIONS:
+            raise ValueError(f"stale_regions must be one of {STALE_REGIONS}, got {self.stale_regions!r}")
         if self.informed not in INFORMED:
             raise ValueError(f"informed must be one of {INFORMED}, got {self.informed!r}")
         if self.certificate not in ("directional", "global"):

@@ -12,7 +12,7 @@ import math
 from dataclasses import asdict
 from typing import Any
 
-__all__ = ["format_real", "param_properties"]
+__all__ = ["format_real", "library_properties", "param_properties"]
 
 
 def format_real(x: float) -> str:
@@ -43,3 +43,23 @@ def param_properties(params: Any) -> dict[str, str]:
         else:
             out[f"param {k} STRING"] = str(v)
     return out
+
+
+def library_properties(library: Any, scene: Any) -> dict[str, str]:
+    """What a run used: whether the library was built for another world than the run's scene.
+
+    ``library stale BOOLEAN`` (its recorded geometry hash is not the scene's: it is used with a
+    changed scene on purpose, ``RegionLibrary.used_with``), ``library built for STRING`` (scene
+    name and the first 12 digits of the hash it was built or refined for) and ``library refined
+    BOOLEAN`` (``refine_library`` made it).  Empty without a library or a scene.
+    """
+    meta = getattr(library, "meta", None)
+    if meta is None or scene is None:
+        return {}
+    recorded = meta.get("scene_hash")
+    stale = recorded is not None and recorded != scene.geometry_hash
+    return {
+        "library stale BOOLEAN": str(int(stale)),
+        "library built for STRING": f"{meta.get('scene', '?')} {str(recorded or '?')[:12]}",
+        "library refined BOOLEAN": str(int(bool(meta.get("refined_for")))),
+    }

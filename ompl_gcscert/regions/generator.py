@@ -458,14 +458,26 @@ class _HitAndRun:
 
 
 class RegionGrower:
-    """State of one region's growth: the machinery of :func:`grow_region` (public for tests that
-    check its steps: :meth:`plane`, :meth:`bisect_and_place`, :meth:`separating_planes`)."""
+    """State of one region's growth: the machinery of :func:`grow_region` and of the library
+    refinement (public for it and for tests that check its steps: :meth:`plane`,
+    :meth:`bisect_and_place`, :meth:`separating_planes`).
+
+    ``checker`` replaces the scene's batched oracle (anything with ``free(Q)``, ``checks`` and
+    ``time`` like :class:`FastChecker`): the refinement counts only the collisions a change of
+    the scene added. ``seed`` is the point every plane keeps strictly inside.
+    """
 
     def __init__(
-        self, scene: Any, seed: np.ndarray, params: GeneratorParams, rng: np.random.Generator
+        self,
+        scene: Any,
+        seed: np.ndarray,
+        params: GeneratorParams,
+        rng: np.random.Generator,
+        *,
+        checker: Any = None,
     ) -> None:
         self.scene, self.seed, self.p, self.rng = scene, seed, params, rng
-        self.checker = _checker_for(scene, params.check_threads)
+        self.checker = checker if checker is not None else _checker_for(scene, params.check_threads)
         lo, hi = (np.asarray(x, dtype=float) for x in scene.bounds)
         self.box = HPolytope.from_box(lo, hi)
         self.samples = 0
@@ -569,14 +581,32 @@ class RegionGrower:
             x0 = self.seed
         return np.tile(np.asarray(x0, dtype=float), (K, 1))
 
+    def draw(self, P: HPolytope, n: int) -> np.ndarray:
+        """``n`` samples in ``P`` (rad / m) from the rounds' hit-and-run chains (``sampling_chains``
+        chains, ``mixing_steps`` apart; they continue from where the last draw or round left
+        them when still inside ``P``, else start at P's Chebyshev centre)."""
+        har = _HitAndRun(P.A, P.b, self._chain_starts(P), self.p.mixing_steps, self.rng)
+        out = []
+        while sum(len(x) for x in out) < n:
+            out.append(har.emit())
+        self.samples += n
+        self.sample_time += har.time
+        self.chains = har.Y
+        return np.vstack(out)[:n] if out else np.zeros((0, P.dim))
+
     def separating_planes(
-        self, iteration: int, c: np.ndarray, ATA: np.ndarray
+        self, iteration: int, c: np.ndarray, ATA: np.ndarray, start: HPolytope | None = None
     ) -> tuple[HPolytope, bool, int, float]:
-        """One outer iteration's rounds; returns (P, passed, rounds, last colliding fraction)."""
+        """One outer iteration's rounds; returns (P, passed, rounds, last colliding fraction).
+
+        The rounds cut ``start`` (default: the joint-limit box, as the generator's every outer
+        iteration does; the refinement warm-starts from a region's old polytope). A round
+        without any collision returns ``start`` itself, unchanged.
+        """
         p = self.p
-        A = [self.box.A]
-        b = [self.box.b]
-        P = self.box
+        P = self.box if start is None else start
+        A = [P.A]
+        b = [P.b]
         passed, fraction, rounds = False, 1.0, 0
         for k in range(1, p.max_iterations_separating_planes + 1):
             rounds = k

@@ -9,6 +9,7 @@ or a corner claims a passage with zero clearance in the world.
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import logging
@@ -110,26 +111,30 @@ class RegionLibrary:
     def _candidate_pairs(self, executor: Any, progress: Callable[[int, int], None] | None) -> list[tuple[int, int]]:
         """Pairs whose bounding boxes (2d LPs per region) touch: the only ones that can meet."""
         lo, hi = self.region_boxes(executor, progress)
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
         pairs = []
         for u in range(len(self.regions) - 1):
-            vs = u + 1 + np.flatnonzero(
-                np.all(lo[u + 1 :] <= hi[u] + BOX_SLACK, axis=1) & np.all(lo[u] <= hi[u + 1 :] + BOX_SLACK, axis=1)
-            )
-            if vs.size == 0:
-                continue
-            # a facet of u whose half-space misses v's box separates them (and vice versa)
-            A, b = self.regions[u].A, self.regions[u].b
-            low = mid[vs] @ A.T - half[vs] @ np.abs(A).T  # min of a_i.x over each box of v
-            sep = np.any(low > b + BOX_SLACK, axis=1)
-            for k, v in enumerate(vs):
-                if sep[k]:
-                    continue
-                Av, bv = self.regions[v].A, self.regions[v].b
-                if np.any(Av @ mid[u] - np.abs(Av) @ half[u] > bv + BOX_SLACK):
-                    continue
-                pairs.append((u, int(v)))
+            pairs.extend((u, v) for v in self._box_partners(u, np.arange(u + 1, len(self.regions)), lo, hi))
         return pairs
+
+    def _box_partners(self, u: int, vs: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> list[int]:
+        """The regions of ``vs`` whose boxes touch region ``u``'s and that no facet separates."""
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        vs = vs[np.all(lo[vs] <= hi[u] + BOX_SLACK, axis=1) & np.all(lo[u] <= hi[vs] + BOX_SLACK, axis=1)]
+        if vs.size == 0:
+            return []
+        # a facet of u whose half-space misses v's box separates them (and vice versa)
+        A, b = self.regions[u].A, self.regions[u].b
+        low = mid[vs] @ A.T - half[vs] @ np.abs(A).T  # min of a_i.x over each box of v
+        sep = np.any(low > b + BOX_SLACK, axis=1)
+        out = []
+        for k, v in enumerate(vs):
+            if sep[k]:
+                continue
+            Av, bv = self.regions[v].A, self.regions[v].b
+            if np.any(Av @ mid[u] - np.abs(Av) @ half[u] > bv + BOX_SLACK):
+                continue
+            out.append(int(v))
+        return out
 
     def region_boxes(self, executor: Any = "auto", progress: Callable[[int, int], None] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Outer bounding boxes ``(lo, hi)`` of the regions, (regions, dim) each; cached."""
@@ -183,6 +188,165 @@ class RegionLibrary:
         roots = [find(i) for i in range(n)]
         _, labels = np.unique(roots, return_inverse=True)
         return labels
+
+    # -- changed regions ------------------------------------------------------------------------
+
+    def replace_regions(
+        self,
+        changed: dict[int, HPolytope],
+        *,
+        region_meta: dict[int, dict[str, Any]] | None = None,
+        meta: dict[str, Any] | None = None,
+        shrunk: Sequence[int] = (),
+        executor: Any = "auto",
+    ) -> RegionLibrary:
+        """A library with the regions ``changed`` (index → polytope) replaced, the others kept.
+
+        Only pairs that involve a changed region are classified again (their boxes first); the
+        interfaces between unchanged regions are kept as they are. For a region in ``shrunk``
+        (its new polytope is the old one with rows added) only its old interfaces and contacts
+        can remain, and an old volume overlap whose Chebyshev ball satisfies every added row keeps
+        its centre and radius without a solve (the ball is still the largest: the set only shrank).
+
+        Parameters
+        ----------
+        changed : dict
+            Region index → its new polytope (same dimension).
+        region_meta, meta : dict, optional
+            Updates of the per-region records (index → fields) and of the library's metadata.
+        shrunk : sequence of int
+            Changed regions whose new polytope is the old one plus rows.
+        executor : Executor, "auto" or None
+            Where the boxes and classifications run (as the constructor's).
+        """
+        changed = {int(i): P for i, P in changed.items()}
+        for i, P in changed.items():
+            if not 0 <= i < len(self.regions):
+                raise ValueError(f"region {i} does not exist ({len(self.regions)} regions)")
+            if not isinstance(P, HPolytope) or P.dim != self.dim:
+                raise ValueError(f"region {i}: a replacement must be an HPolytope of dimension {self.dim}")
+        shrunk = set(int(i) for i in shrunk) & set(changed)
+        regions = [changed.get(i, P) for i, P in enumerate(self.regions)]
+        lo, hi = (np.array(x) for x in self.region_boxes())
+        order = sorted(changed)
+        boxes = _fan_out(outer_box, [(changed[i].A, changed[i].b) for i in order], executor, None)
+        for i, (blo, bhi) in zip(order, boxes):
+            lo[i], hi[i] = blo, bhi
+        rm = [dict(m) for m in self.region_meta]
+        for i, upd in (region_meta or {}).items():
+            rm[int(i)].update(upd)
+        new_meta = dict(self.meta)
+        new_meta.pop("used_with", None)
+        new_meta.update(meta or {})
+        out = RegionLibrary.__new__(RegionLibrary)
+        out.regions, out.dim, out.meta, out.region_meta = regions, self.dim, new_meta, rm
+        out._stack = stack_polytopes(regions)
+        lo.setflags(write=False)
+        hi.setflags(write=False)
+        out._boxes = (lo, hi)
+        # the pairs to look at again: old partners of shrunk regions, box partners of the others
+        old = {(F.u, F.v): F for F in self.interfaces}
+        pairs: set[tuple[int, int]] = set()
+        n = len(regions)
+        for i in order:
+            if i in shrunk:
+                partners = self.neighbors(i) + [c.u + c.v - i for c in self.contacts if i in (c.u, c.v)]
+                partners = out._box_partners(i, np.array(sorted(set(partners)), dtype=np.int64), lo, hi)
+            else:
+                partners = out._box_partners(i, np.delete(np.arange(n), i), lo, hi)
+            pairs.update((min(i, v), max(i, v)) for v in partners)
+        interfaces = [F for F in self.interfaces if F.u not in changed and F.v not in changed]
+        contacts = [c for c in self.contacts if c.u not in changed and c.v not in changed]
+        todo = []
+        solid = shrunk | (set(range(n)) - set(changed))  # regions that only lost volume, or none
+        for u, v in sorted(pairs):
+            F = old.get((u, v))
+            if F is not None and F.kind == "overlap" and u in solid and v in solid:
+                if _ball_kept(F, [self.regions[w] for w in (u, v)], [regions[w] for w in (u, v)]):
+                    P = regions[u].intersect(regions[v])
+                    interfaces.append(Interface(u, v, P, F.dim, F.kind, F.center, F.radius))
+                    continue
+            todo.append((u, v))
+        jobs = [(regions[u].A, regions[u].b, regions[v].A, regions[v].b, self.dim) for u, v in todo]
+        for (u, v), (kind, dim, c, r) in zip(todo, _fan_out(classify_pair, jobs, executor, None)):
+            if kind in ("overlap", "face"):
+                c.setflags(write=False)
+                interfaces.append(Interface(u, v, regions[u].intersect(regions[v]), dim, kind, c, r))
+            elif kind == "contact":
+                contacts.append(Contact(u, v, dim))
+            elif kind == "failed":
+                out.meta.setdefault("pairs_unclassified", []).append([u, v])
+        interfaces.sort(key=lambda F: (F.u, F.v))
+        contacts.sort(key=lambda c: (c.u, c.v))
+        out.interfaces, out.contacts = interfaces, contacts
+        out._adj = [[] for _ in regions]
+        for k, F in enumerate(interfaces):
+            out._adj[F.u].append(k)
+            out._adj[F.v].append(k)
+        out._components = out._label_components()
+        log.info(
+            "replaced %d regions: %d pairs classified again, %d kept by their Chebyshev ball; %d interfaces",
+            len(changed), len(todo), len(pairs) - len(todo), len(interfaces),
+        )
+        return out
+
+    def subset(self, keep: Sequence[int], *, meta: dict[str, Any] | None = None) -> RegionLibrary:
+        """The library of the regions ``keep`` (in that order) and the interfaces among them.
+
+        Nothing is solved again: interfaces, contacts and boxes are taken over, re-indexed.
+        ``meta["subset_of"]`` records the original indices.
+        """
+        keep = [int(i) for i in keep]
+        if not keep:
+            raise ValueError("a region library needs at least one region")
+        index = {old: new for new, old in enumerate(keep)}
+        interfaces = []
+        for F in self.interfaces:
+            if F.u in index and F.v in index:
+                u, v = sorted((index[F.u], index[F.v]))
+                interfaces.append(Interface(u, v, F.polytope, F.dim, F.kind, F.center, F.radius))
+        contacts = [
+            Contact(*sorted((index[c.u], index[c.v])), c.dim) for c in self.contacts if c.u in index and c.v in index
+        ]
+        lo, hi = self.region_boxes()
+        new_meta = dict(self.meta)
+        new_meta["subset_of"] = keep
+        new_meta.update(meta or {})
+        return RegionLibrary(
+            [self.regions[i] for i in keep],
+            meta=new_meta,
+            region_meta=[self.region_meta[i] for i in keep],
+            interfaces=interfaces,
+            contacts=contacts,
+            boxes=(lo[keep], hi[keep]),
+        )
+
+    # -- the scene a library is used with -------------------------------------------------------
+
+    def used_with(self, scene: Any) -> RegionLibrary:
+        """This library, used on purpose with ``scene`` although it was built for another world.
+
+        The planners refuse a library whose recorded geometry hash is not the scene's (an
+        accident); this is the explicit choice. The copy shares the regions and the interface
+        graph and records ``meta["used_with"]`` (the scene's name and geometry hash) beside the
+        hash it was built for, so the planners accept it with ``scene`` and their run properties
+        say ``library stale``. The certified planner still certifies every answer against
+        ``scene``; planners that trust the regions do not (that is what a stale library costs).
+
+        Raises ``ValueError`` when the dimensions differ.
+        """
+        if int(scene.dim) != self.dim:
+            raise ValueError(f"the library has dimension {self.dim}, the scene {scene.name!r} has {scene.dim}")
+        lib = copy.copy(self)
+        lib.meta = dict(self.meta)
+        lib.meta["used_with"] = {"scene": scene.name, "scene_hash": scene.geometry_hash}
+        return lib
+
+    @property
+    def stale(self) -> bool:
+        """True for a library :meth:`used_with` a scene whose geometry it was not built for."""
+        used = self.meta.get("used_with") or {}
+        return bool(used) and used.get("scene_hash") != self.meta.get("scene_hash")
 
     # -- queries --------------------------------------------------------------------------------
 
@@ -423,6 +587,20 @@ class RegionLibrary:
         lib = cls(regions, meta=meta, region_meta=region_meta, interfaces=interfaces, contacts=contacts, boxes=boxes)
         lib.path = path
         return lib
+
+
+def _ball_kept(F: Interface, before: Sequence[HPolytope], after: Sequence[HPolytope]) -> bool:
+    """Whether the Chebyshev ball of a volume overlap satisfies every row its regions gained."""
+    c, r = np.asarray(F.center), float(F.radius)
+    for P0, P1 in zip(before, after):
+        if P1 is P0:
+            continue
+        extra = P1.A[P0.num_rows :], P1.b[P0.num_rows :]
+        if P1.num_rows < P0.num_rows or not np.array_equal(P1.A[: P0.num_rows], P0.A):
+            return False
+        if np.any(extra[0] @ c + r > extra[1]):
+            return False
+    return True
 
 
 def _inside_box(P: HPolytope, bounds: tuple[np.ndarray, np.ndarray]) -> bool:

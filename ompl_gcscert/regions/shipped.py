@@ -16,7 +16,7 @@ from typing import Any
 from ..scene import Scene, load_scene
 from .library import RegionLibrary
 
-__all__ = ["header_scene", "library_file", "load_library", "scene_library"]
+__all__ = ["header_changes", "header_scene", "library_file", "load_library", "scene_library"]
 
 
 def _looks_like_file(text: str) -> bool:
@@ -82,18 +82,33 @@ def load_library(text: str | os.PathLike, scene: Scene | str | None = None) -> t
     """Load a library named by ``text`` together with its scene, checked against each other.
 
     The scene is ``scene`` (a :class:`Scene` or a name/path), else the one the argument was
-    named through, else the one the library's header names.
+    named through, else the one the library's header names; in the last two cases the changes
+    the header records (``scene_changes``: a library refined for obstacles added at run time)
+    are applied to it.
     """
     path, named_by = library_file(text)
     if isinstance(scene, str):
         scene = load_scene(scene)
-    scene = scene or named_by
     if scene is None:
-        name = header_scene(path)
-        if name is None:
-            raise ValueError(f"{path}: no header naming its scene ({path.with_suffix('.json').name}); pass the scene")
-        scene = load_scene(name)
+        scene = named_by
+        if scene is None:
+            name = header_scene(path)
+            if name is None:
+                raise ValueError(f"{path}: no header naming its scene ({path.with_suffix('.json').name}); pass the scene")
+            scene = load_scene(name)
+        scene = scene.apply_changes(header_changes(path))
     return RegionLibrary.load(path, scene), scene
+
+
+def header_changes(path: str | os.PathLike) -> list[dict[str, Any]]:
+    """The scene changes a library's JSON header records (``Scene.changes`` of the scene it was
+    built or refined for; ``[]`` for a scene file's own world or without a header)."""
+    try:
+        header = json.loads(Path(path).with_suffix(".json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return []
+    changes = header.get("scene_changes") if isinstance(header, dict) else None
+    return list(changes) if isinstance(changes, list) else []
 
 
 def scene_library(scene: Scene, library: str | os.PathLike | None = None, *, required: bool = True) -> Any:

@@ -613,6 +613,12 @@ class Scene:
         return [dict(op) for op in self._changes]
 
     @property
+    def world_tables(self) -> list[dict[str, Any]]:
+        """The scene's ``[[obstacle]]`` and ``[[attached]]`` tables (copies; attached ones have
+        ``link``), as :meth:`with_obstacles` takes them."""
+        return [_plain(e) for key in ("obstacle", "attached") for e in self._spec.get(key, [])]
+
+    @property
     def obstacle_names(self) -> list[str]:
         """Names of the obstacles and attached objects, in model order."""
         return [
