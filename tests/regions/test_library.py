@@ -256,3 +256,34 @@ def test_chebyshev_lp_matrix_and_the_clearly_empty_shortcut(monkeypatch):
     assert P.is_empty()
     touching = HPolytope.from_box([0.0, 0.0], [1.0, 1.0]).intersect(HPolytope.from_box([1.0, 0.0], [2.0, 1.0]))
     assert classify_intersection(touching, 2)[0] == "face"
+
+
+def _graph(lib):
+    return sorted((F.u, F.v, F.kind, F.dim) for F in lib.interfaces), sorted((c.u, c.v, c.dim) for c in lib.contacts)
+
+
+def test_replace_regions_classifies_only_changed_pairs_and_equals_a_full_build(floor):
+    lib = _floor_library(floor)
+    cut = B([0.2, 0.2], [4.7, 4.7]).intersect(HPolytope(np.array([[1.0, 0.0]]), np.array([3.9])))
+    shrunk = lib.replace_regions({0: cut}, shrunk=[0], region_meta={0: {"refined": "cut"}})
+    assert _graph(shrunk) == _graph(RegionLibrary(shrunk.regions, executor=None))
+    assert (0, 1) not in {(F.u, F.v) for F in shrunk.interfaces}  # the cut ends before the door
+    assert shrunk.region_meta[0]["refined"] == "cut" and "refined" not in lib.region_meta[0]
+    kept = {(F.u, F.v): F for F in lib.interfaces}
+    for F in shrunk.interfaces:
+        if 0 not in (F.u, F.v):
+            assert F is kept[(F.u, F.v)]  # untouched pairs: the very same interface objects
+    moved = lib.replace_regions({1: B([4.0, 3.0], [6.0, 3.1])})  # not a subset: every pair looked at
+    assert _graph(moved) == _graph(RegionLibrary(moved.regions, executor=None))
+    lo, hi = moved.region_boxes()
+    assert np.allclose(lo[1], [4.0, 3.0], atol=1e-5) and np.allclose(hi[1], [6.0, 3.1], atol=1e-5)
+
+
+def test_subset_reindexes_interfaces_without_solving(floor):
+    lib = _floor_library(floor)
+    sub = lib.subset([2, 3, 4])
+    assert len(sub) == 3 and sub.meta["subset_of"] == [2, 3, 4]
+    assert _graph(sub) == _graph(RegionLibrary(sub.regions, executor=None))
+    assert all(np.array_equal(a.A, lib.regions[i].A) for a, i in zip(sub.regions, [2, 3, 4]))
+    with pytest.raises(ValueError, match="at least one region"):
+        lib.subset([])

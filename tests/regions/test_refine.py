@@ -1,0 +1,120 @@
+"""refine_library: regions cut for obstacles added at run time, everything else kept."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ompl_gcscert import refine_library
+from ompl_gcscert.planners.checks import check_planner_inputs
+from ompl_gcscert.regions.generator import GeneratorParams
+from ompl_gcscert.regions.library import RegionLibrary
+from ompl_gcscert.regions.refine import ChangeChecker, audit_change, built_for_scene, screen_regions
+from ompl_gcscert.regions.shipped import load_library
+from ompl_gcscert.scene import load_scene
+
+CRATE = {"name": "crate", "shape": "box", "size": [0.6, 0.6, 0.5], "xyz": [1.6, 3.4, 0.0]}
+#: lighter than the defaults (a test must be quick); the acceptance test is the generator's
+FAST = GeneratorParams(num_particles=300, epsilon=0.05)
+
+
+@pytest.fixture(scope="module")
+def world():
+    scene = load_scene("floorplan2d")
+    lib = RegionLibrary.load(scene.default_library, scene)
+    changed = scene.with_obstacles(CRATE)
+    refined = refine_library(lib, changed, FAST, samples=1000)
+    return scene, lib, changed, refined
+
+
+def _changed_regions(lib):
+    return [i for i, m in enumerate(lib.region_meta) if m.get("refined")]
+
+
+def test_the_new_obstacle_leaves_the_refined_regions(world):
+    scene, lib, changed, refined = world
+    touched = _changed_regions(refined)
+    assert touched, "the crate invades regions"
+    before, _ = audit_change(lib, changed, scene, touched, samples=2000)
+    after, drawn = audit_change(refined, changed, scene, touched, samples=2000)
+    assert before > 0 and drawn == 2000 * len(touched)
+    assert after == 0
+    info = refined.meta["refined_for"]
+    assert info["invaded"] >= len(touched) and info["cut"] + info["regrown"] == len(touched)
+    assert info["from_scene_hash"] == scene.geometry_hash and info["scene_hash"] == changed.geometry_hash
+    assert info["changes"] == [{"add": [CRATE]}]
+
+
+def test_unaffected_regions_and_their_interfaces_are_kept_identical(world):
+    _, lib, _, refined = world
+    touched = set(_changed_regions(refined))
+    assert len(refined.regions) == len(lib.regions)
+    for i, (P, Q) in enumerate(zip(lib.regions, refined.regions)):
+        if i not in touched:
+            assert np.array_equal(P.A, Q.A) and np.array_equal(P.b, Q.b)
+            assert refined.region_meta[i] == lib.region_meta[i]
+    old = {(F.u, F.v): F for F in lib.interfaces}
+    for F in refined.interfaces:
+        if F.u not in touched and F.v not in touched:
+            G = old[(F.u, F.v)]
+            assert F.kind == G.kind and np.array_equal(F.center, G.center) and F.radius == G.radius
+    # only changed pairs were classified again, and the graph is what a full build finds
+    full = RegionLibrary(refined.regions, executor=None)
+    assert sorted((F.u, F.v, F.kind) for F in refined.interfaces) == sorted(
+        (F.u, F.v, F.kind) for F in full.interfaces
+    )
+
+
+def test_cut_regions_shrink_and_keep_their_seed(world):
+    _, lib, changed, refined = world
+    for i in _changed_regions(refined):
+        m = refined.region_meta[i]
+        seed = np.asarray(m["seed"])
+        if m["refined"] == "cut":
+            P, Q = lib.regions[i], refined.regions[i]
+            assert np.array_equal(Q.A[: P.num_rows], P.A) and Q.num_rows > P.num_rows
+            if m["containment"] == "seed":
+                assert Q.contains(seed)
+        else:
+            assert m["refined"] == "regrown" and refined.regions[i].contains(seed)
+            assert changed.is_valid(seed)
+
+
+def test_a_refined_library_belongs_to_the_changed_scene(world, tmp_path):
+    scene, lib, changed, refined = world
+    check_planner_inputs("CertifiedGCS", refined, changed)  # no used_with needed
+    with pytest.raises(ValueError, match="geometry hash"):
+        check_planner_inputs("CertifiedGCS", refined, scene)
+    path = refined.save(tmp_path / "refined.npz")
+    again, again_scene = load_library(path)  # the header's scene_changes are replayed
+    assert again_scene.geometry_hash == changed.geometry_hash
+    assert again.meta["refined_for"]["cut"] == refined.meta["refined_for"]["cut"]
+    assert built_for_scene(lib, changed) is scene
+
+
+def test_an_obstacle_inside_a_wall_changes_nothing(world):
+    scene, lib, _, _ = world
+    hidden = scene.with_obstacles({"name": "in_wall", "shape": "box", "size": [0.1, 0.1, 0.1], "xyz": [5.0, 1.0, 0.0]})
+    screens = screen_regions(lib, hidden, scene, samples=300, params=FAST)
+    assert not any(s.invaded for s in screens.values())
+    same = refine_library(lib, hidden, FAST, samples=300)
+    assert same.meta["refined_for"]["invaded"] == 0
+    assert all(np.array_equal(P.A, Q.A) for P, Q in zip(lib.regions, same.regions))
+    assert len(same.interfaces) == len(lib.interfaces)
+
+
+def test_change_checker_counts_only_what_the_change_added(world):
+    scene, _, changed, _ = world
+    checker = ChangeChecker(changed, scene)
+    Q = np.array([[1.6, 3.4], [2.5, 7.5], [4.0, 4.0]])  # in the crate, in the table, free
+    assert not scene.is_valid(Q[1]) and scene.is_valid(Q[0])
+    assert checker.free(Q).tolist() == [False, True, True]
+
+
+def test_refine_needs_the_scene_it_was_built_for(world):
+    scene, lib, _, _ = world
+    other = load_scene("klink", k=2).with_obstacles({"name": "b", "shape": "sphere", "radius": 0.05, "xyz": [0.9, 0.9, 0.0]})
+    with pytest.raises(ValueError, match="pass built_for"):
+        refine_library(lib, other)
+    with pytest.raises(ValueError, match="keep_fraction"):
+        refine_library(lib, scene.with_obstacles(CRATE), keep_fraction=2.0)
