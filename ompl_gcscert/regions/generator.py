@@ -47,11 +47,16 @@ __all__ = [
     "FastChecker",
     "GeneratorParams",
     "GrownRegion",
+    "Growth",
     "RegionCheckpoint",
     "RegionStatus",
     "StopReason",
+    "grow_from",
     "grow_library",
     "grow_region",
+    "limit_worker_threads",
+    "scene_from_token",
+    "scene_token",
     "test_samples",
 ]
 
@@ -308,11 +313,11 @@ class GrownRegion:
 # the oracle, batched
 
 
-def _limit_blas_threads() -> None:
+def limit_worker_threads() -> None:
     """Once per worker process: the package's BLAS thread setting (libraries loaded since import)."""
-    if getattr(_limit_blas_threads, "done", False):
+    if getattr(limit_worker_threads, "done", False):
         return
-    _limit_blas_threads.done = True  # type: ignore[attr-defined]
+    limit_worker_threads.done = True  # type: ignore[attr-defined]
     from ..threads import apply_default
 
     apply_default()
@@ -719,21 +724,76 @@ def grow_region(
     if check_clearance:
         _check_seed_clearance(scene, q0, label)
     d = scene.dim
-    c = q0.copy()
-    ATA = np.eye(d) / params.initial_radius**2
+    grown = grow_from(g, q0.copy(), np.eye(d) / params.initial_radius**2, label=label)
+    P, tests = grown.polytope, grown.tests
+    if not P.contains(q0):  # cannot happen: every plane keeps the seed strictly inside
+        raise RuntimeError(f"grow_region{label}: the seed left its region (a bug; please report)")
+    return GrownRegion(
+        polytope=P,
+        seed=q0,
+        status=RegionStatus.ACCEPTED if tests[-1] else RegionStatus.UNFINISHED,
+        iterations=len(tests),
+        rounds=grown.rounds,
+        samples=g.samples,
+        planes=P.num_rows - g.box.num_rows,
+        checks=g.checker.checks - g.checks0,
+        time=time.perf_counter() - t_start,
+        check_time=g.checker.time - g.time0,
+        sample_time=g.sample_time,
+        ellipsoid_time=grown.ellipsoid_time,
+        stop=grown.stop,
+        tests=tuple(tests),
+        last_fraction=float(grown.last_fraction),
+        name=name,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Growth:
+    """What :func:`grow_from` ends with: the polytope and how its outer loop went."""
+
+    polytope: HPolytope
+    tests: tuple[bool, ...]  # whether each outer iteration's last round passed its test
+    rounds: int
+    ellipsoid_time: float  # s in the maximum-volume ellipsoid programs
+    stop: StopReason
+    last_fraction: float  # colliding fraction of the last test's samples
+
+
+def grow_from(
+    grower: RegionGrower,
+    c: np.ndarray,
+    ATA: np.ndarray,
+    *,
+    start: HPolytope | None = None,
+    iterations: int | None = None,
+    label: str = "",
+) -> Growth:
+    """The generator's outer loop from the ellipsoid ``{x : (x − c)ᵀ ATA (x − c) ≤ 1}``.
+
+    Each outer iteration runs :meth:`RegionGrower.separating_planes` on ``start`` (default: the
+    joint-limit box) with the current ellipsoid, then moves the ellipsoid to the polytope's
+    maximum-volume inscribed ellipsoid; it stops on a small relative volume change, after
+    ``iterations`` (default ``max_iterations``) outer iterations, when the ellipsoid program
+    fails, or when the new centre collides. :func:`grow_region` starts it from a small ball at
+    the seed; the library refinement from a region's old polytope.
+    """
+    params = grower.p
+    n_it = params.max_iterations if iterations is None else int(iterations)
+    d = len(c)
     prev_logvol = -np.inf
     prev_vol_abs = 0.0
     tests: list[bool] = []
     rounds = 0
     ell_time = 0.0
     stop = StopReason.ITERATIONS
-    P = g.box
+    P = grower.box if start is None else start
     fraction = 1.0
-    for it in range(params.max_iterations):
-        P, passed, r, fraction = g.separating_planes(it, c, ATA)
+    for it in range(n_it):
+        P, passed, r, fraction = grower.separating_planes(it, c, ATA, start=start)
         rounds += r
         tests.append(passed)
-        if it + 1 >= params.max_iterations:
+        if it + 1 >= n_it:
             stop = StopReason.ITERATIONS
             break
         t_e = time.perf_counter()
@@ -764,7 +824,7 @@ def grow_region(
                 stop = StopReason.VOLUME
                 break
             prev_vol_abs = vol
-        if not g.checker.free(c_new[None, :])[0]:
+        if not grower.checker.free(c_new[None, :])[0]:
             stop = StopReason.CENTER_IN_COLLISION
             break
         prev_logvol = logvol
@@ -772,26 +832,7 @@ def grow_region(
         Cinv = np.linalg.inv(C)
         ATA = Cinv.T @ Cinv
         ATA = 0.5 * (ATA + ATA.T)
-    if not P.contains(q0):  # cannot happen: every plane keeps the seed strictly inside
-        raise RuntimeError(f"grow_region{label}: the seed left its region (a bug; please report)")
-    return GrownRegion(
-        polytope=P,
-        seed=q0,
-        status=RegionStatus.ACCEPTED if tests[-1] else RegionStatus.UNFINISHED,
-        iterations=len(tests),
-        rounds=rounds,
-        samples=g.samples,
-        planes=P.num_rows - g.box.num_rows,
-        checks=g.checker.checks - g.checks0,
-        time=time.perf_counter() - t_start,
-        check_time=g.checker.time - g.time0,
-        sample_time=g.sample_time,
-        ellipsoid_time=ell_time,
-        stop=stop,
-        tests=tuple(tests),
-        last_fraction=float(fraction),
-        name=name,
-    )
+    return Growth(P, tuple(tests), rounds, ell_time, stop, float(fraction))
 
 
 def _check_seed_clearance(scene: Any, q: np.ndarray, label: str) -> None:
@@ -814,13 +855,16 @@ def _log_unit_ball(d: int) -> float:
 _WORKER_SCENES: dict[tuple, Any] = {}
 
 
-def _scene_token(scene: Any) -> tuple:
-    """What a worker needs to rebuild the scene once: its pickle recipe and geometry hash."""
+def scene_token(scene: Any) -> tuple:
+    """What a worker process needs to rebuild ``scene`` once (:func:`scene_from_token`): its
+    pickle recipe, geometry hash and name."""
     fn, args = scene.__reduce__()[:2]
     return (fn, args, scene.geometry_hash, scene.name)
 
 
-def _scene_from_token(token: tuple) -> Any:
+def scene_from_token(token: tuple) -> Any:
+    """The scene of a :func:`scene_token`, built once per worker process and geometry hash
+    (``ValueError`` when the worker's scene files give another hash)."""
     fn, args, ghash, name = token
     key = (ghash, name)
     scene = _WORKER_SCENES.get(key)
@@ -842,8 +886,8 @@ def _grow_task(
     token: tuple, q: np.ndarray, params: GeneratorParams, ss: np.random.SeedSequence, name: str
 ) -> GrownRegion:
     """Executor task: one region (worker side)."""
-    _limit_blas_threads()
-    scene = _scene_from_token(token)
+    limit_worker_threads()
+    scene = scene_from_token(token)
     return grow_region(
         scene, q, params, np.random.default_rng(ss), name=name, check_clearance=False
     )
@@ -1147,7 +1191,7 @@ def grow_library(
                 if on_region is not None:
                     on_region(i, results[i])
         else:
-            token = _scene_token(scene)
+            token = scene_token(scene)
             futures: dict[Future, int] = {
                 executor.submit(_grow_task, token, qs[i], params, children[i], names[i]): i
                 for i in todo

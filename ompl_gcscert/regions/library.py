@@ -198,9 +198,12 @@ class RegionLibrary:
         region_meta: dict[int, dict[str, Any]] | None = None,
         meta: dict[str, Any] | None = None,
         shrunk: Sequence[int] = (),
+        added: Sequence[HPolytope] = (),
+        added_meta: Sequence[dict[str, Any]] | None = None,
         executor: Any = "auto",
     ) -> RegionLibrary:
-        """A library with the regions ``changed`` (index → polytope) replaced, the others kept.
+        """A library with the regions ``changed`` (index → polytope) replaced, the others kept,
+        and the regions ``added`` appended (with their records ``added_meta``).
 
         Only pairs that involve a changed region are classified again (their boxes first); the
         interfaces between unchanged regions are kept as they are. For a region in ``shrunk``
@@ -226,13 +229,21 @@ class RegionLibrary:
             if not isinstance(P, HPolytope) or P.dim != self.dim:
                 raise ValueError(f"region {i}: a replacement must be an HPolytope of dimension {self.dim}")
         shrunk = set(int(i) for i in shrunk) & set(changed)
-        regions = [changed.get(i, P) for i, P in enumerate(self.regions)]
-        lo, hi = (np.array(x) for x in self.region_boxes())
+        added = list(added)
+        for P in added:
+            if not isinstance(P, HPolytope) or P.dim != self.dim:
+                raise ValueError(f"an added region must be an HPolytope of dimension {self.dim}")
+        n_old = len(self.regions)
+        changed.update({n_old + k: P for k, P in enumerate(added)})  # new regions: every pair looked at
+        regions = [changed.get(i, P) for i, P in enumerate(self.regions)] + added
+        lo, hi = (np.vstack([np.array(x), np.zeros((len(added), self.dim))]) for x in self.region_boxes())
         order = sorted(changed)
         boxes = _fan_out(outer_box, [(changed[i].A, changed[i].b) for i in order], executor, None)
         for i, (blo, bhi) in zip(order, boxes):
             lo[i], hi[i] = blo, bhi
-        rm = [dict(m) for m in self.region_meta]
+        rm = [dict(m) for m in self.region_meta] + [dict(m) for m in (added_meta or [{} for _ in added])]
+        if len(rm) != len(regions):
+            raise ValueError(f"{len(added_meta or [])} records for {len(added)} added regions")
         for i, upd in (region_meta or {}).items():
             rm[int(i)].update(upd)
         new_meta = dict(self.meta)
@@ -285,8 +296,9 @@ class RegionLibrary:
             out._adj[F.v].append(k)
         out._components = out._label_components()
         log.info(
-            "replaced %d regions: %d pairs classified again, %d kept by their Chebyshev ball; %d interfaces",
-            len(changed), len(todo), len(pairs) - len(todo), len(interfaces),
+            "replaced %d regions, added %d: %d pairs classified again, %d kept by their Chebyshev "
+            "ball; %d interfaces",
+            len(changed) - len(added), len(added), len(todo), len(pairs) - len(todo), len(interfaces),
         )
         return out
 

@@ -7,9 +7,9 @@ from the old polytope and its maximum-volume inscribed ellipsoid instead of the 
 with the generator's acceptance test. Only the collisions the change *added* count
 (:class:`ChangeChecker`: in collision in the new scene, free in the one the library was built
 for), so a region keeps what its growth accepted and loses only the new obstacles. A region the
-cut leaves too small is grown again from its seed (``region_meta`` holds it) on the new scene;
-interfaces are recomputed only for the pairs of changed regions
-(:meth:`RegionLibrary.replace_regions`).
+cut leaves too small is grown again from its seed (``region_meta`` holds it) by the generator's
+outer loop inside its old polytope; interfaces are recomputed only for the pairs of changed
+regions (:meth:`RegionLibrary.replace_regions`).
 
 Beyond the IRIS papers: IRIS-NP (Petersen & Tedrake 2023, §III.E) suggests warm-starting from
 the old polytope; the screen and the change-only oracle are this package's.
@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -29,7 +30,16 @@ from typing import Any
 import numpy as np
 
 from ..geometry.polytope import HPolytope
-from .generator import FastChecker, GeneratorParams, RegionGrower, grow_region, test_samples
+from .generator import (
+    FastChecker,
+    GeneratorParams,
+    RegionGrower,
+    grow_from,
+    limit_worker_threads,
+    scene_from_token,
+    scene_token,
+    test_samples,
+)
 from .library import RegionLibrary
 
 log = logging.getLogger("ompl_gcscert")
@@ -126,14 +136,19 @@ def screen_regions(
     n = screen_samples(params) if samples is None else int(samples)
     checker = ChangeChecker(scene, before, params.check_threads)
     children = np.random.SeedSequence([int(seed), 1]).spawn(len(library.regions))
-    out = {}
-    for i in range(len(library.regions)) if regions is None else regions:
-        P = library.regions[i]
-        grower = RegionGrower(scene, P.chebyshev()[0], params, np.random.default_rng(children[i]), checker=checker)
-        grower.draw(P, params.sampling_chains)  # burn-in: the chains leave the centre
-        X = grower.draw(P, n)
-        out[int(i)] = RegionScreen(X, ~checker.free(X))
-    return out
+    return {
+        int(i): _screen_one(library.regions[i], scene, checker, params, np.random.default_rng(children[i]), n)
+        for i in (range(len(library.regions)) if regions is None else regions)
+    }
+
+
+def _screen_one(
+    P: HPolytope, scene: Any, checker: ChangeChecker, params: GeneratorParams, rng: np.random.Generator, n: int
+) -> RegionScreen:
+    grower = RegionGrower(scene, P.chebyshev()[0], params, rng, checker=checker)
+    grower.draw(P, params.sampling_chains)  # burn-in: the chains leave the centre
+    X = grower.draw(P, n)
+    return RegionScreen(X, ~checker.free(X))
 
 
 def built_for_scene(library: RegionLibrary, scene: Any) -> Any:
@@ -173,6 +188,8 @@ def refine_library(
     keep_fraction: float = 0.5,
     regrow: bool = True,
     seed: int = 0,
+    fill: bool = True,
+    jobs: int | None = 1,
     progress: bool = False,
 ) -> RegionLibrary:
     """The library refined for ``scene``: invaded regions cut, the rest kept as they are.
@@ -180,14 +197,16 @@ def refine_library(
     For each region, :func:`screen_regions` draws uniform samples and checks them with
     :class:`ChangeChecker` (new collisions only). A region without a hit is kept unchanged. An
     invaded region is cut by one separating-planes step of the generator
-    (:meth:`RegionGrower.separating_planes`), started from the old polytope with its
-    maximum-volume inscribed ellipsoid, rounds and acceptance test as in growth; every plane keeps
-    the region's seed (or, when the change covers it, the ellipsoid's centre, or the free sample
-    nearest to it) strictly inside. When the cut keeps less than ``keep_fraction`` of the screen's
-    samples, and ``regrow`` is on and the seed is free, the region is grown again from its seed
-    on ``scene`` with the library's generator settings and the random stream the build gave that
-    seed (so it equals what a rebuild would grow for it). A region with no free point left is
-    dropped. Interfaces are classified again only for pairs of changed regions.
+    (:func:`~ompl_gcscert.regions.generator.grow_from` with one outer iteration), started from the
+    old polytope with its maximum-volume inscribed ellipsoid, rounds and acceptance test as in
+    growth; every plane keeps the region's seed (or, when the change covers it, the ellipsoid's
+    centre, or the free sample nearest to it) strictly inside. When the cut keeps less than
+    ``keep_fraction`` of the screen's samples, ``regrow`` is on and the seed is free, the region
+    is grown again from its seed by the generator's outer loop inside the old polytope (from the
+    old ellipsoid's shape shrunk to fit at the seed: a cut, an ellipsoid step, a cut), on the
+    same change-only oracle, and kept when it holds more of the old volume than the cut. Either way the result is the old
+    polytope with planes added. A region with no free point left is dropped. Interfaces are
+    classified again only for pairs of changed regions.
 
     Parameters
     ----------
@@ -203,11 +222,21 @@ def refine_library(
         Screen samples per region (default: the generator's first test, :func:`screen_samples`).
     keep_fraction : float
         Regrow a cut region that keeps less than this share of its old volume (estimated by the
-        screen's uniform samples), in [0, 1].
+        screen's uniform samples), in [0, 1]; 0 never regrows.
     regrow : bool
-        Allow regrowing.
+        Allow regrowing (and filling).
+    fill : bool
+        When a region keeps less than ``keep_fraction`` even so, add a region for what it lost:
+        grown inside the old polytope (as a regrowth) from the free screen sample outside the
+        kept part that lies deepest in the old one; kept when it holds at least
+        ``FILL_MIN_SHARE`` of the old region's samples. Added regions are appended, with
+        ``region_meta`` ``{"refined": "added", "from_region": i, "seed": ...}``.
     seed : int
-        Root of the screen's and the cuts' random streams.
+        Root of the screen's and the cuts' random streams (region ``i`` uses child ``i`` of
+        each, so the result does not depend on ``jobs``).
+    jobs : int, optional
+        Worker processes (spawned; the scenes go to them as their recipes); 1: this process;
+        None: one per core.
     progress : bool
         Log one line per invaded region.
 
@@ -215,8 +244,8 @@ def refine_library(
     -------
     RegionLibrary
         For ``scene`` (its geometry hash); ``meta["refined_for"]`` says what was refined, from
-        which hash, how many regions were invaded, cut, regrown and dropped, and how long it took;
-        ``region_meta[i]["refined"]`` is ``"cut"`` / ``"regrown"`` for changed regions.
+        which hash, how many regions were invaded, cut, regrown, added and dropped, and how long
+        it took; ``region_meta[i]["refined"]`` is ``"cut"`` / ``"regrown"`` / ``"added"``.
 
     Raises
     ------
@@ -236,39 +265,30 @@ def refine_library(
             f"{str(library.meta.get('scene_hash'))[:12]}…"
         )
     params = params or library_params(library)
-    t_screen = time.perf_counter()
-    screens = screen_regions(library, scene, before, samples=samples, params=params, seed=seed)
-    t_screen = time.perf_counter() - t_screen
-    invaded = sorted(i for i, s in screens.items() if s.invaded)
-    checker = ChangeChecker(scene, before, params.check_threads)
-    children = np.random.SeedSequence([int(seed), 2]).spawn(len(library.regions))
+    n = screen_samples(params) if samples is None else int(samples)
+    screen_ss = np.random.SeedSequence([int(seed), 1]).spawn(len(library.regions))
+    cut_ss = np.random.SeedSequence([int(seed), 2]).spawn(len(library.regions))
+    keep = float(keep_fraction) if regrow else 0.0
+    tasks = [
+        (scene, before, i, P, library.region_meta[i].get("seed"), params, n, screen_ss[i], cut_ss[i], keep, fill)
+        for i, P in enumerate(library.regions)
+    ]
+    results = _run_tasks(tasks, scene, before, jobs)
+    invaded = [r["i"] for r in results if r["outcome"] != "untouched"]
     changed: dict[int, HPolytope] = {}
     records: dict[int, dict[str, Any]] = {}
-    shrunk, dropped, clean = [], [], []
-    t_cut = time.perf_counter()
-    for i in invaded:
-        rng = np.random.default_rng(children[i])
-        P_old, scr = library.regions[i], screens[i]
-        cut = _cut_region(library, i, scene, checker, params, rng, scr)
-        if cut is None:
-            dropped.append(i)
-            log.info("refine: region %d has no free point left: dropped", i)
-            continue
-        P_new, rec = cut
-        if P_new is P_old:  # the cut's own samples found nothing: the region stays as it is
-            clean.append(i)
-            continue
-        rec["screen_colliding"] = int(scr.hit.sum())
-        if rec["kept_fraction"] < keep_fraction and regrow:
-            grown = _regrow(library, i, scene, params)
-            if grown is not None:
-                P_new, rec = grown.polytope, {**grown.to_meta(), "refined": "regrown", "cut_kept_fraction": rec["kept_fraction"]}
-        if rec.get("refined") == "cut":
-            shrunk.append(i)
-        changed[i], records[i] = P_new, rec
-        if progress:
-            log.info("refine: region %d %s (kept %.0f %%)", i, rec["refined"], 100 * rec.get("kept_fraction", 1.0))
-    t_cut = time.perf_counter() - t_cut
+    dropped = [r["i"] for r in results if r["outcome"] == "dropped"]
+    clean = [r["i"] for r in results if r["outcome"] == "clean"]
+    for r in results:
+        if r["outcome"] == "changed":
+            changed[r["i"]], records[r["i"]] = r["polytope"], r["record"]
+            if progress:
+                log.info("refine: region %d %s (kept %.0f %%)", r["i"], r["record"]["refined"], 100 * r["record"]["kept_fraction"])
+    for i in dropped:
+        log.info("refine: region %d has no free point left: dropped", i)
+    fills = [r["fill"] for r in results if r.get("fill") is not None]
+    t_screen = sum(r["screen_time"] for r in results)
+    t_cut = sum(r["cut_time"] for r in results)
     t_graph = time.perf_counter()
     meta = {
         "scene": scene.name,
@@ -276,9 +296,10 @@ def refine_library(
         "scene_source": scene.reference,
         "scene_changes": scene.changes,
     }
-    out = library.replace_regions(changed, region_meta=records, meta=meta, shrunk=shrunk) if changed else None
-    if out is None:
-        out = library.replace_regions({}, meta=meta)
+    out = library.replace_regions(
+        changed, region_meta=records, meta=meta, shrunk=list(changed),
+        added=[F for F, _ in fills], added_meta=[m for _, m in fills],
+    )
     if dropped:
         out = out.subset([i for i in range(len(out.regions)) if i not in set(dropped)])
         out.meta.pop("subset_of", None)
@@ -291,27 +312,63 @@ def refine_library(
         "regions": len(library.regions),
         "invaded": len(invaded),
         "uncut": len(clean),
-        "cut": len(shrunk),
-        "regrown": sum(r.get("refined") == "regrown" for r in records.values()),
+        "cut": sum(r["refined"] == "cut" for r in records.values()),
+        "regrown": sum(r["refined"] == "regrown" for r in records.values()),
+        "added": len(fills),
         "dropped": dropped,
-        "screen_samples": int(screens[0].samples.shape[0]) if screens else 0,
+        "screen_samples": n,
         "keep_fraction": float(keep_fraction),
         "seed": int(seed),
-        "screen_time": round(t_screen, 3),
+        "screen_time": round(t_screen, 3),  # summed over regions (over workers with jobs > 1)
         "cut_time": round(t_cut, 3),
+        "jobs": _workers(jobs, len(library.regions)),
         "graph_time": round(t_graph, 3),
         "time": round(time.perf_counter() - t0, 3),
     }
     log.info(
         "refined %d regions for %s: %d invaded, %d cut, %d regrown, %d dropped in %.1f s",
-        len(library.regions), scene.name, len(invaded), len(shrunk),
+        len(library.regions), scene.name, len(invaded), out.meta["refined_for"]["cut"],
         out.meta["refined_for"]["regrown"], len(dropped), out.meta["refined_for"]["time"],
     )
     return out
 
 
-def _cut_region(
-    library: RegionLibrary,
+def _refine_region(task: tuple) -> dict[str, Any]:
+    """One region's screen and, when the change invades it, its cut (an executor task)."""
+    scene, before, i, P, seed, params, n, screen_ss, cut_ss, keep, fill = task
+    if isinstance(scene, tuple):  # in a worker process: the scenes come as their recipes
+        limit_worker_threads()
+        scene, before = scene_from_token(scene), scene_from_token(before)
+    checker = _checker(scene, before, params.check_threads)
+    t0 = time.perf_counter()
+    screen = _screen_one(P, scene, checker, params, np.random.default_rng(screen_ss), n)
+    out: dict[str, Any] = {"i": i, "outcome": "untouched", "screen_time": time.perf_counter() - t0, "cut_time": 0.0}
+    if not screen.invaded:
+        return out
+    t1 = time.perf_counter()
+    rng = np.random.default_rng(cut_ss)
+    cut = _cut_region(P, seed, scene, checker, params, rng, screen, keep)
+    if cut is None:
+        out["outcome"] = "dropped"
+    elif cut[0] is P:  # the cut's own samples found nothing: the region stays as it is
+        out["outcome"] = "clean"
+    else:
+        P_new, C, rec = cut
+        out.update(outcome="changed", polytope=P_new, record={**rec, "screen_colliding": int(screen.hit.sum())})
+        if fill and rec["kept_fraction"] < keep:
+            out["fill"] = _fill(P, P_new, C, i, scene, checker, params, rng, screen)
+    out["cut_time"] = time.perf_counter() - t1
+    return out
+
+
+#: A filling region is kept when it holds at least this share of the old region's samples.
+FILL_MIN_SHARE = 0.05
+
+
+def _fill(
+    P: HPolytope,
+    P_new: HPolytope,
+    C: np.ndarray,
     i: int,
     scene: Any,
     checker: ChangeChecker,
@@ -319,26 +376,105 @@ def _cut_region(
     rng: np.random.Generator,
     screen: RegionScreen,
 ) -> tuple[HPolytope, dict[str, Any]] | None:
-    """One separating-planes step of region ``i`` from its old polytope (see refine_library)."""
+    """A region for what the cut of ``P`` lost: grown inside ``P`` (as a regrowth) from the free
+    screen sample outside ``P_new`` deepest in ``P``; None when too little is lost or found."""
+    X = screen.samples[~screen.hit & ~P_new.contains(screen.samples)]
+    if len(X) < FILL_MIN_SHARE * len(screen.samples):
+        return None
+    z = X[int(np.argmax(np.min(P.b - X @ P.A.T, axis=1)))]
+    fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
+    checks0 = checker.checks
+    grower = RegionGrower(scene, z, params, rng, checker=checker)
+    got = grow_from(grower, z.copy(), _metric(max(fit, 1e-3) * C), start=P, iterations=REGROW_ITERATIONS)
+    share = float(np.mean(got.polytope.contains(screen.samples)))
+    if share < FILL_MIN_SHARE:
+        return None
+    return got.polytope, {
+        "seed": [float(x) for x in z],
+        "name": f"fill of region {i}",
+        "refined": "added",
+        "from_region": int(i),
+        "refine_planes": int(got.polytope.num_rows - P.num_rows),
+        "refine_rounds": int(got.rounds),
+        "refine_status": "accepted" if got.tests[-1] else "unfinished",
+        "refine_last_fraction": float(got.last_fraction),
+        "refine_checks": int(checker.checks - checks0),
+        "kept_fraction": share,
+    }
+
+
+#: Outer iterations of a regrowth inside the old polytope (cut, ellipsoid step, cut).
+REGROW_ITERATIONS = 2
+
+
+def _metric(C: np.ndarray) -> np.ndarray:
+    """``AᵀA`` of the ellipsoid ``{C u + c : |u| <= 1}`` (the generator's metric)."""
+    Cinv = np.linalg.inv(C)
+    ATA = Cinv.T @ Cinv
+    return 0.5 * (ATA + ATA.T)
+
+
+_CHECKERS: dict[tuple[str, str], ChangeChecker] = {}
+
+
+def _checker(scene: Any, before: Any, threads: int) -> ChangeChecker:
+    """One change checker per (scene, before) and process (pinocchio pools are not shared)."""
+    key = (scene.geometry_hash, before.geometry_hash)
+    hit = _CHECKERS.get(key)
+    if hit is None or hit.scene is not scene or hit.before is not before:
+        hit = _CHECKERS[key] = ChangeChecker(scene, before, threads)
+    return hit
+
+
+def _workers(jobs: int | None, n: int) -> int:
+    return max(1, min(n, int(jobs) if jobs else (os.cpu_count() or 1)))
+
+
+def _run_tasks(tasks: list[tuple], scene: Any, before: Any, jobs: int | None) -> list[dict[str, Any]]:
+    """The tasks in this process (one worker) or over spawned processes, in task order."""
+    workers = _workers(jobs, len(tasks))
+    if workers == 1:
+        return [_refine_region(t) for t in tasks]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    tokens = (scene_token(scene), scene_token(before))
+    remote = [(*tokens, *t[2:]) for t in tasks]
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        return list(pool.map(_refine_region, remote, chunksize=max(1, len(remote) // (4 * workers))))
+
+
+def _cut_region(
+    P: HPolytope,
+    seed: Any,
+    scene: Any,
+    checker: ChangeChecker,
+    params: GeneratorParams,
+    rng: np.random.Generator,
+    screen: RegionScreen,
+    keep_fraction: float,
+) -> tuple[HPolytope, np.ndarray, dict[str, Any]] | None:
+    """``P`` cut from itself, or regrown in it from its ``seed`` (see refine_library), with the
+    shape ``C`` of P's maximum-volume inscribed ellipsoid; None when no point of P is free of the
+    change."""
     from ..geometry.convex import max_volume_inscribed_ellipsoid
 
-    P = library.regions[i]
+    dim = P.dim
     try:
         C, c = max_volume_inscribed_ellipsoid(P.A, P.b)
-        Cinv = np.linalg.inv(C)
-        ATA = Cinv.T @ Cinv
-        ATA = 0.5 * (ATA + ATA.T)
+        ATA = _metric(C)
     except (ValueError, RuntimeError, np.linalg.LinAlgError):
         c, r = P.chebyshev()
         if c is None or not r > 0:
             return None
-        ATA = np.eye(library.dim) / float(r) ** 2
+        C = float(r) * np.eye(dim)
+        ATA = np.eye(dim) / float(r) ** 2
     c = np.asarray(c, dtype=float)
     # the point every plane keeps inside: the seed if the change leaves it free, else the
     # ellipsoid's centre, else the free screen sample nearest to it (in the ellipsoid's metric)
     cands: list[tuple[str, np.ndarray]] = []
-    seed = np.asarray(library.region_meta[i].get("seed", []), dtype=float)
-    if seed.shape == (library.dim,) and P.contains(seed):
+    seed = np.asarray(seed if seed is not None else [], dtype=float)
+    if seed.shape == (dim,) and P.contains(seed):
         cands.append(("seed", seed))
     cands.append(("centre", c))
     free_X = screen.samples[~screen.hit]
@@ -349,37 +485,37 @@ def _cut_region(
     if not ok.any():
         return None
     label, z = cands[int(np.argmax(ok))]
-    if not ok[[n for n, _ in cands].index("centre")]:
-        c = z  # bisection starts from a point the change leaves free
-    grower = RegionGrower(scene, z, params, rng, checker=checker)
+    t = np.linspace(0.0, 1.0, 33)[:, None]
+    if not checker.free(c + t * (z - c)).all():
+        # the change lies between the centre and the point kept inside (or covers the centre):
+        # the planes are placed from that point, in the ellipsoid's metric
+        c = z
+
+    def kept(Q: HPolytope) -> float:
+        return float(np.mean(Q.contains(screen.samples))) if len(screen.samples) else 1.0
+
     checks0 = checker.checks
-    P_new, passed, rounds, fraction = grower.separating_planes(0, c, ATA, start=P)
-    kept = float(np.mean(P_new.contains(screen.samples))) if len(screen.samples) else 1.0
-    return P_new, {
-        "refined": "cut",
-        "refine_planes": int(P_new.num_rows - P.num_rows),
-        "refine_rounds": int(rounds),
-        "refine_status": "accepted" if passed else "unfinished",
-        "refine_last_fraction": float(fraction),
+    grower = RegionGrower(scene, z, params, rng, checker=checker)
+    got = grow_from(grower, c, ATA, start=P, iterations=1)
+    how, share = "cut", kept(got.polytope)
+    if share < keep_fraction and label == "seed" and got.polytope is not P:
+        # too little kept: grow the region again from its seed inside the old polytope, from the
+        # old ellipsoid's shape shrunk to fit there, with an ellipsoid step between two cuts
+        fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
+        again = grow_from(RegionGrower(scene, z, params, rng, checker=checker), z.copy(),
+                          _metric(max(fit, 1e-3) * C), start=P, iterations=REGROW_ITERATIONS)
+        if kept(again.polytope) > share:
+            got, how, share = again, "regrown", kept(again.polytope)
+    return got.polytope, C, {
+        "refined": how,
+        "refine_planes": int(got.polytope.num_rows - P.num_rows),
+        "refine_rounds": int(got.rounds),
+        "refine_status": "accepted" if got.tests[-1] else "unfinished",
+        "refine_last_fraction": float(got.last_fraction),
         "refine_checks": int(checker.checks - checks0),
-        "kept_fraction": kept,
+        "kept_fraction": share,
         "containment": label,
     }
-
-
-def _regrow(library: RegionLibrary, i: int, scene: Any, params: GeneratorParams) -> Any:
-    """Region ``i`` grown again from its seed on ``scene`` with the build's random stream for it,
-    or None without a usable seed."""
-    seed = np.asarray(library.region_meta[i].get("seed", []), dtype=float)
-    if seed.shape != (library.dim,):
-        return None
-    root = int(library.meta.get("root_seed", 0))
-    rng = np.random.default_rng(np.random.SeedSequence(root).spawn(len(library.regions))[i])
-    try:
-        return grow_region(scene, seed, params, rng, name=str(library.region_meta[i].get("name", "")))
-    except ValueError as exc:  # the seed collides in the changed scene
-        log.info("refine: region %d cannot be regrown (%s)", i, exc)
-        return None
 
 
 def library_params(library: RegionLibrary) -> GeneratorParams:

@@ -35,12 +35,14 @@ def test_the_new_obstacle_leaves_the_refined_regions(world):
     scene, lib, changed, refined = world
     touched = _changed_regions(refined)
     assert touched, "the crate invades regions"
-    before, _ = audit_change(lib, changed, scene, touched, samples=2000)
+    old = [i for i in touched if i < len(lib.regions)]  # added regions fill what these lost
+    assert old
+    before, _ = audit_change(lib, changed, scene, old, samples=2000)
     after, drawn = audit_change(refined, changed, scene, touched, samples=2000)
     assert before > 0 and drawn == 2000 * len(touched)
     assert after == 0
     info = refined.meta["refined_for"]
-    assert info["invaded"] >= len(touched) and info["cut"] + info["regrown"] == len(touched)
+    assert info["cut"] + info["regrown"] + info["added"] == len(touched) <= info["invaded"] + info["added"]
     assert info["from_scene_hash"] == scene.geometry_hash and info["scene_hash"] == changed.geometry_hash
     assert info["changes"] == [{"add": [CRATE]}]
 
@@ -48,7 +50,7 @@ def test_the_new_obstacle_leaves_the_refined_regions(world):
 def test_unaffected_regions_and_their_interfaces_are_kept_identical(world):
     _, lib, _, refined = world
     touched = set(_changed_regions(refined))
-    assert len(refined.regions) == len(lib.regions)
+    assert len(refined.regions) == len(lib.regions) + refined.meta["refined_for"]["added"]
     for i, (P, Q) in enumerate(zip(lib.regions, refined.regions)):
         if i not in touched:
             assert np.array_equal(P.A, Q.A) and np.array_equal(P.b, Q.b)
@@ -70,7 +72,10 @@ def test_cut_regions_shrink_and_keep_their_seed(world):
     for i in _changed_regions(refined):
         m = refined.region_meta[i]
         seed = np.asarray(m["seed"])
-        if m["refined"] == "cut":
+        if m["refined"] == "added":  # grown inside the region whose loss it fills
+            P, Q = lib.regions[m["from_region"]], refined.regions[i]
+            assert i >= len(lib.regions) and np.array_equal(Q.A[: P.num_rows], P.A) and Q.contains(seed)
+        elif m["refined"] == "cut":
             P, Q = lib.regions[i], refined.regions[i]
             assert np.array_equal(Q.A[: P.num_rows], P.A) and Q.num_rows > P.num_rows
             if m["containment"] == "seed":
