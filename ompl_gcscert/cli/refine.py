@@ -42,7 +42,11 @@ def configure_refine_library(p: argparse.ArgumentParser) -> None:
         metavar="F",
         help="regrow a cut region from its seed when it keeps less than F of its volume (default 0.5)",
     )
-    p.add_argument("--no-regrow", action="store_true", help="never regrow; keep every cut")
+    p.add_argument("--no-regrow", action="store_true", help="never regrow or fill; keep every cut")
+    p.add_argument(
+        "--no-fill", action="store_true", help="add no region for what a cut that keeps too little loses"
+    )
+    p.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
     p.add_argument(
         "--audit", type=int, default=2000, metavar="N", help="uniform samples per changed region checked against the change (0: skip; default 2000)"
     )
@@ -55,6 +59,7 @@ def cmd_refine_library(args: argparse.Namespace) -> int:
     from ..scene.spec import load_obstacles
 
     check_positive(args, "samples")
+    check_positive(args, "jobs")
     if not (args.obstacles or args.remove):
         raise UserError("nothing to refine for: give --obstacles FILE and/or --remove NAME")
     if not 0.0 <= args.keep_fraction <= 1.0:
@@ -83,13 +88,15 @@ def cmd_refine_library(args: argparse.Namespace) -> int:
         keep_fraction=args.keep_fraction,
         regrow=not args.no_regrow,
         seed=args.seed,
+        fill=not args.no_fill,
+        jobs=args.jobs,
     )
     info = ref.meta["refined_for"]
     info["command"] = " ".join(shlex.quote(x) for x in ["gcscert", "refine-library", *_argv(args)])
     info["library"] = str(src)
     print(
         f"{info['invaded']} of {info['regions']} regions invaded ({info['screen_samples']} samples each): "
-        f"{info['cut']} cut, {info['regrown']} regrown, {len(info['dropped'])} dropped, {info['uncut']} needed no plane; "
+        f"{info['cut']} cut, {info['regrown']} regrown, {info['added']} added, {len(info['dropped'])} dropped, {info['uncut']} needed no plane; "
         f"{len(ref.interfaces)} interfaces (were {len(lib.interfaces)}); "
         f"screen {info['screen_time']:.1f} s, cuts {info['cut_time']:.1f} s, graph {info['graph_time']:.1f} s"
     )
@@ -116,6 +123,11 @@ def _argv(args: argparse.Namespace) -> list[str]:
         parts += ["--seed", str(args.seed)]
     if args.params:
         parts += ["--params", *args.params]
+    if args.samples:
+        parts += ["--samples", str(args.samples)]
+    if args.keep_fraction != 0.5:
+        parts += ["--keep-fraction", repr(args.keep_fraction)]
+    parts += ["--no-regrow"] * args.no_regrow + ["--no-fill"] * args.no_fill
     return parts
 
 
