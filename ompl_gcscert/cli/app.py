@@ -70,7 +70,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Parse ``argv`` and run the chosen subcommand; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(message)s")
+    level = logging.INFO if args.verbose else logging.WARNING
+    logging.basicConfig(level=level, format="%(message)s")
+    # our logger goes through OMPL's output handler once OMPL is imported (ompl_gcscert.ompl);
+    # its own level keeps the command's verbosity there too
+    logging.getLogger("ompl_gcscert").setLevel(level)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
