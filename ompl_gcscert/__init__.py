@@ -27,8 +27,11 @@ _EXPORTS = {
     "HPolytope": "geometry.polytope",
     "RegionLibrary": "regions.library",
     "CertifiedGCS": "planners.certified",
+    "PlannerParams": "planners.params",
     "GCSStar": "planners.reference",
+    "GCSStarParams": "planners.reference",
     "GCSRelaxation": "planners.reference",
+    "GCSRelaxationParams": "planners.reference",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

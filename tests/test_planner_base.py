@@ -46,7 +46,7 @@ def test_every_planner_is_one_base_and_checks_its_parameter_type(scene):
         assert issubclass(cls, PlannerBase)
         with pytest.raises(TypeError, match=f"{cls.NAME} takes {cls.PARAMS.__name__}"):
             cls(si, lib, scene, GCSStarParams() if cls is CertifiedGCS else PlannerParams())
-    assert isinstance(CertifiedGCS(si, lib, scene).params, PlannerParams)
+    assert isinstance(CertifiedGCS(si, lib, scene).config, PlannerParams)
 
 
 @pytest.mark.parametrize("cls", PLANNERS, ids=lambda c: c.NAME)

@@ -414,6 +414,9 @@ def test_ompl_solves_with_the_claimed_cost(floorplan, quiet_ompl, name):
     qs, qg = scene.named("start"), scene.named("room_ne")
     _set_query(ss, qs, qg)
     planner = getattr(reference, name)(ss.getSpaceInformation(), lib, scene)
+    # the seed the optimum below was checked with (by default each run draws one from OMPL's RNG,
+    # and GCS*'s sampled domination is not exact for every seed)
+    assert planner.params().setParam("seed", "0")
     ss.setPlanner(planner)
     status = ss.solve(10.0)
     assert status.getStatus() == ob.PlannerStatus.EXACT_SOLUTION

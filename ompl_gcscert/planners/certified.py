@@ -14,10 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from ..ompl import ob
-from .base import PlannerBase
+from .base import PlannerBase, VertexTag
 from .engine import CertifiedEngine
-from .ompl_io import path_from_waypoints, read_state
+from .ompl_io import PlannerDataWriter, path_from_waypoints, read_state
 from .params import PlannerParams, SolveReport, SolveStatus
 
 #: OMPL status of a query that delivers no certified path.
@@ -34,7 +33,15 @@ class CertifiedGCS(PlannerBase):
     """Certified planning on a region library: certified paths or explicit refusals.
 
     :attr:`last_result` is the last solve's :class:`SolveReport` (the best of its goal
-    configurations), :attr:`results` every query's.
+    configurations), :attr:`results` every query's. Every field of :class:`PlannerParams` is an
+    OMPL parameter (``planner.params().setParam("rounds", "2")``); :attr:`config` holds them.
+
+    Runs and seeds: ``setup`` prepares the engine (round one's interface samples, their checks and
+    round one's roadmap core). ``clear()`` (which ``ot.Benchmark`` calls before every run) rewinds
+    it to that state instead of dropping it, and a new run's seed (drawn from OMPL's RNG unless
+    ``seed`` is pinned) only reseeds the random streams, so neither adds set-up time to the
+    timed solve; except when round one itself depends on the seed (a sampler other than
+    ``center``, or ``m0 > 1``), where a new seed prepares the engine again inside the solve.
 
     Parameters
     ----------
@@ -63,17 +70,34 @@ class CertifiedGCS(PlannerBase):
     # -- lifecycle ------------------------------------------------------------------------------
 
     def prepare(self) -> None:
-        """Draw round one's interface samples and check them (kept across queries)."""
+        """Draw round one's interface samples and check them (kept across queries and runs)."""
         if self.engine is None:
             t = time.perf_counter()
-            self.engine = CertifiedEngine(self.library, self.scene, self.params)
+            self.engine = CertifiedEngine(self.library, self.scene, self.run_config)
             self.engine.prepare()
             self.setup_time = time.perf_counter() - t
 
-    def clear(self) -> None:
-        """Drop everything: samples, roadmap, certified-edge cache, results."""
-        super().clear()
+    def reseed(self, seed: int) -> None:
+        """Reseed the engine's random streams for a new run; drop the engine (prepared again in
+        this solve) when its round one depends on the seed and the seed differs."""
+        eng = self.engine
+        if eng is None or eng.params.seed == seed:
+            return
+        if eng.roadmap.round_one_seeded:
+            self.engine = None
+        else:
+            eng.restart(seed)
+
+    def config_changed(self, old: PlannerParams, changed: set[str]) -> None:
+        """Settings other than the seed changed: the engine is built anew."""
         self.engine = None
+
+    def clear(self) -> None:
+        """Forget every query's work (later rounds' samples, certified-edge cache, results): the
+        engine goes back to what ``setup`` prepared (:meth:`CertifiedEngine.restart`)."""
+        super().clear()
+        if self.engine is not None:
+            self.engine.restart()
 
     # -- one query ------------------------------------------------------------------------------
 
@@ -101,19 +125,25 @@ class CertifiedGCS(PlannerBase):
         """``setup time REAL``: seconds of the last ``setup`` (round-one samples, their checks)."""
         return {"setup time REAL": repr(float(self.setup_time))}
 
-    def getPlannerData(self, data: Any) -> None:
-        """Write parameters and solve facts into ``data.properties``; export the roadmap nodes
-        (the first 5000 interface samples)."""
-        super().getPlannerData(data)
+    def export_graph(self, writer: PlannerDataWriter) -> None:
+        """The roadmap: one ``VertexTag.NODE`` vertex per node (accepted interface sample, in node
+        id order), and every certified edge in both directions, weighted by its certified length;
+        a repaired edge runs through its via points (``VertexTag.VIA`` vertices). Blacklisted
+        edges are left out (``blacklisted edges INTEGER`` counts them)."""
         eng = self.engine
         if eng is None:
             return
-        space = self.getSpaceInformation().getStateSpace()
-        st = ob.State(space)
-        for x in eng.roadmap.nodes[:5000]:
-            for i, v in enumerate(x):
-                st[i] = float(v)
-            data.addVertex(ob.PlannerDataVertex(st()))
+        roadmap = eng.roadmap
+        ids = [writer.vertex(x, int(VertexTag.NODE)) for x in roadmap.nodes]
+        for (a, b), rec in roadmap.edges.items():
+            if not rec.certified:
+                continue
+            chain = [ids[a], *(writer.vertex(z, int(VertexTag.VIA)) for z in rec.via), ids[b]]
+            pts = [roadmap.nodes[a], *rec.via, roadmap.nodes[b]]
+            for k in range(len(chain) - 1):
+                w = float(np.linalg.norm(np.asarray(pts[k + 1]) - np.asarray(pts[k])))
+                writer.edge(chain[k], chain[k + 1], w)
+                writer.edge(chain[k + 1], chain[k], w)
 
     @property
     def anytime(self) -> list[tuple[float, float]]:

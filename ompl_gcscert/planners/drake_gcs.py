@@ -35,7 +35,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -88,7 +88,8 @@ class DrakeGCSParams:
     flow_tolerance
         Edges with flow at or below this are ignored by rounding (Drake: 1e-5).
     rounding_seed
-        Seed of Drake's rounding (Drake: 0).
+        Seed of Drake's rounding (Drake: 0); ``None`` (default): 0 here, and the OMPL planner
+        ``DrakeGCS`` draws one from OMPL's RNG per run.
     preprocessing
         Drake's preprocessing (one LP per edge removes edges on no start–goal path).
     h_min, h_max
@@ -111,13 +112,29 @@ class DrakeGCSParams:
     order: int = 1
     max_rounding_trials: int = 100
     flow_tolerance: float = 1e-5
-    rounding_seed: int = 0
+    rounding_seed: int | None = None
     preprocessing: bool = True
     h_min: float = 1e-6
     h_max: float = 20.0
     threads: int = 1
     memory_limit_gb: float = 8.0
     endpoint_tol: float = 1e-6
+
+    #: OMPL range suggestions of the non-boolean fields (the OMPL parameters of ``DrakeGCS``).
+    RANGES: ClassVar[dict[str, str]] = {
+        "mode": ",".join(MODES),
+        "time_limit": "0.1:1.:3600.",
+        "max_rounded_paths": "1:1:100",
+        "order": "1:1:10",
+        "max_rounding_trials": "1:1:10000",
+        "flow_tolerance": "0.:0.00001:0.1",
+        "rounding_seed": "1:1:2147483647",
+        "h_min": "0.:0.000001:1.",
+        "h_max": "0.001:1.:1000.",
+        "threads": "1:1:64",
+        "memory_limit_gb": "0.:1.:1024.",
+        "endpoint_tol": "0.:0.000001:0.001",
+    }
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -356,7 +373,7 @@ def drake_gcs(
     options.max_rounded_paths = params.max_rounded_paths
     options.max_rounding_trials = params.max_rounding_trials
     options.flow_tolerance = params.flow_tolerance
-    options.rounding_seed = params.rounding_seed
+    options.rounding_seed = params.rounding_seed or 0
     options.parallelism = Parallelism(params.threads)
     solver_options = SolverOptions()
     solver_options.SetOption(ClarabelSolver.id(), "time_limit", float(remaining))

@@ -19,7 +19,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -92,6 +92,8 @@ class CertifiedEngine:
         self.library = library
         self.scene = scene
         self.params = params or PlannerParams()
+        if self.params.seed is None:  # the OMPL planner draws one per run; alone: 0
+            self.params = replace(self.params, seed=0)
         self.L = self.params.L or scene.lipschitz
         self.roadmap = InterfaceRoadmap(library, scene, self.params)
         self._if_box = self._interface_boxes()
@@ -117,6 +119,17 @@ class CertifiedEngine:
         """Setup-time work (:meth:`InterfaceRoadmap.prepare`): round-one samples of every
         interface, their validity checks, and round one's roadmap core, which no query changes."""
         self.roadmap.prepare()
+
+    def restart(self, seed: int | None = None) -> None:
+        """Forget every query's work (:meth:`InterfaceRoadmap.restart`: later rounds' samples, edge
+        verdicts; the informed bounds) and keep what :meth:`prepare` built; with ``seed``, the
+        random choices from now on (samples, repairs, polish) follow it.
+
+        Raises ``ValueError`` for a new seed when round one's samples depend on it.
+        """
+        self.roadmap.restart(seed)
+        self.params = self.roadmap.params
+        self._ell, self._ell_query = {}, None
 
     def round_nodes(
         self, alive: np.ndarray, budget: int, qs: np.ndarray, qg: np.ndarray, cap: float = math.inf

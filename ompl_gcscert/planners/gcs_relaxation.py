@@ -42,7 +42,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import clarabel
 import numpy as np
@@ -94,7 +94,8 @@ class GCSRelaxationParams:
         Seconds for the whole query (relaxation, rounding and restrictions); the relaxation gets
         what is left as Clarabel's time limit.
     seed
-        Seed of the rounding's random choices.
+        Seed of the rounding's random choices; ``None`` (default): 0 here, and the OMPL planner
+        ``GCSRelaxation`` draws one from OMPL's RNG per run.
     tol
         Clarabel gap/feasibility tolerance of the relaxation and of the restrictions.
     active_set
@@ -117,11 +118,23 @@ class GCSRelaxationParams:
     two_cycle_cuts: bool = True
     spatial_two_cycle_cuts: bool = False
     timeout: float = 60.0
-    seed: int = 0
+    seed: int | None = None
     tol: float = CLARABEL_TOL
     active_set: bool = True
     direct_solve_method: str = "qdldl"
     max_nonzeros: int = 20_000_000
+
+    #: OMPL range suggestions of the non-boolean fields (the OMPL parameters of ``GCSRelaxation``).
+    RANGES: ClassVar[dict[str, str]] = {
+        "max_rounded_paths": "1:1:100",
+        "max_rounding_trials": "1:1:10000",
+        "flow_tolerance": "0.:0.00001:0.1",
+        "timeout": "0.1:1.:3600.",
+        "seed": "1:1:2147483647",
+        "tol": "0.0000000001:0.0000001:0.001",
+        "direct_solve_method": "qdldl,faer,auto",
+        "max_nonzeros": "0:1000000:1000000000",
+    }
 
     def __post_init__(self) -> None:
         if self.max_rounded_paths < 1 or self.max_rounding_trials < 1:
@@ -646,7 +659,7 @@ def gcs_relaxation(
             **counters(relaxation=RelaxationStats(**stats)),
         )
 
-    paths, trials = _round(prog, np.asarray(sol.x), params, np.random.default_rng(params.seed))
+    paths, trials = _round(prog, np.asarray(sol.x), params, np.random.default_rng(params.seed or 0))
     stats.update(rounding_trials=trials, rounded_paths=len(paths))
     rstats = RelaxationStats(**stats)
     best = None

@@ -34,7 +34,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
@@ -71,7 +71,8 @@ class GCSStarParams:
         How the samples are drawn (:meth:`~ompl_gcscert.geometry.polytope.HPolytope.sample` mode):
         ``"area"`` uniform by hit-and-run, or ``"center"`` the Chebyshev centre (K = 1).
     seed
-        Seed of the sample points (region ``u`` draws from ``default_rng((seed, u))``).
+        Seed of the sample points (region ``u`` draws from ``default_rng((seed, u))``); ``None``
+        (default): 0 here, and the OMPL planner ``GCSStar`` draws one from OMPL's RNG per run.
     tol
         Clarabel gap/feasibility tolerance of every restriction.
     active_set
@@ -85,10 +86,21 @@ class GCSStarParams:
     samples_per_vertex: int = 1
     domination: Literal["reaches_cheaper", "none"] = "reaches_cheaper"
     sample_mode: Literal["area", "center"] = "area"
-    seed: int = 0
+    seed: int | None = None
     tol: float = CLARABEL_TOL
     active_set: bool = True
     max_expansions: int = 0
+
+    #: OMPL range suggestions of the non-boolean fields (the OMPL parameters of ``GCSStar``).
+    RANGES: ClassVar[dict[str, str]] = {
+        "timeout": "0.1:1.:3600.",
+        "samples_per_vertex": "1:1:64",
+        "domination": "reaches_cheaper,none",
+        "sample_mode": "area,center",
+        "seed": "1:1:2147483647",
+        "tol": "0.0000000001:0.0000001:0.001",
+        "max_expansions": "0:1:1000000",
+    }
 
     def __post_init__(self) -> None:
         if not self.timeout > 0.0:
@@ -112,14 +124,14 @@ class GCSStarParams:
 class RegionSamples:
     """Lazily drawn, cached domination samples per region (reusable across queries)."""
 
-    def __init__(self, regions: Any, k: int, mode: str, seed: int) -> None:
+    def __init__(self, regions: Any, k: int, mode: str, seed: int | None) -> None:
         self._regions = regions
-        self.k, self.mode, self.seed = int(k), mode, int(seed)
+        self.k, self.mode, self.seed = int(k), mode, int(seed or 0)  # None: 0
         self._cache: dict[int, np.ndarray] = {}
 
-    def matches(self, k: int, mode: str, seed: int) -> bool:
+    def matches(self, k: int, mode: str, seed: int | None) -> bool:
         """Whether this cache was drawn with these settings."""
-        return (self.k, self.mode, self.seed) == (int(k), mode, int(seed))
+        return (self.k, self.mode, self.seed) == (int(k), mode, int(seed or 0))
 
     def __call__(self, u: int) -> np.ndarray:
         """``(K, d)`` samples of region ``u``."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -74,9 +75,36 @@ class PlannerParams:
         of ``center`` and ``area``; other interfaces use the polytope sampler's 50).
     lam : float
         Inward pull of the ``contour_in`` sampler (fraction of the way to the centre).
-    seed : int
-        Seed of every random choice (interface samples, repair via points).
+    seed : int or None
+        Seed of every random choice (interface samples, repair via points); ``None`` (default):
+        the OMPL planner draws one from OMPL's RNG for each run (``ou.RNG.setSeed`` makes runs
+        reproducible), the OMPL-free engine uses 0.
+
+    Every field is also an OMPL parameter of :class:`CertifiedGCS` (``params().setParam``), with
+    the range suggestion in :attr:`RANGES`.
     """
+
+    #: OMPL range suggestions (``GenericParam::setRangeSuggestion``) of the non-boolean fields.
+    RANGES: ClassVar[dict[str, str]] = {
+        "sampler": ",".join(SAMPLERS),
+        "m0": "1:1:64",
+        "rounds": "1:1:16",
+        "phi_min": "0.000001:0.0001:0.01",
+        "padding": "0.:0.005:0.1",
+        "L": "0.:0.1:100.",
+        "certificate": "directional,global",
+        "lookahead": "0.:0.1:2.",
+        "repair_trials": "0:1:100",
+        "repair_rounds": "1:1:16",
+        "repair_radius": "0.001:0.01:1.",
+        "informed": ",".join(INFORMED),
+        "polish_corridors": "1:1:32",
+        "prescreen": "0.:0.01:0.5",
+        "connect_k": "1:1:64",
+        "lam": "0.01:0.01:1.",
+        "mixing": "1:1:200",
+        "seed": "1:1:2147483647",
+    }
 
     sampler: str = "center"
     m0: int = 1
@@ -98,7 +126,7 @@ class PlannerParams:
     connect_k: int = 5
     lam: float = 0.1
     mixing: int = 20
-    seed: int = 0
+    seed: int | None = None
 
     def __post_init__(self) -> None:
         if self.sampler not in SAMPLERS:
@@ -126,6 +154,8 @@ class PlannerParams:
             raise ValueError("prescreen must be >= 0 (0 = off)")
         if not self.repair_radius > 0:
             raise ValueError("repair_radius must be > 0")
+        if self.seed is not None and self.seed < 0:
+            raise ValueError("seed must be >= 0 (or None: drawn from OMPL's RNG per run)")
 
     @classmethod
     def from_strings(cls, items: dict[str, str]) -> PlannerParams:

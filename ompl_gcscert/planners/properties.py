@@ -3,7 +3,9 @@
 OMPL's ``ot.Benchmark`` copies ``data.properties`` of ``getPlannerData`` into its log as per-run
 columns named ``"words TYPE"`` (``TYPE`` one of ``BOOLEAN``, ``INTEGER``, ``REAL``, ``STRING``)
 with string values.  Every planner of the package writes its parameters with
-:func:`param_properties` and its numbers with :func:`format_real`.  This module imports no OMPL.
+:func:`param_properties` and its numbers with :func:`format_real`; :func:`param_text` is the
+text of one parameter value as OMPL's ``ParamSet`` shows it (``getParams``, the log's "common
+properties", Planner Arena's ``plannerConfigs.settings``).  This module imports no OMPL.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import math
 from dataclasses import asdict
 from typing import Any
 
-__all__ = ["format_real", "param_properties"]
+__all__ = ["format_real", "param_properties", "param_text"]
 
 
 def format_real(x: float) -> str:
@@ -21,6 +23,19 @@ def format_real(x: float) -> str:
     if math.isfinite(x):
         return repr(x)
     return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
+
+
+def param_text(value: Any) -> str:
+    """A parameter value as text that :mod:`ompl_gcscert.options` reads back: booleans ``0`` /
+    ``1`` (as OMPL's ``SpecificParam<bool>``), floats by :func:`format_real`, ``None`` (a setting
+    left to the planner: ``L``, a seed drawn per run) ``auto``, anything else its ``str``."""
+    if isinstance(value, bool):
+        return str(int(value))
+    if isinstance(value, float):
+        return format_real(value)
+    if value is None:
+        return "auto"
+    return str(value)
 
 
 def param_properties(params: Any) -> dict[str, str]:

@@ -69,7 +69,7 @@ class ReferencePlanner(PlannerBase):
     """What the reference planners share beyond :class:`PlannerBase`: their result type
     (:class:`ReferenceResult`), its OMPL statuses, and a restriction solver kept across queries.
 
-    No graph is exported by ``getPlannerData``: the planners keep none beyond the returned path.
+    ``getPlannerData`` exports the delivered path only: the planners keep no graph beyond it.
     """
 
     last_result: ReferenceResult | None
@@ -83,8 +83,13 @@ class ReferencePlanner(PlannerBase):
         """Build what the queries reuse: the restriction solver (its prepared region rows)."""
         if self.solver is None:
             self.solver = RestrictionSolver(
-                self.library.regions, tol=self.params.tol, active_set=self.params.active_set
+                self.library.regions, tol=self.config.tol, active_set=self.config.active_set
             )
+
+    def config_changed(self, old: Any, changed: set[str]) -> None:
+        """The restriction solver is built anew when its tolerance or row strategy changed."""
+        if changed & {"tol", "active_set"}:
+            self.solver = None
 
     def outcome(self, result: ReferenceResult) -> tuple[str, np.ndarray | None]:
         """``EXACT_SOLUTION`` and the claimed path, or why there is none."""
@@ -131,7 +136,7 @@ class GCSStar(ReferencePlanner):
 
     def solve_query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
         """One GCS* search (:func:`gcs_star`); the region samples are kept across queries."""
-        p = self.params
+        p = self.run_config
         if self._samples is None or not self._samples.matches(
             p.samples_per_vertex, p.sample_mode, p.seed
         ):
@@ -171,7 +176,7 @@ class GCSRelaxation(ReferencePlanner):
     def solve_query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
         """One relaxation and its rounding (:func:`gcs_relaxation`)."""
         return gcs_relaxation(
-            self.library, q_s, q_g, self.params, should_stop=should_stop, solver=self.solver
+            self.library, q_s, q_g, self.run_config, should_stop=should_stop, solver=self.solver
         )
 
 
@@ -195,13 +200,23 @@ class DrakeGCS(ReferencePlanner):
 
     NAME = "DrakeGCS"
     PARAMS = DrakeGCSParams
+    SEED_FIELD = "rounding_seed"
 
     def __init__(
         self, si: Any, library: Any, scene: Any = None, params: DrakeGCSParams | None = None
     ) -> None:
         super().__init__(si, library, scene, params)
-        if self.params.mode == "full":  # its own planner in benchmark logs and Planner Arena
-            self.setName(f"{self.NAME}-full")
+        self._name_by_mode()
+
+    def _name_by_mode(self) -> None:
+        """``DrakeGCS-full`` in full mode: its own planner in benchmark logs and Planner Arena."""
+        self.setName(f"{self.NAME}-full" if self.config.mode == "full" else self.NAME)
+
+    def config_changed(self, old: Any, changed: set[str]) -> None:
+        """A new ``mode`` renames the planner."""
+        super().config_changed(old, changed)
+        if "mode" in changed:
+            self._name_by_mode()
 
     def prepare(self) -> None:
         """Check that pydrake is importable (the queries build their programs themselves)."""
@@ -210,8 +225,8 @@ class DrakeGCS(ReferencePlanner):
 
     def planner_properties(self) -> dict[str, str]:
         """``drake mode STRING``, even before a solve."""
-        return {"drake mode STRING": self.params.mode}
+        return {"drake mode STRING": self.config.mode}
 
     def solve_query(self, q_s: np.ndarray, q_g: np.ndarray, should_stop: Any) -> ReferenceResult:
         """One ``GcsTrajectoryOptimization.SolvePath`` (:func:`drake_gcs`)."""
-        return drake_gcs(self.library, q_s, q_g, self.params, should_stop=should_stop)
+        return drake_gcs(self.library, q_s, q_g, self.run_config, should_stop=should_stop)

@@ -22,6 +22,7 @@ Per round it gives the round's nodes (:meth:`round_nodes`), the round's graph
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import math
 from collections.abc import Callable
@@ -97,7 +98,7 @@ class InterfaceRoadmap:
         self._pool: list[np.ndarray] = [
             np.zeros((0, scene.dim)) for _ in range(n_if)
         ]  # drawn ahead
-        self._rng = [np.random.default_rng([self.params.seed, k]) for k in range(n_if)]
+        self._rng: dict[int, np.random.Generator] = {}  # interface -> its stream, made on first use
         self.edges: dict[tuple[int, int], EdgeRecord] = {}
         # round-one roadmaps do not depend on the query: (budget, node ids) -> members, distances
         self._core: dict[tuple[int, int, bytes], tuple[dict, dict]] = {}  # the newest key only
@@ -105,6 +106,8 @@ class InterfaceRoadmap:
         self._nodes_cache: dict[
             int, tuple
         ] = {}  # round_nodes with every interface alive, by budget
+        self._mark: _Checkpoint | None = None  # what prepare() left, for restart()
+        self._dirty = False  # samples drawn since prepare() or the last restart()
 
     # -- what the engine and the tests read -----------------------------------------------------
 
@@ -140,7 +143,9 @@ class InterfaceRoadmap:
         """``n`` more samples on interface ``k`` by the configured sampler."""
         F = self.library.interfaces[k]
         mode, p = self.params.sampler, self.params
-        rng = self._rng[k]
+        rng = self._rng.get(k)
+        if rng is None:
+            rng = self._rng[k] = np.random.default_rng([p.seed, k])
         if mode == "center":
             if len(self._pool[k]) == 0:
                 first = np.array(F.center, dtype=float)[None]
@@ -166,6 +171,7 @@ class InterfaceRoadmap:
         todo = np.flatnonzero(alive & (self._drawn < budget))  # what this budget adds
         if not len(todo):
             return True
+        self._dirty = True
         self._fill_overlap_pools(todo, budget, ptc)
         for n, k in enumerate(todo):
             if ptc is not None and n % 16 == 0 and ptc():
@@ -309,6 +315,65 @@ class InterfaceRoadmap:
                 if len(v) <= _DENSE_REGION
             }
             self._core = {key: (members, dist)}
+        self._mark = _Checkpoint(
+            seed=self.params.seed,
+            nodes=len(self.nodes),
+            node_regions=list(self.node_regions),
+            samples=[len(v) for v in self._samples],
+            drawn=self._drawn.copy(),
+            pool=[len(v) for v in self._pool],
+            merges=self._merges,
+            core=dict(self._core),
+            nodes_cache=dict(self._nodes_cache),
+            # round one drew from the streams only if it depends on the seed (else they are fresh)
+            streams={k: g.bit_generator.state for k, g in self._rng.items()}
+            if self.round_one_seeded
+            else {},
+        )
+        self._dirty = False
+
+    @property
+    def round_one_seeded(self) -> bool:
+        """Whether round one's samples depend on the seed: all samplers but ``center`` with
+        ``m0 = 1`` (round one is then the interfaces' Chebyshev centres)."""
+        return not (self.params.sampler == "center" and self.params.m0 == 1)
+
+    def restart(self, seed: int | None = None) -> None:
+        """Go back to what :meth:`prepare` left: forget later rounds' samples and nodes and every
+        edge verdict (certified or blacklisted); keep round one and its core. With ``seed``, the
+        samples drawn from now on come from that seed's streams.
+
+        Raises ``ValueError`` for a new seed when round one depends on it
+        (:attr:`round_one_seeded`): a roadmap of that seed must be prepared anew.
+        """
+        m = self._mark
+        if seed is not None:
+            seed = int(seed)
+            if m is not None and self.round_one_seeded and seed != m.seed:
+                raise ValueError("round one's samples depend on the seed: prepare a new roadmap")
+            self.params = dataclasses.replace(self.params, seed=seed)
+        # the streams: as round one left them for its seed, fresh ones for another
+        self._rng = {}
+        if m is not None and self.params.seed == m.seed:
+            for k, state in m.streams.items():
+                g = self._rng[k] = np.random.Generator(np.random.PCG64())
+                g.bit_generator.state = state
+        if m is None or (not self._dirty and not self.edges):  # nothing drawn or judged since
+            return
+        self.edges = {}
+        self._dirty = False
+        del self.nodes[m.nodes :]
+        self.node_regions = list(m.node_regions)
+        self._node_of = {key: n for key, n in self._node_of.items() if n < m.nodes}
+        for k, n in enumerate(m.samples):
+            del self._samples[k][n:]
+        for k, n in enumerate(m.pool):
+            if len(self._pool[k]) > n:
+                self._pool[k] = self._pool[k][:n]
+        self._drawn = m.drawn.copy()
+        self._merges = m.merges
+        self._core = dict(m.core)
+        self._nodes_cache = dict(m.nodes_cache)
 
     # -- rounds ---------------------------------------------------------------------------------
 
@@ -471,6 +536,22 @@ class InterfaceRoadmap:
             regs.append(via_region[path[-1]])
             path.append(int(parent[path[-1]]))
         return path[::-1], regs[::-1]
+
+
+@dataclass(frozen=True)
+class _Checkpoint:
+    """What :meth:`InterfaceRoadmap.prepare` left (sizes and copies), for ``restart``."""
+
+    seed: int
+    nodes: int
+    node_regions: list
+    samples: list
+    drawn: np.ndarray
+    pool: list
+    merges: int
+    core: dict
+    nodes_cache: dict
+    streams: dict  # interface -> bit generator state of its stream
 
 
 def _members(regions: list[tuple[Any, ...]]) -> dict[Any, np.ndarray]:
