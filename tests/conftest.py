@@ -24,6 +24,15 @@ def run_record():
     return make
 
 
+@pytest.fixture(scope="session")
+def ompl_script(tmp_path_factory):
+    """Folder holding OMPL's ``ompl_benchmark_statistics.py`` (the 2.0.1 wheel's ``ompl/*.py``,
+    :func:`arena_tools.fetch_ompl_script`); skips when it cannot be had."""
+    from arena_tools import fetch_ompl_script
+
+    return fetch_ompl_script(tmp_path_factory.mktemp("ompl201"))
+
+
 def pytest_sessionfinish(session, exitstatus):  # noqa: D103
     _status["code"] = int(exitstatus)
 

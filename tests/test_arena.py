@@ -1,22 +1,18 @@
 """Benchmark log -> Planner Arena database (ompl_gcscert.arena).
 
-The reference is OMPL's own converter. The 1.7.0 wheel lacks it; the 2.0.1 wheel carries it as
-pure Python (``ompl/ompl_benchmark_statistics.py`` + ``ompl/_benchmark_statistics.py``). It
-imports ``ompl.tools``, whose compiled part is guarded by ``except ModuleNotFoundError``, so the
-wheel's ``ompl/*.py`` files alone, put first on ``PYTHONPATH``, run it: no shim is needed.
+The reference is OMPL's own converter (the ``ompl_script`` fixture, :mod:`arena_tools`).
 """
 
 from __future__ import annotations
 
 import math
-import os
 import sqlite3
-import subprocess
-import sys
-import zipfile
 from pathlib import Path
 
 import pytest
+from arena_tools import assert_same_db as _assert_same
+from arena_tools import dump_db as _dump
+from arena_tools import run_ompl_script as _run_script
 
 from ompl_gcscert.harness.arena import (
     ExperimentParameter,
@@ -144,48 +140,6 @@ def synthetic_log(tmp_path: Path) -> Path:
     return path
 
 
-@pytest.fixture(scope="session")
-def ompl_script(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Folder holding the 2.0.1 wheel's ``ompl/*.py``; skips when it cannot be had."""
-    root = tmp_path_factory.mktemp("ompl201")
-    try:
-        subprocess.run(
-            [sys.executable, "-m", "pip", "download", "--no-deps", "--only-binary=:all:",
-             "--disable-pip-version-check", "-q", "ompl==2.0.1", "-d", str(root / "dl")],
-            check=True, timeout=180, capture_output=True,
-        )  # fmt: skip
-        (wheel,) = (root / "dl").glob("ompl-2.0.1-*.whl")
-        pkg = root / "pkg"
-        with zipfile.ZipFile(wheel) as zf:
-            names = [n for n in zf.namelist() if n.startswith("ompl/") and n.count("/") == 1]
-            zf.extractall(pkg, [n for n in names if n.endswith(".py")])
-    except (OSError, ValueError, subprocess.SubprocessError, zipfile.BadZipFile) as e:
-        pytest.skip(f"OMPL's benchmark script is not available: {e}")
-    if not (pkg / "ompl" / "ompl_benchmark_statistics.py").is_file():
-        pytest.skip("the ompl 2.0.1 wheel has no ompl_benchmark_statistics.py")
-    check = subprocess.run(
-        [sys.executable, "-c", "import ompl.tools, ompl; print(ompl.__file__)"],
-        env=_script_env(pkg), capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
-    assert check.returncode == 0, check.stderr
-    assert Path(check.stdout.strip()).is_relative_to(pkg), check.stdout  # not our 1.7.0 ompl
-    return pkg
-
-
-def _script_env(pkg: Path) -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(pkg), env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    return env
-
-
-def _run_script(pkg: Path, logs: list[Path], db: Path) -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "ompl.ompl_benchmark_statistics", *map(str, logs), "-d", str(db)],
-        env=_script_env(pkg), cwd=db.parent, capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-
-
 # --------------------------------------------------------------------------------------------
 # Helpers
 # --------------------------------------------------------------------------------------------
@@ -198,35 +152,6 @@ def _rows(db: Path, sql: str, args: tuple = ()) -> list[tuple]:
 
 def _columns(db: Path, table: str) -> list[tuple[str, str]]:
     return [(r[1], r[2]) for r in _rows(db, f"PRAGMA table_info({table})")]
-
-
-def _norm(value: object) -> object:
-    """Storage class and value; floats to 12 significant digits (formatting may differ)."""
-    if isinstance(value, float):
-        return ("real", float(f"{value:.12g}"))
-    return (type(value).__name__, value)
-
-
-def _dump(db: Path) -> dict[str, object]:
-    """Schema (objects, columns with types, keys) and contents of every table and view."""
-    out: dict[str, object] = {}
-    objects = _rows(db, "SELECT type, name FROM sqlite_master ORDER BY type, name")
-    out["objects"] = objects
-    for kind, name in objects:
-        if kind not in ("table", "view") or name == "sqlite_sequence":
-            continue
-        out[f"{name}.columns"] = _rows(db, f'PRAGMA table_info("{name}")')
-        order = "ORDER BY rowid" if kind == "table" else ""
-        raw = _rows(db, f'SELECT * FROM "{name}" {order}')
-        rows = [tuple(_norm(v) for v in row) for row in raw]
-        out[f"{name}.rows"] = rows if kind == "table" else sorted(rows, key=repr)  # ties: any order
-    return out
-
-
-def _assert_same(ours: dict[str, object], theirs: dict[str, object]) -> None:
-    assert ours.keys() == theirs.keys()
-    for key in ours:
-        assert ours[key] == theirs[key], key
 
 
 # --------------------------------------------------------------------------------------------

@@ -32,6 +32,9 @@ Deliberate differences from the script (all in cases where the script loses or g
   *lowest* mean ``solved`` is reported (``MIN(avg_solved)``), which is how OMPL defines them.
 
 MoveIt's log dialect (the script's ``--moveit``) and the MySQL dump (``-m``) are not supported.
+
+:func:`merge_logs` joins the logs of planners that ran in separate processes on one query into
+the one log (one experiment) that a single ``ot.Benchmark`` would have written.
 """
 
 from __future__ import annotations
@@ -60,6 +63,7 @@ __all__ = [
     "Value",
     "insert_progress",
     "logs_to_sqlite",
+    "merge_logs",
     "read_log",
 ]
 
@@ -612,6 +616,107 @@ def read_log(path: StrPath) -> BenchmarkLog:
             raise r.error(f"unexpected text after the last planner: {line[:60]!r}")
     return BenchmarkLog(spath, experiment, enums, planners)
 
+
+# --------------------------------------------------------------------------------------------
+# Merging logs
+# --------------------------------------------------------------------------------------------
+
+
+def _number(x: float) -> str:
+    """A header number as OMPL's stream writes it: ``2`` for 2.0, else the shortest repr."""
+    return str(int(x)) if float(x).is_integer() else repr(float(x))
+
+
+def _split_log(path: StrPath) -> tuple[BenchmarkLog, list[str], list[str], list[str]]:
+    """A log, its experiment-property lines, its enum lines and its planner sections' lines."""
+    spath = os.fspath(path)
+    log = read_log(spath)  # validates the whole file
+    text = Path(spath).read_text(encoding="utf-8", errors="replace")
+    r = _Reader(spath, text)
+    _parse_header(r)
+    prop_lines: list[str] = []
+    for k, line in enumerate(r.lines[:3]):
+        m = _N_EXP_PROPS.fullmatch(line.strip())
+        if m is not None:
+            prop_lines = r.lines[k + 1 : k + 1 + int(m.group(1))]
+            break
+    start = r.pos
+    m = r.optional(_N_ENUMS)
+    for _ in range(int(m.group(1)) if m else 0):
+        r.next("an enum")
+    enum_lines = r.lines[start : r.pos]
+    r.count(_N_PLANNERS, "'<n> planners'")
+    return log, prop_lines, enum_lines, r.lines[r.pos :]
+
+
+def merge_logs(
+    log_paths: Iterable[StrPath],
+    out_path: StrPath,
+    *,
+    name: str | None = None,
+    parameters: Sequence[tuple[str, str, str]] | None = None,
+) -> Path:
+    """Write one log holding every planner section of ``log_paths``: one experiment.
+
+    For benchmarks whose planners ran in separate processes (one ``ot.Benchmark`` each, e.g. for
+    crash isolation) on the same query: the result is the log one ``ot.Benchmark`` with all of
+    them would have written, so OMPL's ``ompl_benchmark_statistics.py`` and
+    :func:`logs_to_sqlite` make one experiment of it, and Planner Arena shows the planners side
+    by side. Header: the first log's, with the experiment ``name`` and ``parameters``
+    (``(name, TYPE, value)``) if given, the setup descriptions of all logs one after another and
+    the total time their sum; the planner sections are copied as they are, in order.
+
+    Raises :class:`LogFormatError` for a malformed log and ``ValueError`` when the logs differ in
+    time limit, memory limit, run count or random seed (they are not one experiment) or none
+    is given.
+    """
+    parts = [_split_log(p) for p in log_paths]
+    if not parts:
+        raise ValueError("merge_logs needs at least one log")
+    first = parts[0][0].experiment
+    for log, *_ in parts[1:]:
+        e = log.experiment
+        same = (e.time_limit, e.memory_limit, e.run_count, e.seed)
+        if same != (first.time_limit, first.memory_limit, first.run_count, first.seed):
+            raise ValueError(
+                f"{log.path}: time limit, memory limit, run count or seed differ from "
+                f"{parts[0][0].path}'s; they are not one experiment"
+            )
+    if parameters is None:
+        prop_lines = parts[0][1]
+    else:
+        prop_lines = [f"{n} {t} = {v}" for n, t, v in parameters]
+    setup = "".join(
+        log.experiment.setup if log.experiment.setup.endswith("\n") else log.experiment.setup + "\n"
+        for log, *_ in parts
+    )
+    lines = [
+        f"{first.library} version {first.version}",
+        f"Experiment {name if name is not None else first.name}",
+        f"{len(prop_lines)} experiment properties",
+        *prop_lines,
+        f"Running on {first.host}",
+        f"Starting at {first.date}",
+        "<<<|",
+        setup + "|>>>",
+        "<<<|",
+        (first.cpu_info or "") + "|>>>",
+        f"{first.seed} is the random seed",
+        f"{_number(first.time_limit)} seconds per run",
+        f"{_number(first.memory_limit)} MB per run",
+    ]
+    if first.run_count is not None:
+        lines.append(f"{first.run_count} runs per planner")
+    total = sum(log.experiment.total_time for log, *_ in parts)
+    lines.append(f"{_number(total)} seconds spent to collect the data")
+    lines.extend(parts[0][2])
+    lines.append(f"{sum(len(log.planners) for log, *_ in parts)} planners")
+    for _log, _props, _enums, body in parts:
+        lines.extend(body)
+    out = Path(os.fspath(out_path))
+    out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    read_log(out)  # what was written is a log
+    return out
 
 # --------------------------------------------------------------------------------------------
 # SQLite

@@ -4,7 +4,13 @@ A benchmark is a set of *jobs*, one per (query, planner arm). Each job runs ``ot
 one ``SimpleSetup`` with the scene's coal checker in a fresh process (``python -m
 ompl_gcscert.harness.benchmark --job SPEC``) that ends with ``os._exit``: BIT*/AIT* crash at interpreter exit
 and a crashing planner must cost one failed job, never the benchmark. Jobs fan out over any
-``concurrent.futures.Executor`` (default: local processes, one per core).
+``concurrent.futures.Executor`` (default: local processes, one per core). A job's log
+(``jobs/<query>__<arm>.log``) holds one planner; the logs of a query's jobs are merged
+(:func:`~ompl_gcscert.harness.arena.merge_logs`) into ``logs/<query>.log``, the one experiment of
+that query with every arm in it, so Planner Arena compares them side by side. Arms that differ
+only in the motion validator have distinct planner names: a sampling planner with the
+certificate as its motion validator is logged as ``<OMPL name>+cert`` (``geometric_RRTConnect``
+and ``geometric_RRTConnect+cert``).
 
 Every run is judged after it ends (Benchmark's post-run event) by :func:`verify_path` on the path
 a user gets: the raw output for the GCS planners, OMPL's simplified path for the sampling
@@ -40,6 +46,10 @@ from .records import Query, RunRecord, record_from_json
 from .report import summarize, write_report
 
 log = logging.getLogger("ompl_gcscert")
+
+#: What a sampling planner's name gets in logs when the certificate is its motion validator.
+CERT_SUFFIX = "+cert"
+
 
 @dataclass(frozen=True)
 class JobSpec:
@@ -116,6 +126,8 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
             _limit_memory(dp.memory_limit_gb)
     planner = make_planner(planner_name, si, library, scene, spec.planner_params, spec.time_limit)
     is_gcs = planner_name in GCS_PLANNERS
+    if validator == "certificate" and not is_gcs:  # its own name in logs and Planner Arena
+        planner.setName(planner.getName() + CERT_SUFFIX)
     bench = ot.Benchmark(ss, spec.experiment)
     bench.addPlanner(planner)
     for key, val in (("scene", spec.scene), ("query", spec.query.name), ("arm", spec.arm), ("validator", validator)):
@@ -161,6 +173,7 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
                 rec.claimed_cost = float(facts["claimed cost REAL"])
             rec.refused = not rec.solved
             rec.anytime = [tuple(x) for x in planner.anytime] if ours else []
+            run["validator STRING"] = validator
             run["certified BOOLEAN"] = "1" if rec.certified else "0"
             run["raw certified BOOLEAN"] = "1" if rec.raw_certified else "0"
             run["colliding probes INTEGER"] = str(rec.colliding_probes)
@@ -190,7 +203,7 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
     req.simplify = False
     bench.benchmark(req)
     out = Path(spec.out_dir)
-    bench.saveResultsToFile(str(out / "logs" / f"{spec.stem}.log"))
+    bench.saveResultsToFile(str(out / "jobs" / f"{spec.stem}.log"))
     while len(records) < spec.runs:  # runs that crashed inside C++ never reached the event
         records.append(RunRecord(spec.query.name, spec.arm, len(records), crashed=True, error="no post-run event"))
     return records
@@ -330,10 +343,37 @@ def _arm_params(arm: str, planner_params: dict[str, str] | None, padding: float)
     return out
 
 
+def query_logs(out: Path, specs: Sequence[JobSpec]) -> list[Path]:
+    """Merge each query's job logs into ``logs/<query>.log`` (one experiment per query, named
+    ``<experiment>/<query>``, experiment properties ``scene`` and ``query``); the merged logs in
+    query order (queries whose every job crashed have none)."""
+    from .arena import merge_logs
+
+    by_query: dict[str, list[JobSpec]] = {}
+    for s in specs:
+        by_query.setdefault(s.query.name, []).append(s)
+    merged = []
+    for qname, group in by_query.items():
+        logs = [out / "jobs" / f"{s.stem}.log" for s in group]
+        logs = [p for p in logs if p.is_file()]
+        if not logs:
+            continue
+        first = group[0]
+        target = out / "logs" / f"{_file_name(qname)}.log"
+        name = "_".join(f"{first.experiment}/{qname}".split())  # OMPL's script keeps one word
+        props = [("scene", "STRING", first.scene), ("query", "STRING", qname)]
+        merged.append(merge_logs(logs, target, name=name, parameters=props))
+    return merged
+
+
+def _file_name(text: str) -> str:
+    return text.replace("/", "_").replace(" ", "_")
+
+
 def _write_db(out: Path, specs: Sequence[JobSpec], records: Sequence[RunRecord]) -> Path | None:
     from .arena import insert_progress, logs_to_sqlite
 
-    logs = [out / "logs" / f"{s.stem}.log" for s in specs if (out / "logs" / f"{s.stem}.log").is_file()]
+    logs = query_logs(out, specs)
     if not logs:
         return None
     db = out / "benchmark.db"
@@ -349,13 +389,14 @@ def _write_db(out: Path, specs: Sequence[JobSpec], records: Sequence[RunRecord])
 
 
 def _experiment_id(db: Path, spec: JobSpec) -> int | None:
-    """The experiment row of a job: logs are converted in job order, one experiment per log."""
+    """The experiment row of a job's query (one experiment per query)."""
     import sqlite3
 
     with sqlite3.connect(db) as con:
         cols = [r[1] for r in con.execute("PRAGMA table_info(experiments)")]
-        if "query" in cols and "arm" in cols:
-            row = con.execute("SELECT id FROM experiments WHERE query = ? AND arm = ?", (spec.query.name, spec.arm)).fetchone()
+        if "query" in cols:
+            sql = "SELECT id FROM experiments WHERE query = ?"
+            row = con.execute(sql, (spec.query.name,)).fetchone()
             if row:
                 return int(row[0])
     return None
