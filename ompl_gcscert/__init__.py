@@ -32,6 +32,9 @@ _EXPORTS = {
     "GCSStarParams": "planners.reference",
     "GCSRelaxation": "planners.reference",
     "GCSRelaxationParams": "planners.reference",
+    "PathFile": "planners.path_file",
+    "read_path": "planners.path_file",
+    "write_path": "planners.path_file",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

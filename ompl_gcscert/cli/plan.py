@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from .common import EXIT_NO_PATH, EXIT_OK, EXIT_UNCERTIFIED, Command, check_positive, parse_configuration
@@ -25,7 +24,8 @@ def configure_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--padding", type=float, default=0.0, metavar="M",
                    help="safety margin in m: checker, certificate, CertifiedGCS and the judge prove clearance >= M (default 0)")
     p.add_argument("--seed", type=int, default=1, help="OMPL random seed (sampling planners)")
-    p.add_argument("--out", type=Path, help="write the waypoints and the verdict as JSON here")
+    p.add_argument("--out", type=Path, help="write the path as a path file (JSON with the scene's identity, the "
+                   "waypoints, OMPL's printAsMatrix text and the verdict): gcscert replay --path plays it")
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -37,6 +37,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from ..planners.arms import ARMS, GCS_PLANNERS, make_planner
     from ..planners.certified import CertifiedGCS
     from ..planners.ompl_io import waypoints
+    from ..planners.path_file import write_path
     from ..regions.shipped import scene_library
     from ..scene import load_scene
 
@@ -74,10 +75,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if not verdict.certified:
         print("  the delivered path is NOT certified" + (" and collides" if verdict.colliding_probes else ""))
     if args.out:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(json.dumps({"scene": scene.name, "planner": args.planner, "waypoints": W.tolist(),
-                                        "certified": verdict.certified, "length": verdict.length,
-                                        "max_penetration_mm": verdict.max_penetration_mm}, indent=1))
+        info = {"certified": verdict.certified, "length": verdict.length,
+                "max_penetration_mm": verdict.max_penetration_mm, "padding": args.padding,
+                "status": str(status)}
+        write_path(args.out, scene, W, planner=args.planner, info=info)
         print(f"  written to {args.out}")
     return EXIT_OK if verdict.certified else EXIT_UNCERTIFIED
 

@@ -2,6 +2,7 @@
 
     gcscert figure all --out docs/figures
     gcscert replay panda_shelf home:grasp_mid_centre --out replay.html
+    gcscert replay panda_shelf --path path.json --out replay.html   # a path file (gcscert plan --out)
 """
 
 from __future__ import annotations
@@ -150,7 +151,16 @@ def configure_replay(p: argparse.ArgumentParser) -> None:
     """Options of ``gcscert replay``."""
     p.add_argument("scene", help="scene name or TOML path (panda_shelf, bimanual_shelf, ...)")
     p.add_argument(
-        "query", help="A:B, two named configurations of the scene (or comma-separated joint values)"
+        "query",
+        nargs="?",
+        help="A:B, two named configurations of the scene (or comma-separated joint values); "
+        "not with --path",
+    )
+    p.add_argument(
+        "--path",
+        type=Path,
+        metavar="FILE",
+        help="play this path file (gcscert plan --out) instead of planning; it must be of SCENE",
     )
     p.add_argument("--out", default="replay.html", help="HTML file to write (default replay.html)")
     p.add_argument("--library", help="region library .npz (default: the scene's shipped library)")
@@ -199,6 +209,31 @@ def reference_answer(
     return None, f"GCS*: {res.reason}"
 
 
+def replay_path_file(args: argparse.Namespace, scene: Any) -> int:
+    """``gcscert replay SCENE --path FILE``: play one path file (refused if of another scene)."""
+    from ..planners.path_file import read_path
+    from ..viz.replay import write_replay
+
+    if args.query:
+        raise UserError("give either a query or --path, not both")
+    try:
+        pf = read_path(args.path, scene)
+    except OSError as exc:
+        raise UserError(f"{args.path}: {exc.strerror or exc}") from None
+    label = pf.planner or "path"
+    info = pf.info
+    note = f"{label} from {args.path.name}"
+    if "certified" in info:
+        note += ", certified by the judge" if info["certified"] else ", NOT certified by the judge"
+    res = write_replay(
+        scene, {label: pf.waypoints}, args.out, notes={label: note}, frames=args.frames,
+        title=f"{scene.name}: {args.path.name}",
+    )
+    bad = res.colliding_frames.get(label, 0)
+    print(f"{res.out} ({(res.bytes + 1023) // 1024} kB): {label}: {bad} of {res.frames} frames in collision")
+    return 0
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     """Write an offline HTML replay of the reference and the certified answer to one query."""
     from ..planners.engine import CertifiedEngine
@@ -208,6 +243,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from ..scene import load_scene
 
     scene = load_scene(args.scene)
+    if args.path is not None:
+        return replay_path_file(args, scene)
+    if not args.query:
+        raise UserError("give a query A:B (or --path FILE)")
     qs, qg = parse_query(scene, args.query)
     library = _library(scene, args.library)
     params = PlannerParams.from_strings(parse_assignments(args.param, "--param"))
