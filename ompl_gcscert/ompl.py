@@ -104,9 +104,11 @@ def _find_param_set_getter() -> Any:
         def getValue(self) -> str:
             return ""
 
-    space = ob.RealVectorStateSpace(1)
-    si = ob.SpaceInformation(space)
-    planner = og.RRTConnect(si)  # any planner: the overloads are those of ob.Planner
+    class _Planner(ob.Planner):  # a C++ planner's constructor may draw a seed from OMPL's RNG
+        def __init__(self, si: Any) -> None:
+            super().__init__(si, "probe")
+
+    planner = _Planner(ob.SpaceInformation(ob.RealVectorStateSpace(1)))
     for fn in _overloads(ob.Planner.params):
         try:
             ps = fn(planner)

@@ -50,7 +50,7 @@ def fetch_ompl_script(root: Path) -> Path:
         pytest.skip("the ompl 2.0.1 wheel has no ompl_benchmark_statistics.py")
     check = subprocess.run(
         [sys.executable, "-c", "import ompl.tools, ompl; print(ompl.__file__)"],
-        env=script_env(pkg), capture_output=True, text=True, timeout=60,
+        env=script_env(pkg), capture_output=True, text=True, timeout=60, check=False,
     )  # fmt: skip
     assert check.returncode == 0, check.stderr
     assert Path(check.stdout.strip()).is_relative_to(pkg), check.stdout  # not our 1.7.0 ompl
@@ -62,6 +62,7 @@ def run_ompl_script(pkg: Path, logs: list[Path], db: Path) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "ompl.ompl_benchmark_statistics", *map(str, logs), "-d", str(db)],
         env=script_env(pkg), cwd=db.parent, capture_output=True, text=True, timeout=60,
+        check=False,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
 
@@ -99,5 +100,5 @@ def dump_db(db: Path, skip: tuple[str, ...] = ()) -> dict[str, object]:
 def assert_same_db(ours: dict[str, object], theirs: dict[str, object]) -> None:
     """Two :func:`dump_db` results are equal, table by table."""
     assert ours.keys() == theirs.keys()
-    for key in ours:
-        assert ours[key] == theirs[key], key
+    for key, value in ours.items():
+        assert value == theirs[key], key

@@ -320,7 +320,9 @@ def test_planner_data_has_a_vertex_per_roadmap_node(scene, library, quiet):
     assert tags.count(VertexTag.VIA) == sum(len(e.via) for _, e in certified)
     assert tags.count(VertexTag.SOLUTION) == path.getStateCount()
     assert data.numVertices() == len(tags)
-    assert data.numEdges() == 2 * sum(len(e.via) + 1 for _, e in certified) + path.getStateCount() - 1
+    assert (
+        data.numEdges() == 2 * sum(len(e.via) + 1 for _, e in certified) + path.getStateCount() - 1
+    )
     for i in (0, len(roadmap.nodes) // 2, len(roadmap.nodes) - 1):  # node i is vertex i
         state = data.getVertex(i).getState()
         assert [state[j] for j in range(2)] == list(roadmap.nodes[i])
@@ -349,7 +351,7 @@ def test_the_references_export_their_path(scene, library, quiet):
 
 
 def _runs(scene, library, settings: dict[str, str], runs: int = 3):
-    """Run an ot.Benchmark of CertifiedGCS; per run (seed, solution length, engine id)."""
+    """Run an ot.Benchmark of CertifiedGCS; per run (seed, solution length, the engine)."""
     ss = _setup(scene)
     planner = CertifiedGCS(ss.getSpaceInformation(), library, scene)
     for k, v in settings.items():
@@ -359,7 +361,7 @@ def _runs(scene, library, settings: dict[str, str], runs: int = 3):
     out = []
 
     def post(p, run):
-        out.append((planner.run_seed, float(run["solution length REAL"]), id(planner.engine)))
+        out.append((planner.run_seed, float(run["solution length REAL"]), planner.engine))
 
     bench.setPostRunEvent(ot.PostSetupEvent(post))
     bench.benchmark(_request(10.0, runs))
@@ -393,9 +395,9 @@ def test_runs_of_a_benchmark_differ_and_ompls_seed_reproduces_them(scene, librar
 def test_a_new_seed_keeps_the_prepared_engine(scene, library, quiet):
     runs = _runs(scene, library, {"rounds": "3"})  # the default sampler: round one is seed-free
     assert len({s for s, _, _ in runs}) == 3
-    assert len({e for _, _, e in runs}) == 1  # one engine for every run: only its streams reseeded
+    assert len({id(e) for _, _, e in runs}) == 1  # one engine for every run: streams reseeded
     seeded = _runs(scene, library, {"rounds": "2", "sampler": "area"})
-    assert len({e for _, _, e in seeded}) == 3  # round one depends on the seed: built per run
+    assert len({id(e) for _, _, e in seeded}) == 3  # round one depends on the seed: one per run
 
 
 def test_clear_rewinds_the_engine_to_its_setup(scene, library, quiet):
@@ -422,7 +424,9 @@ def test_a_path_file_round_trip(scene, library, tmp_path, quiet):
     ss.setPlanner(CertifiedGCS(ss.getSpaceInformation(), library, scene))
     assert ss.solve(5.0)
     path = ss.getSolutionPath()
-    file = write_path(tmp_path / "p.json", scene, path, planner="CertifiedGCS", info={"x": math.inf})
+    file = write_path(
+        tmp_path / "p.json", scene, path, planner="CertifiedGCS", info={"x": math.inf}
+    )
     doc = json.loads(file.read_text())
     assert doc["scene"] == {"name": "floorplan2d", "geometry_hash": scene.geometry_hash,
                             "reference": scene.reference}  # fmt: skip
@@ -467,7 +471,10 @@ def test_plan_out_writes_a_path_file_and_replay_plays_it(library_file, tmp_path,
     assert pf.planner == "CertifiedGCS" and pf.info["certified"] is True
     assert np.allclose(pf.waypoints[[0, -1]], [[1.0, 1.0], [8.8, 1.0]])
     html = tmp_path / "replay.html"
-    assert main(["replay", "floorplan2d", "--path", str(out), "--out", str(html), "--frames", "10"]) == 0
+    assert (
+        main(["replay", "floorplan2d", "--path", str(out), "--out", str(html), "--frames", "10"])
+        == 0
+    )
     assert html.is_file() and "0 of 10 frames in collision" in capsys.readouterr().out
     assert main(["replay", "klink", "--path", str(out), "--out", str(html)]) == 2
     assert "not of 'klink" in capsys.readouterr().err
@@ -564,4 +571,3 @@ def test_our_messages_look_like_ompls(capfd):
     finally:
         ou.setLogLevel(level)
         logger.setLevel(own)
-
