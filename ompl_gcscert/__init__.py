@@ -27,8 +27,14 @@ _EXPORTS = {
     "HPolytope": "geometry.polytope",
     "RegionLibrary": "regions.library",
     "CertifiedGCS": "planners.certified",
+    "PlannerParams": "planners.params",
     "GCSStar": "planners.reference",
+    "GCSStarParams": "planners.reference",
     "GCSRelaxation": "planners.reference",
+    "GCSRelaxationParams": "planners.reference",
+    "PathFile": "planners.path_file",
+    "read_path": "planners.path_file",
+    "write_path": "planners.path_file",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
