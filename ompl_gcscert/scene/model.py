@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import robots as _robots
+from .worlds import generate_obstacles
 from .spec import check_keys, find_scene_file, parse_scene_name, resolve_path, robot_data_share, scene_error, substitute, typed_parameter, vector
 
 log = logging.getLogger("ompl_gcscert")
@@ -133,6 +134,8 @@ class Scene:
             spec = substitute({k: v for k, v in spec.items() if k != "parameters"}, params)
         except KeyError as exc:
             raise scene_error(src, f"undefined parameter ${exc.args[0]}") from None
+        if "generated_obstacles" in spec:  # expanded once, so hash and oracle see plain boxes
+            spec["obstacle"] = list(spec.get("obstacle", [])) + generate_obstacles(spec["generated_obstacles"], src)
         self.parameters = params
         self.name = str(spec.get("name", self.source.stem if self.source else "scene"))
         if self._overrides:

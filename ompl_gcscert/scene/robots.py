@@ -1,7 +1,8 @@
 """URDF text for the robots our scenes generate in code, and name-prefixing of existing URDF/SRDF.
 
 Generated robots keep the scene files small: a disc that translates in the plane
-(``floorplan2d``) and a planar k-link arm (``klink``). Prefixing lets several copies of one robot
+(``floorplan2d``), a flying body that translates in space (``aerial``) and a planar k-link arm
+(``klink``). Prefixing lets several copies of one robot
 live in one pinocchio model (``bimanual_shelf``).
 """
 
@@ -43,6 +44,52 @@ def disc_robot_urdf(params: Mapping[str, Any]) -> str:
 """
 
 
+def flyer_robot_urdf(params: Mapping[str, Any]) -> str:
+    """URDF of a body translating in x, y, z (three prismatic joints) within ``x``, ``y``, ``z`` (m).
+
+    The body is a sphere of ``radius`` (m; ``shape = "sphere"``, the default) or a box of ``size``
+    (three edge lengths in m; ``shape = "box"``), axis-aligned: translation only, so the
+    configuration space is the workspace.
+    """
+    shape = str(params.get("shape", "sphere"))
+    xlo, xhi = (float(v) for v in params.get("x", [0.0, 10.0]))
+    ylo, yhi = (float(v) for v in params.get("y", [0.0, 10.0]))
+    zlo, zhi = (float(v) for v in params.get("z", [0.0, 10.0]))
+    if xlo >= xhi or ylo >= yhi or zlo >= zhi:
+        raise ValueError("flyer robot: x, y, z limits must be increasing")
+    if shape == "sphere":
+        radius = float(params.get("radius", 0.25))
+        if not radius > 0:
+            raise ValueError("flyer robot: radius must be > 0")
+        body = f'<sphere radius="{_fmt(radius)}"/>'
+    elif shape == "box":
+        size = [float(v) for v in params.get("size", [0.5, 0.5, 0.2])]
+        if len(size) != 3 or min(size) <= 0:
+            raise ValueError("flyer robot: size must be three lengths > 0")
+        body = f'<box size="{" ".join(_fmt(v) for v in size)}"/>'
+    else:
+        raise ValueError(f"flyer robot: shape must be 'sphere' or 'box', got {shape!r}")
+    joints = []
+    for name, axis, parent, child, lo, hi in (
+        ("x", "1 0 0", "world", "slider_x", xlo, xhi),
+        ("y", "0 1 0", "slider_x", "slider_y", ylo, yhi),
+        ("z", "0 0 1", "slider_y", "flyer", zlo, zhi),
+    ):
+        joints.append(
+            f'  <joint name="{name}" type="prismatic">\n'
+            f'    <parent link="{parent}"/><child link="{child}"/><axis xyz="{axis}"/>\n'
+            f'    <limit lower="{_fmt(lo)}" upper="{_fmt(hi)}" effort="1" velocity="1"/>\n'
+            "  </joint>"
+        )
+    return (
+        '<?xml version="1.0"?>\n<robot name="flyer">\n  <link name="world"/>\n'
+        '  <link name="slider_x"/>\n  <link name="slider_y"/>\n'
+        f'  <link name="flyer">\n    <collision><geometry>{body}</geometry></collision>\n  </link>\n'
+        + "\n".join(joints)
+        + "\n</robot>\n"
+    )
+
+
 def planar_arm_urdf(params: Mapping[str, Any]) -> str:
     """URDF of a planar arm of ``links`` revolute joints about z, total length ``total_length`` (m).
 
@@ -79,7 +126,7 @@ def planar_arm_urdf(params: Mapping[str, Any]) -> str:
     return "\n".join(parts) + "\n"
 
 
-GENERATORS = {"disc": disc_robot_urdf, "planar_arm": planar_arm_urdf}
+GENERATORS = {"disc": disc_robot_urdf, "flyer": flyer_robot_urdf, "planar_arm": planar_arm_urdf}
 
 
 def prefix_urdf(urdf_text: str, prefix: str) -> ET.Element:

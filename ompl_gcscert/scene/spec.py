@@ -158,7 +158,10 @@ def substitute(value: Any, params: Mapping[str, Any]) -> Any:
 TOP_KEYS = frozenset({
     "name", "description", "units", "default_library", "reach_pad", "parameters", "parameter_ranges",
     "robot", "bounds", "obstacle", "attached", "named_configurations", "acceleration_limits",
+    "generated_obstacles",
 })
+#: Keys of ``[generated_obstacles]`` (the generator checks its own ``params``; scene/worlds.py).
+GENERATED_KEYS = frozenset({"generator", "params"})
 #: Keys of one ``[[robot]]``.
 ROBOT_KEYS = frozenset({"urdf", "srdf", "prefix", "base_xyz", "base_rpy", "locked", "params", "package_dirs"})
 #: Keys every ``[[obstacle]]`` / ``[[attached]]`` may hold whatever its shape.
@@ -233,6 +236,18 @@ def check_keys(spec: Mapping[str, Any], source: str, text: str | None = None) ->
     for table in _FREE_TABLES:
         if table in spec and not isinstance(spec[table], Mapping):
             raise ValueError(f"{where('', 0, table)}: {table!r} must be a table")
+    generated = spec.get("generated_obstacles")
+    if generated is not None:
+        if not isinstance(generated, Mapping):
+            raise ValueError(f"{where('', 0, 'generated_obstacles')}: 'generated_obstacles' must be a table")
+        for key in generated:
+            if key not in GENERATED_KEYS:
+                raise ValueError(
+                    f"{where('generated_obstacles', 0, key)}: unknown key {key!r} in [generated_obstacles]"
+                    f"{_suggest(key, GENERATED_KEYS)}"
+                )
+        if "generator" not in generated:
+            raise ValueError(f"{where('generated_obstacles', 0, None)}: [generated_obstacles]: missing 'generator'")
     robots = spec.get("robot", [])
     for n, robot in enumerate([robots] if isinstance(robots, Mapping) else robots):
         if not isinstance(robot, Mapping):
