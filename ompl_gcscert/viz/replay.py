@@ -12,6 +12,12 @@ top) and mouse drag (orbit) / wheel (zoom) on any view; all views share the came
 a path collides show the robot in red (the colliding bodies bright red) and are marked red on
 each view's timeline.
 
+A robot that only translates (every joint prismatic: the aerial flyer) is small against its
+world, so its views also draw the *trail*: the whole path of the body as a line (green, red
+where it collides; fainter where a building hides it), the other views' paths in grey for
+comparison, and a marker at the body's current position (``trail=`` turns it on or off for any
+scene; it follows the last joint's origin).
+
 :func:`write_replay` is the low-level entry (paths given as waypoints); the ``gcscert replay``
 command (:mod:`ompl_gcscert.cli.visual`) plans the two answers first.
 """
@@ -29,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ReplayResult", "frame_poses", "mesh_of_geometry", "write_replay"]
+__all__ = ["ReplayResult", "frame_poses", "mesh_of_geometry", "translation_only", "write_replay"]
 
 #: Colours (CSS hex) of robot bodies, obstacles and collisions.
 ROBOT_COLOR = "#d9dde3"
@@ -171,6 +177,13 @@ def _scene_meshes(scene: Any) -> tuple[list[dict[str, Any]], list[int]]:
     return meshes, joints
 
 
+def translation_only(scene: Any) -> bool:
+    """True when every joint of the scene's model is prismatic (the robot only translates)."""
+    model = scene.model
+    kinds = [model.joints[j].shortname() for j in range(1, model.njoints)]
+    return bool(kinds) and all(k.startswith("JointModelP") for k in kinds)
+
+
 def frame_poses(scene: Any, Q: np.ndarray, joints: Sequence[int]) -> np.ndarray:
     """World poses of ``joints`` at each configuration: ``(frames, joints, 7)`` = (qx, qy, qz, qw, x, y, z)."""
     import pinocchio as pin
@@ -244,6 +257,7 @@ def write_replay(
     frames: int = 150,
     probes: int = 2000,
     title: str | None = None,
+    trail: bool | None = None,
 ) -> ReplayResult:
     """Write a self-contained HTML replay of ``paths`` (label → waypoints ``(n, dim)``).
 
@@ -267,6 +281,9 @@ def write_replay(
         Frames per path, equally spaced in arc length; all paths play in the same time.
     title : str, optional
         Page title (default: scene name).
+    trail : bool, optional
+        Draw each path's trail (the last joint's origin, m) and a marker at the current frame;
+        default: on when every joint is prismatic (a flying or sliding body).
 
     Returns
     -------
@@ -277,6 +294,8 @@ def write_replay(
     if frames < 2:
         raise ValueError("frames must be >= 2")
     meshes, joints = _scene_meshes(scene)
+    if trail is None:
+        trail = translation_only(scene)
     views = []
     result_colliding: dict[str, int] = {}
     result_intervals: dict[str, tuple[tuple[float, float], ...]] = {}
@@ -300,6 +319,7 @@ def write_replay(
         in_interval = np.array([any(a - 1e-12 <= x <= b + 1e-12 for a, b in intervals) for x in s])
         bad = [bool(h) or bool(i) for h, i in zip(hits, in_interval)]
         poses = frame_poses(scene, Q, joints)
+        trail_points = [round(float(x), 4) for x in poses[:, -1, 4:].ravel()] if trail and joints else []
         share = sum(b - a for a, b in intervals) / total if total > 0 else 0.0
         status = (
             f"collides on {100 * share:.1f}% of its length"
@@ -318,6 +338,7 @@ def write_replay(
                 "bad": [int(b) for b in bad],
                 "hits": [h for h in hits],
                 "poses": [round(float(x), 5) for x in poses.ravel()],
+                "trail": trail_points,
             }
         )
         result_colliding[str(label)] = int(sum(bad))
@@ -465,13 +486,48 @@ function render(view, f){
       }
     }
   }
+  if (view.data.trail.length){
+    // trails: the other views' paths in grey, then this view's (red where it collides)
+    const proj = (T,k) => {const dx=T[3*k]-eye[0], dy=T[3*k+1]-eye[1], dz=T[3*k+2]-eye[2];
+      const zc=dx*fx+dy*fy+dz*fz; if (zc<0.02) return null; const i=1/zc;
+      return [cx+foc*(dx*rx+dy*ry+dz*rz)*i, cy-foc*(dx*ux+dy*uy+dz*uz)*i, i];};
+    for (const o of views) if (o!==view && o.data.trail.length) trailLine(o.data.trail, null, TRAIL_OTHER, 1, proj, px, zb);
+    trailLine(view.data.trail, view.data.bad, TRAIL, 2, proj, px, zb);
+    view.marker = proj(view.data.trail, f);
+  }
   ctx.putImageData(img,0,0);
+  if (view.marker){const m=view.marker; ctx.beginPath(); ctx.arc(m[0],m[1],5,0,2*Math.PI);
+    ctx.fillStyle=bad?"#ff1a1a":"#ffffff"; ctx.fill(); ctx.lineWidth=2; ctx.strokeStyle="#111"; ctx.stroke();}
   if (bad){ctx.fillStyle="rgba(220,0,0,0.88)";ctx.font="bold 14px sans-serif";ctx.fillText("IN COLLISION",10,22);}
   // timeline
   const b = view.bar, L = view.data.length || 1;
   b.clearRect(0,0,W,BAR); b.fillStyle="#8fd19e"; b.fillRect(0,4,W,BAR-8);
   b.fillStyle="#e00000"; for (const [s0,s1] of view.data.intervals){b.fillRect(W*s0/L,2,Math.max(2,W*(s1-s0)/L),BAR-4);}
   const s = view.data.s[f]; b.fillStyle="#111"; b.fillRect(Math.min(W-2,W*s/L-1),0,3,BAR);
+}
+// a path as a line of `width` px, depth-tested against the z-buffer (hidden stretches drawn faint)
+const TRAIL = [26,158,58], TRAIL_OTHER = [90,90,90];
+function trailLine(T, bad, rgb, width, proj, px, zb){
+  const n = T.length/3;
+  let p = proj(T,0);
+  for (let k=0;k<n-1;k++){
+    const q = proj(T,k+1);
+    if (p && q){
+      const col = bad && (bad[k]||bad[k+1]) ? HIT : rgb;
+      const steps = Math.max(1, Math.ceil(Math.max(Math.abs(q[0]-p[0]), Math.abs(q[1]-p[1]))));
+      for (let s=0;s<=steps;s++){
+        const t=s/steps, x=p[0]+(q[0]-p[0])*t, y=p[1]+(q[1]-p[1])*t, iz=p[2]+(q[2]-p[2])*t;
+        for (let ox=0;ox<width;ox++) for (let oy=0;oy<width;oy++){
+          const xx=Math.floor(x)+ox, yy=Math.floor(y)+oy;
+          if (xx<0||yy<0||xx>=W||yy>=H) continue;
+          const idx=yy*W+xx, a = iz*1.003 >= zb[idx] ? 1.0 : 0.3, v=px[idx];
+          const r=(v&255)*(1-a)+col[0]*a, g=((v>>8)&255)*(1-a)+col[1]*a, b=((v>>16)&255)*(1-a)+col[2]*a;
+          px[idx] = 0xff000000 | (b<<16) | (g<<8) | r;
+        }
+      }
+    }
+    p = q;
+  }
 }
 const views = [];
 const host = document.getElementById("views");
@@ -486,6 +542,8 @@ for (const vd of D.views){
   const ctx=c.getContext("2d"), img=ctx.createImageData(W,H);
   views.push({data:vd, ctx, img, px:new Uint32Array(img.data.buffer), zb:new Float32Array(W*H), bar:bc.getContext("2d"), canvas:c});
 }
+if (D.views.some(v=>v.trail.length)) document.querySelector(".legend").insertAdjacentHTML("beforeend",
+  '<span style="background:#1a9e3a"></span>path<span style="background:#5a5a5a"></span>the other path');
 const slider=document.getElementById("slider"), label=document.getElementById("frame"), playBtn=document.getElementById("play");
 slider.max = D.frames-1;
 let frame=0, playing=false, last=0, acc=0;
