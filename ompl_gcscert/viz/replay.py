@@ -319,7 +319,9 @@ def write_replay(
         in_interval = np.array([any(a - 1e-12 <= x <= b + 1e-12 for a, b in intervals) for x in s])
         bad = [bool(h) or bool(i) for h, i in zip(hits, in_interval)]
         poses = frame_poses(scene, Q, joints)
-        trail_points = [round(float(x), 4) for x in poses[:, -1, 4:].ravel()] if trail and joints else []
+        trail_points = []
+        if trail and joints:  # the last joint's origin (m): the flyer itself
+            trail_points = [round(float(x), 4) for x in poses[:, -1, 4:].ravel()]
         share = sum(b - a for a, b in intervals) / total if total > 0 else 0.0
         status = (
             f"collides on {100 * share:.1f}% of its length"
