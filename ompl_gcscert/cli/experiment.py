@@ -5,6 +5,8 @@
     gcscert experiment head-to-head --scene bimanual_shelf --seeds 0 1 2
     gcscert experiment sampling --scene panda_shelf --runs 5 --time 10
     gcscert experiment remedies --scene panda_shelf [--strict-scene klink:k=5 --strict-seeds 20]
+    gcscert experiment aerial [--worlds 0 1 --limit 3 --time 5 --reference-time 30]
+    gcscert experiment sos-regions [--scene klink:k=2 --queries 30 --time 5]
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ EXPERIMENTS = {
     "head-to-head": "CertifiedGCS against GCS* (and Drake's GCS) on a scene's task queries",
     "sampling": "share of certified answers of the sampling planners beside CertifiedGCS",
     "remedies": "library-level remedies: uniform erosion and a stricter acceptance contract",
+    "aerial": "the twelve aerial worlds: library audit and every planner arm on each world's queries",
+    "sos-regions": "C-IRIS (sums-of-squares certified regions, needs pydrake) against ours, same seeds",
 }
 
 
@@ -35,7 +39,7 @@ def configure_experiment(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None, help="output folder (default results/<name>)")
     p.add_argument("--samples", type=int, default=2000, help="audit samples (default 2000)")
     p.add_argument("--seeds", type=int, nargs="*", default=[0, 1, 2], help="head-to-head: planner seeds")
-    p.add_argument("--runs", type=int, default=5, help="sampling: runs per query and planner")
+    p.add_argument("--runs", type=int, default=None, help="runs per query and planner (sampling: default 5; aerial: 1)")
     p.add_argument("--time", type=float, default=None, help="time limit per run in s (default: the experiment's)")
     p.add_argument("--limit", type=int, default=None, help="at most this many queries")
     p.add_argument("--no-answers", action="store_true", help="contamination: skip the k-link reference answers")
@@ -45,6 +49,10 @@ def configure_experiment(p: argparse.ArgumentParser) -> None:
                    help="head-to-head: run CertifiedGCS only, with the GCS* and Drake runs already in --out")
     p.add_argument("--strict-scene", default="klink:k=7", help="remedies: scene of the stricter rebuild ('none' skips)")
     p.add_argument("--strict-seeds", type=int, default=60, help="remedies: random seeds of the stricter rebuild")
+    p.add_argument("--worlds", type=int, nargs="*", default=None, help="aerial: worlds to run (default 0..11)")
+    p.add_argument("--reference-time", type=float, default=30.0,
+                   help="aerial: seconds per run of the reference arms (GCS*, Drake; default 30)")
+    p.add_argument("--queries", type=int, default=30, help="sos-regions: random queries (default 30)")
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -52,7 +60,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from ..harness import experiments as E
     from ..progress import Progress
 
-    check_positive(args, "runs", "time", "limit", "certified_time", "strict_seeds")
+    check_positive(args, "runs", "time", "limit", "certified_time", "strict_seeds", "reference_time", "queries")
     check_positive(args, "samples", allow_zero=True)
     out = args.out or Path("results") / args.name.replace("-", "_")
     if args.name == "contamination":
@@ -65,8 +73,17 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                               time_limit=args.time or 60.0, limit=args.limit, progress=Progress(1, "jobs"),
                               certified_time=args.certified_time, reuse_reference=args.reuse_reference)
     elif args.name == "sampling":
-        data = E.sampling_planners(args.scene or "panda_shelf", args.library, out, runs=args.runs,
+        data = E.sampling_planners(args.scene or "panda_shelf", args.library, out, runs=args.runs or 5,
                                    time_limit=args.time or 10.0, limit=args.limit, progress=Progress(1, "jobs"))
+    elif args.name == "aerial":
+        from ..harness.aerial import WORLDS
+
+        data = E.aerial(out, worlds=tuple(args.worlds) if args.worlds else WORLDS, samples=args.samples,
+                        limit=args.limit or 3, time_limit=args.time or 5.0, reference_time=args.reference_time,
+                        runs=args.runs or 1, progress=Progress(1, "jobs"))
+    elif args.name == "sos-regions":
+        data = E.sos_regions(out, scene_name=args.scene or "klink:k=2", samples=args.samples,
+                             queries=args.queries, time_limit=args.time or 5.0)
     else:
         data = E.remedies(args.scene or "panda_shelf", args.library, out, samples=args.samples,
                           strict_scene=None if args.strict_scene == "none" else args.strict_scene,

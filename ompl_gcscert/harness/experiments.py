@@ -8,6 +8,10 @@
    pydrake is installed) in OMPL's Benchmark on the same queries.
 4. :func:`sampling_planners`: RRT-Connect / BIT* / AIT* with both motion validators.
 5. :func:`remedies`: uniform erosion sweep and a stricter acceptance contract.
+6. :func:`aerial` (``harness/aerial.py``): the twelve aerial worlds, their libraries' audit and
+   the head to head of every arm on each world's queries.
+7. :func:`sos_regions` (``harness/sos_regions.py``): C-IRIS's sums-of-squares certified regions
+   against ours from the same seeds on a 2-DOF testbed, and our planner on both (needs pydrake).
 """
 
 from __future__ import annotations
@@ -23,11 +27,13 @@ from typing import Any
 
 import numpy as np
 
-from ..regions.audit import audit_library
 from ..certify.certificate import verify_path
+from ..regions.audit import audit_library
 from ..regions.library import RegionLibrary
 from ..regions.shipped import scene_library
 from ..scene import load_scene
+from .aerial import aerial  # noqa: F401 - experiment 6, re-exported
+from .sos_regions import sos_regions  # noqa: F401 - experiment 7, re-exported
 
 #: Scenes whose default libraries ship with the package (the contamination experiment audits them).
 SHIPPED_SCENES = ("floorplan2d", "panda_shelf", "bimanual_shelf")
