@@ -522,6 +522,7 @@ def theta_polytope(
     tries: int = 12,
     rays: int = 48,
     cells: int = 12,
+    method: str = "auto",
 ) -> HPolytope | None:
     """A θ-space polytope inside the certified set ``{θ : C s(θ) ≤ d, s_lower ≤ s(θ) ≤ s_upper}``.
 
@@ -536,12 +537,15 @@ def theta_polytope(
        α·t ≤ r that implies it on B (:func:`_face`); if the seed is not strictly inside, B
        shrinks about the seed by ``shrink`` up to ``tries`` times.
 
-    Returns ``None`` when neither holds the seed strictly inside.
+    ``method`` picks one: ``"hull"``, ``"faces"`` or ``"auto"`` (the hull up to 3 joints, the
+    faces where it fails or above). Returns ``None`` when none holds the seed strictly inside.
     """
+    if method not in ("auto", "hull", "faces"):
+        raise ValueError(f"method must be 'auto', 'hull' or 'faces', got {method!r}")
     d = np.asarray(d, dtype=float).reshape(-1)
     tlo, thi = _box_of_set(C, d, s_lower, s_upper, revolute)
     found = None
-    if len(seed) <= 3:
+    if method == "hull" or (method == "auto" and len(seed) <= 3):
         cand = _hull_candidate(C, d, tlo, thi, revolute, rays)
         if cand is not None:
             A, b = cand
@@ -554,7 +558,7 @@ def theta_polytope(
                 b = np.concatenate(
                     [0.97 * b[: -2 * len(seed)], b[-2 * len(seed) :]]
                 )  # shrink about t = 0
-    if found is None:
+    if found is None and method != "hull":
         found = _separable_polytope(C, d, tlo, thi, revolute, shrink, tries)
     if found is None:
         return None
