@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -19,6 +20,7 @@ __all__ = [
     "DEMO_TIME",
     "FULL_RUNS",
     "FULL_TIME",
+    "add_cluster_options",
     "closing_lines",
     "cmd_benchmark",
     "cmd_demo",
@@ -73,6 +75,7 @@ def configure_benchmark(p: argparse.ArgumentParser) -> None:
         "--time", type=float, default=10.0, help="time limit per run in seconds (default 10)"
     )
     p.add_argument("--jobs", type=int, default=None, help="parallel jobs (default: one per core)")
+    add_cluster_options(p)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument(
         "--param", action="append", metavar="NAME=VALUE", help="CertifiedGCS parameter (repeatable)"
@@ -91,6 +94,34 @@ def configure_benchmark(p: argparse.ArgumentParser) -> None:
         help="safety margin in m: checker, certificate, CertifiedGCS and the judge prove "
         "clearance >= M (default 0)",
     )
+
+
+def add_cluster_options(p: argparse.ArgumentParser) -> None:
+    """``--scheduler`` and ``--resume`` (``gcscert benchmark`` and ``gcscert experiment``)."""
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the jobs on the dask.distributed cluster at ADDRESS (tcp://host:8786; needs "
+        "the [cluster] extra; docs/cluster.md)",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep the jobs an interrupted run of the same command finished in --out; run the rest",
+    )
+
+
+def job_executor(args: argparse.Namespace):
+    """``(executor, client)`` for ``--scheduler`` (a dask Client, to close) or ``--jobs``."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ..harness.cluster import connect
+
+    if getattr(args, "scheduler", None):
+        client = connect(args.scheduler)
+        return client, client
+    jobs = getattr(args, "jobs", None)
+    return (ThreadPoolExecutor(max_workers=jobs) if jobs else None), None
 
 
 def select_queries(scene, lib, spec: str, limit: int | None):
@@ -124,8 +155,6 @@ def run_benchmark_command(
     args: argparse.Namespace, *, title: str = "benchmark", full_benchmark: str | None = None
 ) -> int:
     """Shared by ``benchmark`` and ``demo``: run, print the table, say where the files are."""
-    from concurrent.futures import ThreadPoolExecutor
-
     from ..harness.benchmark import run_benchmark
     from ..harness.report import summary_table
     from ..options import parse_assignments
@@ -150,22 +179,37 @@ def run_benchmark_command(
         f"{args.time:g} s limit, in OMPL's Benchmark -> {args.out}"
     )
     print(f"planners: {', '.join(arms)}")
-    ex = ThreadPoolExecutor(max_workers=args.jobs) if args.jobs else None
-    res = run_benchmark(
-        str(scene.source),
-        lib_path,
-        queries,
-        arms,
-        runs=args.runs,
-        time_limit=args.time,
-        seed=args.seed,
-        out_dir=args.out,
-        experiment=title,
-        executor=ex,
-        progress=Progress(jobs, "jobs"),
-        planner_params=parse_assignments(args.param, "--param"),
-        padding=args.padding,
-    )
+    ex, client = job_executor(args)
+    if client is not None:
+        print(f"cluster: {args.scheduler} ({len(client.scheduler_info()['workers'])} workers)")
+    try:
+        res = run_benchmark(
+            str(scene.source),
+            lib_path,
+            queries,
+            arms,
+            runs=args.runs,
+            time_limit=args.time,
+            seed=args.seed,
+            out_dir=args.out,
+            experiment=title,
+            executor=ex,
+            progress=Progress(jobs, "jobs"),
+            planner_params=parse_assignments(args.param, "--param"),
+            padding=args.padding,
+            resume=getattr(args, "resume", False),
+        )
+    except KeyboardInterrupt:
+        print(resume_hint(args.out), file=sys.stderr)
+        raise
+    finally:
+        if client is not None:
+            client.close()
+    if res.jobs_kept or res.jobs_lost:
+        print(
+            f"jobs: {res.jobs_run} run, {res.jobs_kept} kept from {args.out / 'jobs'} (--resume)"
+            + (f", {res.jobs_lost} lost with their workers (--resume runs them again)" if res.jobs_lost else "")
+        )
     print(summary_table(res.records))
     print(
         f"\n{res.wall_time:.0f} s. cost / best: a planner's certified cost over the best "
@@ -181,6 +225,11 @@ def run_benchmark_command(
     for line in closing_lines(res, full_benchmark=full_benchmark):
         print(line)
     return 0
+
+
+def resume_hint(out: Path) -> str:
+    """What to do after an interruption: the finished jobs are kept."""
+    return f"finished jobs are kept in {Path(out) / 'jobs'}: the same command with --resume runs the rest"
 
 
 def closing_lines(res: BenchmarkResult, *, full_benchmark: str | None = None) -> list[str]:
@@ -249,6 +298,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         param=None,
         out=Path(args.out),
         padding=0.0,
+        scheduler=None,
+        resume=False,
     )
     return run_benchmark_command(
         bench, title="demo", full_benchmark=full_benchmark_command(args.scene)
