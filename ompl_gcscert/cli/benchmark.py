@@ -25,6 +25,8 @@ __all__ = [
     "cmd_benchmark",
     "cmd_demo",
     "full_benchmark_command",
+    "job_executor",
+    "resume_hint",
     "run_benchmark_command",
     "select_queries",
 ]
@@ -229,7 +231,7 @@ def run_benchmark_command(
 
 def resume_hint(out: Path) -> str:
     """What to do after an interruption: the finished jobs are kept."""
-    return f"finished jobs are kept in {Path(out) / 'jobs'}: the same command with --resume runs the rest"
+    return f"finished jobs are kept under {out}: the same command with --resume runs the rest"
 
 
 def closing_lines(res: BenchmarkResult, *, full_benchmark: str | None = None) -> list[str]:

@@ -5,14 +5,19 @@
     gcscert experiment head-to-head --scene bimanual_shelf --seeds 0 1 2
     gcscert experiment sampling --scene panda_shelf --runs 5 --time 10
     gcscert experiment remedies --scene panda_shelf [--strict-scene klink:k=5 --strict-seeds 20]
+
+Every one takes ``--scheduler ADDRESS`` (run on a dask cluster, docs/cluster.md) and ``--resume``
+(keep what an interrupted run of the same command finished in ``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
+from .benchmark import add_cluster_options, job_executor, resume_hint
 from .common import Command, check_positive
 
 __all__ = ["COMMANDS", "EXPERIMENTS", "cmd_experiment"]
@@ -45,6 +50,7 @@ def configure_experiment(p: argparse.ArgumentParser) -> None:
                    help="head-to-head: run CertifiedGCS only, with the GCS* and Drake runs already in --out")
     p.add_argument("--strict-scene", default="klink:k=7", help="remedies: scene of the stricter rebuild ('none' skips)")
     p.add_argument("--strict-seeds", type=int, default=60, help="remedies: random seeds of the stricter rebuild")
+    add_cluster_options(p)
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -55,22 +61,36 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     check_positive(args, "runs", "time", "limit", "certified_time", "strict_seeds")
     check_positive(args, "samples", allow_zero=True)
     out = args.out or Path("results") / args.name.replace("-", "_")
-    if args.name == "contamination":
-        data = E.contamination(out, samples=args.samples, answers=not args.no_answers)
-    elif args.name == "answers":
-        data = E.answer_failure(args.scene or "bimanual_shelf", args.library, out, timeout=args.time or 60.0,
-                                limit=args.limit)
-    elif args.name == "head-to-head":
-        data = E.head_to_head(args.scene or "bimanual_shelf", args.library, out, seeds=args.seeds,
-                              time_limit=args.time or 60.0, limit=args.limit, progress=Progress(1, "jobs"),
-                              certified_time=args.certified_time, reuse_reference=args.reuse_reference)
-    elif args.name == "sampling":
-        data = E.sampling_planners(args.scene or "panda_shelf", args.library, out, runs=args.runs,
-                                   time_limit=args.time or 10.0, limit=args.limit, progress=Progress(1, "jobs"))
-    else:
-        data = E.remedies(args.scene or "panda_shelf", args.library, out, samples=args.samples,
-                          strict_scene=None if args.strict_scene == "none" else args.strict_scene,
-                          strict_seeds=args.strict_seeds)
+    ex, client = job_executor(args)
+    cluster = {"executor": ex, "resume": args.resume}
+    try:
+        if args.name == "contamination":
+            if client is not None or args.resume:
+                print("contamination: runs here and from the start (its audits take minutes); "
+                      "--scheduler and --resume do not apply")
+            data = E.contamination(out, samples=args.samples, answers=not args.no_answers)
+        elif args.name == "answers":
+            data = E.answer_failure(args.scene or "bimanual_shelf", args.library, out, timeout=args.time or 60.0,
+                                    limit=args.limit, progress=Progress(1, "queries"), **cluster)
+        elif args.name == "head-to-head":
+            data = E.head_to_head(args.scene or "bimanual_shelf", args.library, out, seeds=args.seeds,
+                                  time_limit=args.time or 60.0, limit=args.limit, progress=Progress(1, "jobs"),
+                                  certified_time=args.certified_time, reuse_reference=args.reuse_reference,
+                                  **cluster)
+        elif args.name == "sampling":
+            data = E.sampling_planners(args.scene or "panda_shelf", args.library, out, runs=args.runs,
+                                       time_limit=args.time or 10.0, limit=args.limit, progress=Progress(1, "jobs"),
+                                       **cluster)
+        else:
+            data = E.remedies(args.scene or "panda_shelf", args.library, out, samples=args.samples,
+                              strict_scene=None if args.strict_scene == "none" else args.strict_scene,
+                              strict_seeds=args.strict_seeds, **cluster)
+    except KeyboardInterrupt:
+        print(resume_hint(out), file=sys.stderr)
+        raise
+    finally:
+        if client is not None:
+            client.close()
     print(Path(data["files"]["markdown"]).read_text())
     print(json.dumps(data["files"]))
     return 0

@@ -67,8 +67,10 @@ from .cluster import (
     file_hash,
     is_dask_client,
     job_key,
+    library_file,
     share,
 )
+from .cluster import host as cluster_host
 from .records import Query, RunRecord, record_from_json
 from .report import summarize, write_report
 
@@ -299,40 +301,10 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
 
 
 def job_library(spec: JobSpec, scene: Any) -> str:
-    """The job's library file on this machine: the client's path, else the file of that name in
-    the scene's library folder here, when its bytes hash to ``spec.library_hash``.
-
-    :class:`~ompl_gcscert.harness.cluster.JobRefused` when neither holds that library.
-    """
+    """The job's library file on this machine (:func:`~ompl_gcscert.harness.cluster.library_file`:
+    the client's path, else the file of that name beside the scene, with the client's hash)."""
     assert spec.library
-    if not spec.library_hash:
-        return spec.library
-    tried = [Path(spec.library)]
-    if scene.library_dir is not None:
-        tried.append(scene.library_dir / Path(spec.library).name)
-    for cand in tried:
-        if cand.is_file() and file_hash(cand) == spec.library_hash:
-            return str(cand)
-    raise JobRefused(
-        f"region library {Path(spec.library).name} (sha256 {spec.library_hash[:12]}…) is "
-        f"not at {' or '.join(map(str, dict.fromkeys(tried)))}: copy it there, or run through a "
-        "dask Client (--scheduler), which ships it"
-    )
-
-
-def _host() -> str:
-    """This machine and, inside a dask worker, the worker's address."""
-    import socket
-
-    host = socket.gethostname()
-    if "distributed" in sys.modules:
-        try:
-            from distributed import get_worker
-
-            return f"worker {get_worker().address} ({host})"
-        except (ImportError, ValueError):
-            pass
-    return f"host {host}"
+    return library_file(spec.library, spec.library_hash, scene)
 
 
 #: Exit status of a job process that refuses its job (another scene, library or code here).
@@ -409,7 +381,7 @@ def execute_job(spec: JobSpec, timeout: float, library: bytes | None = None) -> 
     :class:`~ompl_gcscert.harness.cluster.JobRefused`.
     """
     t0 = time.perf_counter()
-    host = _host()
+    host = cluster_host()
     with tempfile.TemporaryDirectory(prefix="gcscert-job-", dir=_scratch_dir()) as tmp_name:
         tmp = Path(tmp_name)
         (tmp / "jobs").mkdir()

@@ -26,13 +26,18 @@ __all__ = [
     "JobRefused",
     "Lost",
     "ResultStore",
+    "as_executor",
     "code_version",
     "connect",
     "fan_out",
     "file_hash",
+    "host",
     "is_dask_client",
     "job_key",
+    "library_file",
+    "run_tasks",
     "share",
+    "worker_inputs",
 ]
 
 log = logging.getLogger("ompl_gcscert")
@@ -235,3 +240,138 @@ def fan_out(
             fut.cancel()
         raise
     return results
+
+
+def run_tasks(
+    fn: Callable[..., dict[str, Any]],
+    items: Sequence[Any],
+    *,
+    names: Sequence[str],
+    keys: Sequence[str],
+    executor: Any = None,
+    store: ResultStore | None = None,
+    resume: bool = False,
+    args: Sequence[Any] = (),
+    retries: int = 2,
+    progress: Callable[..., None] | None = None,
+) -> list[dict[str, Any] | Lost]:
+    """``fn(item, *args)`` (a JSON-able dict) for every item; in this process when ``executor``
+    is ``None``, else on it (any executor, or a dask ``Client``).
+
+    Each finished result is put in ``store`` under ``names[i]`` and ``keys[i]`` (which must hash
+    everything that decides it, :func:`code_version` included); with ``resume`` the stored ones
+    are taken instead of run. ``progress(done, total, failed=, kept=)`` follows them.
+    """
+    from ..progress import Progress
+
+    results: list[Any] = [None] * len(items)
+    if resume and store is not None:
+        for i in range(len(items)):
+            kept = store.get(names[i], keys[i])
+            if kept is not None:
+                results[i] = {k: v for k, v in kept.items() if k != "key"}
+    todo = [i for i, r in enumerate(results) if r is None]
+    n_kept, done, failed = len(items) - len(todo), len(items) - len(todo), 0
+
+    def tick() -> None:
+        if isinstance(progress, Progress):
+            progress(done, len(items), failed=failed, kept=n_kept)
+        elif progress is not None:
+            progress(done, len(items))
+
+    def on_result(j: int, res: Any) -> None:
+        nonlocal done, failed
+        i = todo[j]
+        results[i] = res
+        done += 1
+        if isinstance(res, Lost):
+            failed += 1
+        elif store is not None:
+            store.put(names[i], keys[i], res)
+        tick()
+
+    if n_kept:
+        tick()
+    if executor is None:  # here, one after the other: an exception is this process's own
+        for j, i in enumerate(todo):
+            on_result(j, fn(items[i], *args))
+    else:
+        jobs = [items[i] for i in todo]
+        fan_out(fn, jobs, as_executor(executor), args=args, retries=retries, on_result=on_result)
+    return results
+
+
+# ----------------------------------------------------------------------------------------------
+# on a worker: the scene and the library of a task, loaded once per process
+
+
+def library_file(path: str, sha256: str, scene: Any) -> str:
+    """A region library on this machine: ``path`` itself, else the file of that name in the
+    scene's library folder here, when its bytes hash to ``sha256`` (empty: ``path`` as it is).
+
+    :class:`JobRefused` when neither holds that library.
+    """
+    if not sha256:
+        return path
+    tried = [Path(path)]
+    if getattr(scene, "library_dir", None) is not None:
+        tried.append(scene.library_dir / Path(path).name)
+    for cand in tried:
+        if cand.is_file() and file_hash(cand) == sha256:
+            return str(cand)
+    where = " or ".join(map(str, dict.fromkeys(tried)))
+    raise JobRefused(
+        f"region library {Path(path).name} (sha256 {sha256[:12]}…) is not at {where}: copy it "
+        "there, or run through a dask Client (--scheduler), which ships it"
+    )
+
+
+_LOADED: dict[tuple[str, str, str], tuple[Any, Any]] = {}
+
+
+def worker_inputs(
+    scene: Any, library: str | None, library_hash: str = "", shipped: bytes | None = None
+) -> tuple[Any, Any]:
+    """``(scene, library)`` of a task on this process, loaded once and kept.
+
+    ``scene`` is a :class:`~ompl_gcscert.scene.identity.SceneIdentity`; ``library`` the client's
+    path (``None``: no library), found as :func:`library_file` says or written from the
+    ``shipped`` bytes. :class:`JobRefused` names this machine when either differs.
+    """
+    import tempfile
+
+    from ..regions.library import RegionLibrary
+    from ..scene.identity import SceneMismatch
+
+    key = (scene.reference, scene.geometry_hash, library_hash or str(library))
+    if key not in _LOADED:
+        try:
+            sc = scene.load()
+            lib = None
+            if library and shipped is not None:
+                with tempfile.TemporaryDirectory(prefix="gcscert-lib-") as tmp:
+                    p = Path(tmp) / Path(library).name
+                    p.write_bytes(shipped)
+                    lib = RegionLibrary.load(p, sc)
+            elif library:
+                lib = RegionLibrary.load(library_file(library, library_hash, sc), sc)
+        except (SceneMismatch, JobRefused) as exc:
+            raise JobRefused(f"{host()}: {exc}") from None
+        _LOADED[key] = (sc, lib)
+    return _LOADED[key]
+
+
+def host() -> str:
+    """This machine and, inside a dask worker, the worker's address (for messages)."""
+    import socket
+    import sys
+
+    name = socket.gethostname()
+    if "distributed" in sys.modules:
+        try:
+            from distributed import get_worker
+
+            return f"worker {get_worker().address} ({name})"
+        except (ImportError, ValueError):
+            pass
+    return f"host {name}"

@@ -81,24 +81,60 @@ class AnswerVerdict:
 
 
 def judge_reference(scene: Any, library: RegionLibrary, pairs: Sequence[tuple[str, str]], *, probes: int = 2000,
-                    timeout: float = 60.0) -> list[AnswerVerdict]:
-    """GCS* on each pair, its answer judged by ``verify_path``."""
+                    timeout: float = 60.0, executor: Any = None, out: Path | None = None, resume: bool = False,
+                    progress: Any = None) -> list[AnswerVerdict]:
+    """GCS* on each pair, its answer judged by ``verify_path``.
+
+    Here, one pair after the other, or on ``executor`` (any executor or a dask ``Client``: one
+    task per pair, the scene and library found on the worker as a benchmark job finds them).
+    With ``out``, each verdict is kept in ``out/jobs`` as it comes, and ``resume`` takes the kept
+    ones (same pair, settings, scene, library and code) instead of solving again.
+    """
+    if executor is None and out is None:
+        return [_judge_pair(scene, library, a, b, probes, timeout) for a, b in pairs]
+    from ..scene.identity import SceneIdentity
+    from .cluster import Lost, ResultStore, code_version, file_hash, is_dask_client, job_key, run_tasks, share
+
+    lib_path = str(library.path)
+    lib_hash = file_hash(lib_path)
+    names = [f"{a}-{b}" for a, b in pairs]
+    keys = [job_key({"task": "answers", "pair": [a, b], "probes": probes, "timeout": timeout,
+                     "scene": scene.geometry_hash, "library": lib_hash, "code": code_version()}) for a, b in pairs]
+    store = ResultStore(Path(out) / "jobs") if out is not None else None
+    if executor is None:
+        fn, args = (lambda pair: asdict(_judge_pair(scene, library, *pair, probes, timeout))), ()
+    else:
+        shipped = share(executor, Path(lib_path).read_bytes()) if is_dask_client(executor) else None
+        fn, args = judge_task, (SceneIdentity.of(scene), lib_path, lib_hash, shipped, probes, timeout)
+    done = run_tasks(fn, list(pairs), names=names, keys=keys, executor=executor, store=store, resume=resume,
+                     args=args, progress=progress)
+    return [AnswerVerdict(n, False, math.inf, False, False, 0.0, 0.0, 0.0, math.nan) if isinstance(d, Lost)
+            else AnswerVerdict(**d) for n, d in zip(names, done)]
+
+
+def _judge_pair(scene: Any, library: RegionLibrary, a: str, b: str, probes: int, timeout: float) -> AnswerVerdict:
+    """GCS* from named configuration ``a`` to ``b`` within ``timeout`` s, judged."""
     from ..planners.gcs_star import gcs_star
 
-    out = []
-    for a, b in pairs:
-        qs, qg = scene.named(a), scene.named(b)
-        t = time.perf_counter()
-        deadline = t + timeout
-        res = gcs_star(library, qs, qg, should_stop=lambda deadline=deadline: time.perf_counter() > deadline)
-        dt = time.perf_counter() - t
-        if not res.solved:
-            out.append(AnswerVerdict(f"{a}-{b}", False, math.inf, False, False, 0.0, 0.0, 0.0, dt))
-            continue
-        v = verify_path(scene, res.waypoints, probes)
-        out.append(AnswerVerdict(f"{a}-{b}", True, res.cost, v.certified, v.colliding_probes > 0, v.max_penetration_mm,
-                                 v.colliding_fraction, v.longest_colliding_share, dt))
-    return out
+    qs, qg = scene.named(a), scene.named(b)
+    t = time.perf_counter()
+    deadline = t + timeout
+    res = gcs_star(library, qs, qg, should_stop=lambda deadline=deadline: time.perf_counter() > deadline)
+    dt = time.perf_counter() - t
+    if not res.solved:
+        return AnswerVerdict(f"{a}-{b}", False, math.inf, False, False, 0.0, 0.0, 0.0, dt)
+    v = verify_path(scene, res.waypoints, probes)
+    return AnswerVerdict(f"{a}-{b}", True, res.cost, v.certified, v.colliding_probes > 0, v.max_penetration_mm,
+                         v.colliding_fraction, v.longest_colliding_share, dt)
+
+
+def judge_task(pair: tuple[str, str], scene: Any, library: str, library_hash: str, shipped: bytes | None,
+               probes: int, timeout: float) -> dict[str, Any]:
+    """One pair of :func:`judge_reference` on a worker (``scene``: a ``SceneIdentity``)."""
+    from .cluster import worker_inputs
+
+    sc, lib = worker_inputs(scene, library, library_hash, shipped)
+    return asdict(_judge_pair(sc, lib, *pair, probes, timeout))
 
 
 def _answer_stats(verdicts: Sequence[AnswerVerdict]) -> dict[str, Any]:
@@ -171,14 +207,20 @@ def contamination(out: Path = Path("results/contamination"), *, samples: int = 2
 
 def answer_failure(scene_name: str = "bimanual_shelf", library: str | None = None,
                    out: Path = Path("results/answers"), *, probes: int = 2000, timeout: float = 60.0,
-                   limit: int | None = None) -> dict[str, Any]:
-    """GCS* answers on the task queries (grasp pairs the library connects; the first ``limit``), judged."""
+                   limit: int | None = None, executor: Any = None, resume: bool = False,
+                   progress: Any = None) -> dict[str, Any]:
+    """GCS* answers on the task queries (grasp pairs the library connects; the first ``limit``), judged.
+
+    Each verdict is kept in ``out/jobs`` as it comes (``resume`` takes them back); ``executor``
+    solves the queries there (:func:`judge_reference`).
+    """
     scene = load_scene(scene_name)
     lib = scene_library(scene, library)
     pairs = named_pairs(scene, lib)
     total = len(pairs)
     pairs = pairs[:limit] if limit else pairs
-    verdicts = judge_reference(scene, lib, pairs, probes=probes, timeout=timeout)
+    verdicts = judge_reference(scene, lib, pairs, probes=probes, timeout=timeout, executor=executor, out=out,
+                               resume=resume, progress=progress)
     stats = _answer_stats(verdicts)
     md = [f"# Answer-level failure of GCS* on {scene_name}", "",
           f"{len(pairs)} of {total} task queries; GCS* time limit {timeout:g} s per query; answers judged by verify_path.", "",
@@ -209,7 +251,8 @@ def _bench_queries(scene: Any, lib: RegionLibrary, limit: int | None):
 def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None, out: Path = Path("results/head_to_head"), *,
                  seeds: Sequence[int] = (0, 1, 2), time_limit: float = 60.0, limit: int | None = None, executor=None,
                  progress=None, drake_arms: Sequence[str] = ("DrakeGCS",),
-                 certified_time: float | None = None, reuse_reference: bool = False) -> dict[str, Any]:
+                 certified_time: float | None = None, reuse_reference: bool = False,
+                 resume: bool = False) -> dict[str, Any]:
     """CertifiedGCS (one run per seed) against GCS* on the task queries, in OMPL's Benchmark.
 
     ``time_limit`` (s) bounds every reference run; ``certified_time`` (default: the same) bounds
@@ -220,6 +263,9 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
     ``drake_arms`` (``DrakeGCS``: corridor mode; ``DrakeGCS-full``: the whole library) also run
     Drake's GcsTrajectoryOptimization on the same queries; they are skipped with a one-line
     notice when pydrake is not installed, and ``()`` skips them.
+
+    ``executor`` (any executor or a dask ``Client``) runs the jobs; ``resume`` keeps the jobs an
+    interrupted run finished (:func:`~ompl_gcscert.harness.benchmark.run_benchmark`).
     """
     from ..planners.arms import available_arms
     from .benchmark import run_benchmark
@@ -243,20 +289,21 @@ def head_to_head(scene_name: str = "bimanual_shelf", library: str | None = None,
             shutil.rmtree(out / f"certified_s{s}", ignore_errors=True)
             run_benchmark(scene_name, str(path), queries, ["CertifiedGCS"], time_limit=certified_time or time_limit,
                           out_dir=out / f"certified_s{s}", experiment="head-to-head", executor=executor,
-                          progress=progress, planner_params={"seed": str(s)})
+                          progress=progress, planner_params={"seed": str(s)}, resume=resume)
         return head_to_head_from_runs(out, scene_name)
     ref = run_benchmark(scene_name, str(path), queries, ["GCSStar"], time_limit=time_limit, out_dir=out / "reference",
-                        experiment="head-to-head", executor=executor, progress=progress)
+                        experiment="head-to-head", executor=executor, progress=progress, resume=resume)
     ours = []
     for s in seeds:
         res = run_benchmark(scene_name, str(path), queries, ["CertifiedGCS"], time_limit=certified_time or time_limit,
                             out_dir=out / f"certified_s{s}",
-                            experiment="head-to-head", executor=executor, progress=progress, planner_params={"seed": str(s)})
+                            experiment="head-to-head", executor=executor, progress=progress, planner_params={"seed": str(s)},
+                            resume=resume)
         ours.append(res.records)
     drake = {}
     for arm in available_arms(drake_arms):
         res = run_benchmark(scene_name, str(path), queries, [arm], time_limit=time_limit, out_dir=out / arm.lower(),
-                            experiment="head-to-head", executor=executor, progress=progress)
+                            experiment="head-to-head", executor=executor, progress=progress, resume=resume)
         drake[arm] = res.records
     return head_to_head_report(scene_name, [q.name for q in queries], ref.records, ours, list(seeds), time_limit, out,
                                 drake=drake)
@@ -420,11 +467,13 @@ def _planner_rows(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def sampling_planners(scene_name: str = "panda_shelf", library: str | None = None, out: Path = Path("results/sampling"), *,
                       arms: Sequence[str] = ("CertifiedGCS", "RRTConnect", "RRTConnect+cert", "BITstar", "BITstar+cert", "AITstar", "AITstar+cert"),
-                      runs: int = 5, time_limit: float = 10.0, limit: int | None = None, executor=None, progress=None) -> dict[str, Any]:
+                      runs: int = 5, time_limit: float = 10.0, limit: int | None = None, executor=None, progress=None,
+                      resume: bool = False) -> dict[str, Any]:
     """Share of delivered paths that certify, time to first certified, paired cost ratio.
 
     The cost ratio is paired by query (``harness.report``): an arm's certified cost over the best
     certified cost any arm found on the query, its median over the same queries for every arm.
+    ``executor`` and ``resume`` as for :func:`~ompl_gcscert.harness.benchmark.run_benchmark`.
     """
     from .benchmark import run_benchmark
     from .report import summarize, summary_table
@@ -434,7 +483,7 @@ def sampling_planners(scene_name: str = "panda_shelf", library: str | None = Non
     path = lib.path
     queries = _bench_queries(scene, lib, limit)
     res = run_benchmark(scene_name, str(path), queries, list(arms), runs=runs, time_limit=time_limit, out_dir=out,
-                        experiment="sampling", executor=executor, progress=progress)
+                        experiment="sampling", executor=executor, progress=progress, resume=resume)
     recs = res.records
     rows = [{"arm": s.arm, "runs": s.runs, "solved": s.solved, "certified": s.certified,
              "certified_share": s.certified / max(s.runs, 1),
@@ -461,8 +510,14 @@ def sampling_planners(scene_name: str = "panda_shelf", library: str | None = Non
 
 def remedies(scene_name: str = "panda_shelf", library: str | None = None, out: Path = Path("results/remedies"), *,
              margins: Sequence[float] = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.07, 0.1), samples: int = 2000,
-             strict_scene: str | None = "klink:k=7", strict_seeds: int = 60, seed: int = 0) -> dict[str, Any]:
-    """Erosion sweep (contamination vs connected task queries) and a stricter-contract rebuild."""
+             strict_scene: str | None = "klink:k=7", strict_seeds: int = 60, seed: int = 0, executor: Any = None,
+             resume: bool = False) -> dict[str, Any]:
+    """Erosion sweep (contamination vs connected task queries) and a stricter-contract rebuild.
+
+    The rebuild grows its regions on ``executor`` (any executor or a dask ``Client``; default:
+    local processes) and keeps them in ``out/strict_<i>.regions.npz`` as they come; ``resume``
+    takes them back (same scene, settings and seed) and grows only the others.
+    """
     scene = load_scene(scene_name)
     lib = scene_library(scene, library)
     pairs = [(a, b) for i, a in enumerate(sorted(k for k in scene.named_configurations if k.startswith("grasp")))
@@ -482,7 +537,7 @@ def remedies(scene_name: str = "panda_shelf", library: str | None = None, out: P
                       "connected": connected, "pairs": len(pairs)})
     strict = None
     if strict_scene:
-        strict = _strict_contract(strict_scene, strict_seeds, samples, seed)
+        strict = _strict_contract(strict_scene, strict_seeds, samples, seed, executor=executor, out=out, resume=resume)
     md = [f"# Library remedies on {scene_name}", "", "## Uniform erosion", "",
           "| margin (rad) | regions | interfaces | interface contamination | connected grasp pairs |", "| ---: | ---: | ---: | ---: | ---: |"]
     md += [f"| {r['margin']:g} | {r['regions']} | {r['interfaces']} | {_pct(r['interface_contamination'])} | {r['connected']} / {r.get('pairs', len(pairs))} |" for r in sweep]
@@ -495,9 +550,11 @@ def remedies(scene_name: str = "panda_shelf", library: str | None = None, out: P
     return data
 
 
-def _strict_contract(scene_name: str, n_seeds: int, samples: int, seed: int) -> list[dict[str, Any]]:
+def _strict_contract(scene_name: str, n_seeds: int, samples: int, seed: int, *, executor: Any = None,
+                     out: Path | None = None, resume: bool = False) -> list[dict[str, Any]]:
     """Default vs ε = 0.1 %, δ = 1 % with the test enforced as a gate (unfinished regions dropped)."""
-    from ..regions.generator import GeneratorParams, grow_library
+    from ..regions.generator import GeneratorParams, RegionCheckpoint, grow_library
+    from .cluster import as_executor
 
     scene = load_scene(scene_name)
     lo, hi = scene.bounds
@@ -508,11 +565,18 @@ def _strict_contract(scene_name: str, n_seeds: int, samples: int, seed: int) -> 
         if scene.is_valid(q):
             seeds.append(q)
     rows = []
-    for label, params in (("default (ε = 1 %, δ = 5 %)", GeneratorParams()),
+    for n, (label, params) in enumerate((("default (ε = 1 %, δ = 5 %)", GeneratorParams()),
                           ("strict (ε = 0.1 %, δ = 1 %, 4x particles, 10x rounds), gate",
-                           GeneratorParams(epsilon=0.001, delta=0.01, num_particles=4000, max_iterations_separating_planes=200))):
+                           GeneratorParams(epsilon=0.001, delta=0.01, num_particles=4000, max_iterations_separating_planes=200)))):
         t = time.perf_counter()
-        lib = grow_library(scene, np.array(seeds), params, seed=seed, progress=False)
+        kept = None
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+        checkpoint = out / f"strict_{n}.regions.npz" if out is not None else None
+        if resume and checkpoint is not None and checkpoint.is_file():
+            kept = RegionCheckpoint.load(checkpoint)
+        lib = grow_library(scene, np.array(seeds), params, seed=seed, progress=False, executor=as_executor(executor),
+                           reuse=kept, checkpoint=checkpoint)
         dt = time.perf_counter() - t
         unfinished = [i for i, m in enumerate(lib.region_meta) if m.get("status") != "accepted"]
         if "gate" in label:

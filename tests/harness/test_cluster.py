@@ -406,3 +406,28 @@ def test_a_job_result_survives_its_json_form():
         1.5,
     )
     assert JobResult.from_json(json.loads(json.dumps(res.to_json()))) == res
+
+
+class _NoJobs(ThreadPoolExecutor):
+    """An executor that must not be given work (everything is kept)."""
+
+    def submit(self, *args, **kwargs):
+        raise AssertionError("a kept task was submitted again")
+
+
+def test_answers_run_on_an_executor_and_resume_from_the_kept_verdicts(tmp_path):
+    from ompl_gcscert.harness.experiments import judge_reference
+
+    lib = scene_library(SCENE, None)
+    pairs = [("start", "room_se"), ("goal", "room_nw")]
+    here = judge_reference(SCENE, lib, pairs, timeout=30.0)
+    with ThreadPoolExecutor(max_workers=2) as ex:
+        there = judge_reference(SCENE, lib, pairs, timeout=30.0, executor=ex, out=tmp_path)
+    facts = [(v.query, v.solved, v.certified, round(v.claimed_cost, 9)) for v in here]
+    assert [(v.query, v.solved, v.certified, round(v.claimed_cost, 9)) for v in there] == facts
+    assert len(list((tmp_path / "jobs").glob("*.json"))) == 2
+    with _NoJobs(max_workers=1) as ex:
+        again = judge_reference(
+            SCENE, lib, pairs, timeout=30.0, executor=ex, out=tmp_path, resume=True
+        )
+    assert again == there
