@@ -111,6 +111,7 @@ def aerial(
     arms: Sequence[str] = AERIAL_ARMS,
     seed: int = 0,
     executor=None,
+    resume: bool = False,
     progress=None,
 ) -> dict[str, Any]:
     """Audit the twelve aerial libraries and run the head to head on each world's queries.
@@ -134,6 +135,9 @@ def aerial(
         Runs per query of the non-reference arms.
     arms : sequence of str
         Planner arms (:data:`AERIAL_ARMS`; Drake arms are dropped without pydrake).
+    executor, resume
+        As for :func:`~ompl_gcscert.harness.benchmark.run_benchmark` (a dask ``Client`` runs the
+        jobs on a cluster; ``resume`` keeps the jobs an interrupted run finished).
     """
     from ..planners.arms import available_arms
     from .benchmark import run_benchmark
@@ -184,6 +188,7 @@ def aerial(
                 out_dir=out / f"world{k}" / sub,
                 experiment=f"aerial-world{k}",
                 executor=executor,
+                resume=resume,
                 progress=progress,
             )
             world_records += res.records
