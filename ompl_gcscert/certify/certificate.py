@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -63,12 +64,17 @@ if TYPE_CHECKING:
     from ..scene import Scene
 
 __all__ = [
+    "LOOKAHEAD",
     "PHI_MIN",
     "PathCertificate",
     "PathVerdict",
     "SegmentCertificate",
+    "ball_chain",
     "certify_path",
     "certify_segment",
+    "out_of_bounds_certificate",
+    "pair_rates",
+    "resolve_lipschitz",
     "verify_path",
 ]
 
@@ -273,7 +279,13 @@ def _binding_stride(scene: Scene, q: np.ndarray, w: np.ndarray) -> tuple[float, 
     return s, s * float(w[k])
 
 
-def _resolve(scene: Scene, L: float | None, phi_min: float, mode: str) -> float:
+def resolve_lipschitz(scene: Scene, L: float | None, phi_min: float, mode: str) -> float:
+    """Check the certificate's settings and return the Lipschitz constant to use (m per unit).
+
+    ``L`` defaults to ``scene.lipschitz`` and may only be larger; ``phi_min`` must be a positive
+    finite number (m) and ``mode`` one of ``"directional"``, ``"global"``. ``ValueError``
+    otherwise.
+    """
     if mode not in _MODES:
         raise ValueError(f"mode must be one of {_MODES}, got {mode!r}")
     if not (phi_min > 0 and math.isfinite(phi_min)):
@@ -287,6 +299,183 @@ def _resolve(scene: Scene, L: float | None, phi_min: float, mode: str) -> float:
             "the certificate would not be sound"
         )
     return L
+
+
+_resolve = resolve_lipschitz  # the name certify/validators.py imports
+
+
+def pair_rates(scene: Scene, speeds: np.ndarray, L: float) -> np.ndarray:
+    """Per-pair rates ``w_p = Σ_i r^p_i · speeds_i`` (m per configuration unit), padded with ``L``.
+
+    ``speeds`` (dim,) bounds ``|dq_i/ds|`` along a piece traversed at unit speed (for a segment of
+    unit direction ``u``: ``|u_i|``). Along that piece pair ``p``'s distance falls at most at
+    ``w_p``. The rates are scaled by ``L / scene.lipschitz`` (a padded ``L`` pads both modes
+    alike) and kept ≥ 1e-12.
+    """
+    w = scene.pair_reaches @ speeds
+    return np.maximum(w * (L / scene.lipschitz), 1e-12)
+
+
+def out_of_bounds_certificate(
+    t: float, q: np.ndarray, length: float, mode: str
+) -> SegmentCertificate:
+    """The certificate of a piece that leaves the joint bounds at parameter ``t`` (no query made)."""
+    return SegmentCertificate(
+        False, 0, math.nan, t, q.copy(), math.nan, length, mode, "out_of_bounds", 0.0, 0.0
+    )
+
+
+def ball_chain(
+    scene: Scene,
+    a: np.ndarray,
+    b: np.ndarray,
+    at: Callable[[float], np.ndarray],
+    length: float,
+    w: np.ndarray | None,
+    *,
+    L: float,
+    phi_min: float,
+    mode: str,
+    ends: str = "anchored",
+    lookahead: float = LOOKAHEAD,
+    padding: float = 0.0,
+) -> SegmentCertificate:
+    """The chain of proven strides that covers one piece, from ``a = at(0)`` to ``b = at(1)``.
+
+    The engine of :func:`certify_segment` and of :func:`~ompl_gcscert.certify.curve.certify_curve`
+    (query order, look-ahead and stall rule as in the module docstring); the callers check the
+    settings (:func:`resolve_lipschitz`) and the joint bounds first.
+
+    Parameters
+    ----------
+    scene : Scene
+        The oracle.
+    a, b : ndarray, shape (dim,)
+        The piece's endpoints, queried as given.
+    at : callable
+        ``at(t)`` for ``t`` in [0, 1]: the piece's configuration at the share ``t`` of its arc
+        length. Sound only when ``|at(t) − at(t0)| ≤ length · |t − t0|`` and, in directional
+        mode, when ``w`` bounds every pair's rate along the piece (see :func:`pair_rates`).
+    length : float
+        Arc length of the piece (configuration units).
+    w : ndarray or None
+        Per-pair rates (directional mode) or ``None`` (global mode: strides ``φ / L``).
+    L, phi_min, mode, ends, lookahead
+        As in :func:`certify_segment`.
+    padding : float
+        Clearance (m) every pair must keep along the piece. Global strides become
+        ``(φ − padding) / L``; directional ones ``s · (1 − padding / φ)`` (one more φ query per
+        ball), which never exceeds ``(d_p − padding) / w_p`` for any pair since ``d_p ≥ φ``.
+        0 gives exactly the unpadded chain.
+
+    Returns
+    -------
+    SegmentCertificate
+        ``failure_t`` and ``last_valid_t`` are shares of the piece's arc length.
+    """
+    directional = w is not None
+    stride_min = phi_min / L
+
+    queries = 0
+    min_clear = math.inf
+    min_stride = math.inf
+
+    def probe(q: np.ndarray) -> tuple[float, float, bool]:
+        """(stride, clearance-ish, passes)."""
+        nonlocal queries, min_clear, min_stride
+        queries += 1
+        if not directional:
+            phi = scene.clearance(q, check=False)
+            s = (phi - padding) / L
+            ok = phi - padding >= phi_min
+        else:
+            s, phi = _binding_stride(scene, q, w)
+            if padding > 0 and s > 0:
+                phi = scene.clearance(q, check=False)
+                queries += 1
+                s = s * (1.0 - padding / phi) if phi > padding else (phi - padding) / L
+            ok = s >= stride_min
+        min_clear = min(min_clear, phi)
+        min_stride = min(min_stride, s)
+        return s, phi, ok
+
+    def fail(t: float, q: np.ndarray, phi: float, t_valid: float) -> SegmentCertificate:
+        nonlocal queries, min_clear
+        if directional and phi > 0 and not padding > 0:  # the binding pair's distance is not φ
+            phi = scene.clearance(q, check=False)
+            queries += 1
+            min_clear = min(min_clear, phi)
+        reason = "collision" if phi <= 0 else "stall"
+        return SegmentCertificate(
+            False, queries, min_clear, t, q.copy(), phi, length, mode, reason, t_valid, min_stride
+        )
+
+    s, phi, ok = probe(a)
+    if not ok:
+        return fail(0.0, a, phi, 0.0)
+    if length == 0.0:
+        return SegmentCertificate(
+            True, queries, min_clear, None, None, None, 0.0, mode, "certified", 1.0, min_stride
+        )
+    ta, fa = 0.0, s / length  # last query from a and its frontier (exclusive)
+    tb, fb = 1.0, math.inf  # last query from b and its frontier (exclusive); b not yet queried
+    if ends != "a_only":
+        s, phi, ok = probe(b)
+        if not ok:
+            return fail(1.0, b, phi, ta)
+        fb = 1.0 - s / length
+    from_b = False
+    reach = fa - ta  # stride (parameter units) of the latest point that set the frontier from a
+    # neighbouring balls must overlap by the stall floor's stride, so that every point of the
+    # segment keeps half of it in reserve (the margin of the stall rule)
+    need = stride_min / length
+    while not fa > fb + need:
+        island = None
+        gap = (fb - fa) if math.isfinite(fb) else (1.0 - fa)
+        if not from_b and lookahead > 0 and gap > 2 * need:
+            # query beyond the frontier by a share of the last stride, so that the new ball
+            # reaches back over the frontier instead of spending half of itself on ground
+            # already covered; never past the middle of the gap to b's ball
+            t = fa + min(lookahead * reach, 0.5 * gap)
+            q = at(t)
+            s, phi, ok = probe(q)
+            if s <= 0:  # a proven collision on the segment (or, padded, a proven near miss)
+                return fail(t, q, phi, ta)
+            if ok and t - s / length < fa - need:
+                ta, fa, reach = t, t + s / length, s / length
+                if ends == "alternate":
+                    from_b = not from_b
+                continue
+            if ok:
+                island = (t, s / length)  # proven free, joined if the plain step reaches it
+        if from_b:
+            tb = fb
+            q = at(tb)
+            s, phi, ok = probe(q)
+            if not ok:
+                return fail(tb, q, phi, ta)
+            fb = tb - s / length
+        elif fa >= 1.0:  # a_only: the chain passed b, which must itself pass the stall rule
+            s, phi, ok = probe(b)
+            if not ok:
+                return fail(1.0, b, phi, ta)
+            fb = 1.0 - s / length
+        else:
+            t = fa
+            q = at(t)
+            s, phi, ok = probe(q)
+            if not ok:
+                return fail(t, q, phi, ta)
+            ta, fa, reach = t, t + s / length, s / length
+            if island is not None and fa > island[0] - island[1] + need:  # the missed ball joins
+                ta = island[0]
+                if island[0] + island[1] > fa:
+                    fa, reach = island[0] + island[1], island[1]
+        if ends == "alternate":
+            from_b = not from_b
+    return SegmentCertificate(
+        True, queries, min_clear, None, None, None, length, mode, "certified", 1.0, min_stride
+    )
 
 
 def certify_segment(
@@ -336,7 +525,7 @@ def certify_segment(
     -------
     SegmentCertificate
     """
-    L = _resolve(scene, L, phi_min, mode)
+    L = resolve_lipschitz(scene, L, phi_min, mode)
     if ends not in _ENDS:
         raise ValueError(f"ends must be one of {_ENDS}, got {ends!r}")
     if not (lookahead >= 0 and math.isfinite(lookahead)):
@@ -353,124 +542,13 @@ def certify_segment(
     lo, hi = scene.bounds
     for t_end, q_end in ((0.0, a), (1.0, b)):
         if np.any(q_end < lo) or np.any(q_end > hi):
-            return SegmentCertificate(
-                False,
-                0,
-                math.nan,
-                t_end,
-                q_end.copy(),
-                math.nan,
-                length,
-                mode,
-                "out_of_bounds",
-                0.0,
-                0.0,
-            )
+            return out_of_bounds_certificate(t_end, q_end, length, mode)
 
-    directional = mode == "directional"
-    stride_min = phi_min / L
-    if directional and length > 0:
-        w = scene.pair_reaches @ (np.abs(delta) / length)
-        w = np.maximum(w * (L / scene.lipschitz), 1e-12)
-    else:
-        w = None
-
-    queries = 0
-    min_clear = math.inf
-    min_stride = math.inf
-
-    def probe(q: np.ndarray) -> tuple[float, float, bool]:
-        """(stride, clearance-ish, passes)."""
-        nonlocal queries, min_clear, min_stride
-        queries += 1
-        if w is None:
-            phi = scene.clearance(q, check=False)
-            s = phi / L
-            ok = phi >= phi_min
-        else:
-            s, phi = _binding_stride(scene, q, w)
-            ok = s >= stride_min
-        min_clear = min(min_clear, phi)
-        min_stride = min(min_stride, s)
-        return s, phi, ok
-
-    def fail(t: float, q: np.ndarray, phi: float, t_valid: float) -> SegmentCertificate:
-        nonlocal queries, min_clear
-        if w is not None and phi > 0:  # the binding pair's distance is not φ: ask once
-            phi = scene.clearance(q, check=False)
-            queries += 1
-            min_clear = min(min_clear, phi)
-        reason = "collision" if phi <= 0 else "stall"
-        return SegmentCertificate(
-            False, queries, min_clear, t, q.copy(), phi, length, mode, reason, t_valid, min_stride
-        )
-
-    s, phi, ok = probe(a)
-    if not ok:
-        return fail(0.0, a, phi, 0.0)
-    if length == 0.0:
-        return SegmentCertificate(
-            True, queries, min_clear, None, None, None, 0.0, mode, "certified", 1.0, min_stride
-        )
-    ta, fa = 0.0, s / length  # last query from a and its frontier (exclusive)
-    tb, fb = 1.0, math.inf  # last query from b and its frontier (exclusive); b not yet queried
-    if ends != "a_only":
-        s, phi, ok = probe(b)
-        if not ok:
-            return fail(1.0, b, phi, ta)
-        fb = 1.0 - s / length
-    from_b = False
-    reach = fa - ta  # stride (parameter units) of the latest point that set the frontier from a
-    # neighbouring balls must overlap by the stall floor's stride, so that every point of the
-    # segment keeps half of it in reserve (the margin of the stall rule)
-    need = stride_min / length
-    while not fa > fb + need:
-        island = None
-        gap = (fb - fa) if math.isfinite(fb) else (1.0 - fa)
-        if not from_b and lookahead > 0 and gap > 2 * need:
-            # query beyond the frontier by a share of the last stride, so that the new ball
-            # reaches back over the frontier instead of spending half of itself on ground
-            # already covered; never past the middle of the gap to b's ball
-            t = fa + min(lookahead * reach, 0.5 * gap)
-            q = a + t * delta
-            s, phi, ok = probe(q)
-            if s <= 0:  # a proven collision on the segment
-                return fail(t, q, phi, ta)
-            if ok and t - s / length < fa - need:
-                ta, fa, reach = t, t + s / length, s / length
-                if ends == "alternate":
-                    from_b = not from_b
-                continue
-            if ok:
-                island = (t, s / length)  # proven free, joined if the plain step reaches it
-        if from_b:
-            tb = fb
-            q = a + tb * delta
-            s, phi, ok = probe(q)
-            if not ok:
-                return fail(tb, q, phi, ta)
-            fb = tb - s / length
-        elif fa >= 1.0:  # a_only: the chain passed b, which must itself pass the stall rule
-            s, phi, ok = probe(b)
-            if not ok:
-                return fail(1.0, b, phi, ta)
-            fb = 1.0 - s / length
-        else:
-            t = fa
-            q = a + t * delta
-            s, phi, ok = probe(q)
-            if not ok:
-                return fail(t, q, phi, ta)
-            ta, fa, reach = t, t + s / length, s / length
-            if island is not None and fa > island[0] - island[1] + need:  # the missed ball joins
-                ta = island[0]
-                if island[0] + island[1] > fa:
-                    fa, reach = island[0] + island[1], island[1]
-        if ends == "alternate":
-            from_b = not from_b
-    return SegmentCertificate(
-        True, queries, min_clear, None, None, None, length, mode, "certified", 1.0, min_stride
-    )
+    w = pair_rates(scene, np.abs(delta) / length, L) if mode == "directional" and length > 0 else None
+    return ball_chain(
+        scene, a, b, lambda t: a + t * delta, length, w,
+        L=L, phi_min=phi_min, mode=mode, ends=ends, lookahead=lookahead,
+    )  # fmt: skip
 
 
 def _as_waypoints(scene: Scene, waypoints: Any) -> np.ndarray:
