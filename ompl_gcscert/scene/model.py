@@ -29,6 +29,9 @@ from .spec import find_scene_file, parse_scene_name, resolve_path, robot_data_sh
 DISTANCE_MARGIN = 1e-5
 #: GJK stopping tolerance (m); coal's default 1e-6 lets two runs on one pair differ by ~2 µm.
 GJK_TOLERANCE = 1e-8
+#: Joint acceleration limit (rad/s² or m/s²) where the scene file names none: MoveIt's fallback
+#: (``DEFAULT_ACCEL_MAX`` of its iterative parabolic time parameterization).
+DEFAULT_ACCELERATION = 1.0
 #: Below this many pairs, computing all of them in C++ beats culling them from Python.
 ALL_PAIRS_BELOW = 100
 _SHAPES = ("box", "cylinder", "sphere", "capsule", "mesh")
@@ -508,6 +511,47 @@ class Scene:
         if name not in self._named:
             raise ValueError(f"unknown named configuration {name!r}; known: {sorted(self._named)}")
         return self._named[name].copy()
+
+    # -- motion limits: velocity from the URDF, acceleration from the scene file -----------------
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Joint speed limits (rad/s or m/s) of the unlocked joints: the URDF's ``<limit velocity>``.
+
+        Read from pinocchio's ``model.velocityLimit``; ``ValueError`` naming the joints whose
+        limit is missing, zero or not finite.
+        """
+        v = np.array(self.model.velocityLimit, dtype=float)
+        bad = [n for n, x in zip(self.joint_names, v) if not (math.isfinite(x) and x > 0)]
+        if bad:
+            raise ValueError(f"{self.name}: joints without a positive finite <limit velocity=...>: {bad}")
+        v.flags.writeable = False
+        return v
+
+    @property
+    def acceleration_limits(self) -> np.ndarray:
+        """Joint acceleration limits (rad/s² or m/s²) from the scene file's ``acceleration_limits``.
+
+        The key is a number (every joint) or a table ``{ joint_name = value }``; joints it does not
+        name get :data:`DEFAULT_ACCELERATION` (URDF has no acceleration limits). ``ValueError`` on
+        unknown joint names or values that are not positive and finite.
+        """
+        raw = self._spec.get("acceleration_limits", DEFAULT_ACCELERATION)
+        src = str(self.source) if self.source else "<scene>"
+        a = np.full(self.dim, DEFAULT_ACCELERATION)
+        if isinstance(raw, Mapping):
+            for jname, val in raw.items():
+                if jname not in self.joint_names:
+                    raise scene_error(src, f"acceleration_limits: unknown joint {jname!r}; joints: {self.joint_names}")
+                a[self.joint_names.index(jname)] = float(val)
+        elif isinstance(raw, (int, float)) and not isinstance(raw, bool):
+            a[:] = float(raw)
+        else:
+            raise scene_error(src, "acceleration_limits must be a number or a table { joint = value }")
+        if not np.all(np.isfinite(a) & (a > 0)):
+            raise scene_error(src, f"acceleration_limits must be positive and finite, got {a}")
+        a.flags.writeable = False
+        return a
 
     @property
     def num_pairs(self) -> int:
