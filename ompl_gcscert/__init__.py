@@ -21,6 +21,7 @@ _EXPORTS = {
     "certify_segment": "certify.certificate",
     "certify_path": "certify.certificate",
     "verify_path": "certify.certificate",
+    "certify_curve": "certify.curve",
     "CoalValidityChecker": "certify.validators",
     "CertificateMotionValidator": "certify.validators",
     "make_setup": "certify.validators",
@@ -29,6 +30,8 @@ _EXPORTS = {
     "CertifiedGCS": "planners.certified",
     "GCSStar": "planners.reference",
     "GCSRelaxation": "planners.reference",
+    "time_parameterize": "trajectory.timing",
+    "Trajectory": "trajectory.trajectory",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
