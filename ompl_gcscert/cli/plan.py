@@ -24,6 +24,9 @@ def configure_plan(p: argparse.ArgumentParser) -> None:
     p.add_argument("--param", action="append", metavar="NAME=VALUE", help="CertifiedGCS parameter (repeatable)")
     p.add_argument("--seed", type=int, default=1, help="OMPL random seed (sampling planners)")
     p.add_argument("--out", type=Path, help="write the waypoints and the verdict as JSON here")
+    p.add_argument("--trajectory", type=Path, metavar="FILE",
+                   help="time the answer (certified blends, toppra, the scene's joint limits) and write it: .json or .csv")
+    p.add_argument("--rate", type=float, default=100.0, metavar="HZ", help="samples per second in --trajectory (default 100)")
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -41,6 +44,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     qs, qg = parse_configuration(scene, args.start), parse_configuration(scene, args.goal)
     if args.time <= 0:
         raise UserError("--time must be > 0")
+    if args.trajectory is not None and args.trajectory.suffix.lower() not in (".json", ".csv"):
+        raise UserError(f"--trajectory {args.trajectory}: the file must end in .json or .csv")
     name, validator = ARMS[args.planner]
     lib = scene_library(scene, args.library) if name in GCS_PLANNERS else None
     ou.RNG.setSeed(args.seed)
@@ -71,6 +76,27 @@ def cmd_plan(args: argparse.Namespace) -> int:
                                         "certified": verdict.certified, "length": verdict.length,
                                         "max_penetration_mm": verdict.max_penetration_mm}, indent=1))
         print(f"  written to {args.out}")
+    if args.trajectory is not None:
+        return write_trajectory(scene, W, args.trajectory, args.rate)
+    return 0
+
+
+def write_trajectory(scene, W, path: Path, rate: float) -> int:
+    """Time a certified answer, print its duration and the 1 kHz limits check, write it."""
+    from ..trajectory.timing import CertificationError, time_parameterize
+
+    try:
+        traj = time_parameterize(scene, W)
+    except CertificationError as exc:
+        print(f"  trajectory: none ({exc})")
+        return 1
+    rv, ra = traj.limit_ratios(1000.0)
+    ok = "respected" if max(rv, ra) <= 1.0 + 1e-9 else "EXCEEDED"
+    print(f"  trajectory: {traj.duration:.3f} s along {traj.length:.4f}; {traj.blends.summary()}; "
+          f"every point certified ({traj.certificate.queries} clearance queries)")
+    print(f"  limits at 1 kHz: max |velocity| / limit {rv:.4f}, max |acceleration| / limit {ra:.4f}: {ok}")
+    traj.save(path, rate)
+    print(f"  trajectory written to {path} ({rate:g} Hz samples)")
     return 0
 
 
