@@ -168,6 +168,11 @@ def configure_replay(p: argparse.ArgumentParser) -> None:
         metavar="NAME=VALUE",
         help="certified planner parameter (repeatable)",
     )
+    p.add_argument(
+        "--trajectory",
+        action="store_true",
+        help="play the certified answer as its certified timed trajectory, in real time",
+    )
 
 
 def reference_answer(
@@ -224,6 +229,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
         notes["certified"] = (
             f"CertifiedGCS, cost {rep.cost:.3f}, certified in {rep.solve_time:.1f} s"
         )
+        if args.trajectory:
+            from ..trajectory.timing import time_parameterize
+
+            paths["certified"] = traj = time_parameterize(scene, rep.path)
+            notes["certified"] += f"; certified trajectory {traj.duration:.2f} s ({traj.blends.summary()})"
     else:
         print(f"the certified planner returned no path: {rep.status.value} ({rep.reason})")
     if not paths:

@@ -12,8 +12,10 @@ top) and mouse drag (orbit) / wheel (zoom) on any view; all views share the came
 a path collides show the robot in red (the colliding bodies bright red) and are marked red on
 each view's timeline.
 
-:func:`write_replay` is the low-level entry (paths given as waypoints); the ``gcscert replay``
-command (:mod:`ompl_gcscert.cli.visual`) plans the two answers first.
+:func:`write_replay` is the low-level entry (paths given as waypoints, or as timed
+:class:`~ompl_gcscert.trajectory.trajectory.Trajectory` objects, which play in real time: frames
+at the trajectory's own times); the ``gcscert replay`` command (:mod:`ompl_gcscert.cli.visual`)
+plans the two answers first.
 """
 
 from __future__ import annotations
@@ -205,6 +207,11 @@ def _colliding_geometries(scene: Any, Q: np.ndarray) -> list[list[int]]:
     return out
 
 
+def _is_trajectory(path: Any) -> bool:
+    """A timed trajectory (has ``duration`` and ``position(t)``) rather than waypoints."""
+    return hasattr(path, "duration") and callable(getattr(path, "position", None))
+
+
 def _resample(W: np.ndarray, frames: int) -> tuple[np.ndarray, np.ndarray, float]:
     """``frames`` configurations equally spaced in arc length, their arc lengths, the length."""
     W = np.asarray(W, dtype=float)
@@ -244,15 +251,20 @@ def write_replay(
     frames: int = 150,
     probes: int = 2000,
     title: str | None = None,
+    fps: float = 30.0,
 ) -> ReplayResult:
-    """Write a self-contained HTML replay of ``paths`` (label → waypoints ``(n, dim)``).
+    """Write a self-contained HTML replay of ``paths`` (label → waypoints ``(n, dim)`` or a Trajectory).
 
     Parameters
     ----------
     scene : Scene
         The scene the paths live in (any scene: its collision geometry is drawn).
-    paths : mapping of str to array_like
-        Waypoints per path, in view order (e.g. ``{"reference": W_ref, "certified": W}``).
+    paths : mapping of str to array_like or Trajectory
+        Waypoints per path, in view order (e.g. ``{"reference": W_ref, "certified": W}``). A
+        :class:`~ompl_gcscert.trajectory.trajectory.Trajectory` plays in real time: with any
+        trajectory among the paths, frames are ``1/fps`` s apart over the longest duration
+        (``frames`` is ignored), trajectories show their position at each frame's time and
+        waypoint paths are spread evenly in arc length over the same frames.
     out : path
         The HTML file to write.
     colliding : mapping of str to sequence of (float, float), optional
@@ -267,6 +279,9 @@ def write_replay(
         Frames per path, equally spaced in arc length; all paths play in the same time.
     title : str, optional
         Page title (default: scene name).
+    fps : float
+        Frames per second of real time when a trajectory is among the paths (and the playback
+        rate at speed 1×).
 
     Returns
     -------
@@ -276,11 +291,23 @@ def write_replay(
         raise ValueError("write_replay needs at least one path")
     if frames < 2:
         raise ValueError("frames must be >= 2")
+    timed = {k: v for k, v in paths.items() if _is_trajectory(v)}
+    if timed:
+        if not fps > 0:
+            raise ValueError("fps must be > 0")
+        horizon = max(float(v.duration) for v in timed.values())
+        frames = max(2, int(math.ceil(horizon * fps)) + 1)
+        clock = np.minimum(np.arange(frames) / fps, horizon)
     meshes, joints = _scene_meshes(scene)
     views = []
     result_colliding: dict[str, int] = {}
     result_intervals: dict[str, tuple[tuple[float, float], ...]] = {}
     for label, W in paths.items():
+        if _is_trajectory(W):
+            traj = W
+            W = traj.positions(1000.0)  # the executed curve at 1 kHz: probed and drawn
+        else:
+            traj = None
         W = np.asarray(W, dtype=float)
         if W.ndim != 2 or W.shape[1] != scene.dim or len(W) < 1:
             raise ValueError(
@@ -290,7 +317,11 @@ def write_replay(
             raise ValueError(f"path {label!r}: waypoints contain NaN or inf")
         if len(W) == 1:
             W = np.vstack([W, W])
-        Q, s, total = _resample(W, frames)
+        if traj is not None:
+            Q, s = traj.position(clock), traj.path_position(clock)
+            total = float(traj.length)
+        else:
+            Q, s, total = _resample(W, frames)
         if colliding is not None and label in colliding:
             intervals = tuple((float(a), float(b)) for a, b in colliding[label])
             depth = math.nan
@@ -318,6 +349,7 @@ def write_replay(
                 "bad": [int(b) for b in bad],
                 "hits": [h for h in hits],
                 "poses": [round(float(x), 5) for x in poses.ravel()],
+                "duration": round(float(traj.duration), 4) if traj is not None else None,
             }
         )
         result_colliding[str(label)] = int(sum(bad))
@@ -333,6 +365,8 @@ def write_replay(
         "title": title or f"{scene.name}: path replay",
         "scene": scene.name,
         "frames": frames,
+        "fps": fps if timed else 30.0,
+        "timed": bool(timed),
         "meshes": meshes,
         "njoints": len(joints),
         "views": views,
@@ -387,7 +421,7 @@ button{font-size:13px;padding:3px 10px}
 <span class="legend"><span style="background:#d9dde3"></span>robot<span style="background:#b48a5a"></span>obstacles<span style="background:#ff1a1a"></span>in collision</span>
 </div>
 <div id="views"></div>
-<p style="font-size:12px;color:#666">Drag a view to orbit, wheel to zoom. Frames are equally spaced in arc length; every path plays in the same time. The bar under each view is its path: red where it collides.</p>
+<p id="caption" style="font-size:12px;color:#666">Drag a view to orbit, wheel to zoom. Frames are equally spaced in arc length; every path plays in the same time. The bar under each view is its path: red where it collides.</p>
 <script id="replay-data" type="application/json">__DATA__</script>
 <script>
 "use strict";
@@ -489,12 +523,13 @@ for (const vd of D.views){
 const slider=document.getElementById("slider"), label=document.getElementById("frame"), playBtn=document.getElementById("play");
 slider.max = D.frames-1;
 let frame=0, playing=false, last=0, acc=0;
-function draw(){for (const v of views) render(v, frame); slider.value=frame; label.textContent="frame "+(frame+1)+" / "+D.frames;}
+if (D.timed) document.getElementById("caption").textContent="Drag a view to orbit, wheel to zoom. Timed trajectories play in real time at 1\u00d7 (frames "+(1000/D.fps).toFixed(1)+" ms apart); paths without times are spread evenly in arc length over the same frames. The bar under each view is its path: red where it collides.";
+function draw(){for (const v of views) render(v, frame); slider.value=frame; label.textContent=D.timed?("t = "+(frame/D.fps).toFixed(2)+" s"):("frame "+(frame+1)+" / "+D.frames);}
 slider.addEventListener("input", ()=>{frame=+slider.value; draw();});
 playBtn.addEventListener("click", ()=>{playing=!playing; playBtn.innerHTML=playing?"&#10074;&#10074; pause":"&#9654; play"; if (playing){if (frame>=D.frames-1) frame=0; last=performance.now(); requestAnimationFrame(tick);}});
 function tick(now){
   if (!playing) return;
-  acc += (now-last)/1000*30*(+document.getElementById("speed").value); last=now;
+  acc += (now-last)/1000*D.fps*(+document.getElementById("speed").value); last=now;
   const step=Math.floor(acc); if (step>0){acc-=step; frame=Math.min(D.frames-1, frame+step); draw();}
   if (frame>=D.frames-1){playing=false; playBtn.innerHTML="&#9654; play"; return;}
   requestAnimationFrame(tick);
