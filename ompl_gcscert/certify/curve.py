@@ -6,8 +6,9 @@ its arc length, ``|c(σ) − c(σ0)| ≤ |σ − σ0|``, so the ball covers ever
 within arc length ``φ/L`` of ``σ0`` whatever the piece's shape. Directional mode carries over
 too: if ``|c_i'(σ)| ≤ m_i`` along the whole piece (unit speed), each pair distance falls at most
 at ``w_p = Σ_i r^p_i m_i`` along it (the rate bound of a straight segment holds pointwise, with
-``|c'|`` in place of ``|u|``), so ``min_p d_p / w_p`` is a proven stride in arc length. For a
-straight piece ``m = |u|`` and the rates are the segment certificate's.
+``|c'|`` in place of ``|u|``), and never faster than ``|r^p|₂`` since ``|c'| = 1``; so
+``min_p d_p / min(w_p, |r^p|₂)`` is a proven stride in arc length, never shorter than ``φ/L``.
+For a straight piece ``m = |u|`` and the rates are the segment certificate's.
 
 :func:`certify_curve` runs the segment certificate's chain
 (:func:`~ompl_gcscert.certify.certificate.ball_chain`: same query order, look-ahead, stall rule
@@ -172,6 +173,10 @@ def certify_piece(
     w = None
     if mode == "directional" and length > 0:
         w = pair_rates(scene, np.asarray(piece.speed_bounds(), dtype=float), L)
+        # a unit-speed curve moves pair p's distance at most at |r^p|₂ (Cauchy-Schwarz), which
+        # the sum of per-joint maxima can exceed on a turning piece: keep the smaller bound
+        cap = np.linalg.norm(scene.pair_reaches, axis=1) * (L / scene.lipschitz)
+        w = np.minimum(w, np.maximum(cap, 1e-12))
     return ball_chain(
         scene, a, b, piece.point, length, w,
         L=L, phi_min=phi_min, mode=mode, lookahead=lookahead, padding=padding,
