@@ -17,9 +17,11 @@ result) and returns a :class:`~ompl_gcscert.trajectory.trajectory.Trajectory`:
    "A New Approach to Time-Optimal Path Parameterization Based on Reachability Analysis", T-RO
    2018) computes the time-optimal rest-to-rest path speed under the joint velocity and
    acceleration limits at gridpoints (both sides of every curvature jump are gridpoints).
-   Between gridpoints the path acceleration is constant (toppra's ``ParametrizeConstAccel``);
-   a check at four points per grid interval scales a section's time uniformly when the
-   discretization let a limit slip (by at most a few tenths of a percent).
+   Between gridpoints the path acceleration is constant (toppra's ``ParametrizeConstAccel``).
+   toppra enforces the limits at gridpoints only; :func:`limit_bound` bounds both over every
+   instant of a section (exact on straight pieces, a Lipschitz bound on arcs), and the section's
+   time is stretched uniformly by that bound where it exceeds 1 (typically by well under 1 %).
+   So the limits hold at every instant, not only at samples.
 
 The timing never changes the curve: positions are points of the certified curve at all times.
 """
@@ -34,13 +36,14 @@ import numpy as np
 
 from ..certify.certificate import LOOKAHEAD, PHI_MIN, SegmentCertificate
 from ..certify.curve import CurveCertificate, certify_piece
-from .curve import REVERSAL_TOL, TURN_TOL, BlendedCurve, Line, max_blends
+from .curve import REVERSAL_TOL, TURN_TOL, Arc, BlendedCurve, Line, max_blends
 from .trajectory import BlendReport, TimeLaw, Trajectory
 
 __all__ = [
     "CertificationError",
     "answer_waypoints",
     "choose_blends",
+    "limit_bound",
     "time_curve",
     "time_parameterize",
 ]
@@ -274,15 +277,65 @@ def _gridpoints(curve: BlendedCurve, s0: float, s1: float, n: int) -> np.ndarray
     return g[(g >= s0) & (g <= s1)]
 
 
-def _section_ratio(curve: BlendedCurve, law: TimeLaw, vlim: np.ndarray, alim: np.ndarray) -> float:
-    """``max(max |q̇|/v, sqrt(max |q̈|/a))`` at four points per grid interval of one section."""
-    s, sd, u = law.on_grid()
-    pieces = curve.section_pieces(law.s[0], law.s[-1])
-    d1 = curve.evaluate(s, 1, pieces=pieces)
-    d2 = curve.evaluate(s, 2, pieces=pieces)
-    rv = np.max(np.abs(d1 * sd[:, None]) / vlim, initial=0.0)
-    ra = np.max(np.abs(d2 * (sd**2)[:, None] + d1 * u[:, None]) / alim, initial=0.0)
-    return float(max(rv, math.sqrt(ra)))
+#: Spacing (rad) of the limit bound's check points on an arc (see :func:`limit_bound`).
+ARC_CHECK = 1e-4
+
+
+def limit_bound(curve: BlendedCurve, law: TimeLaw, vlim: np.ndarray, alim: np.ndarray) -> float:
+    """An upper bound of ``max(|q̇_i|/v_i, sqrt(|q̈_i|/a_i))`` over a whole section, every instant.
+
+    The section is cut at its gridpoints, at the breaks between pieces and, on arcs, every
+    :data:`ARC_CHECK` rad. On each cut ``[a, b]`` one piece is traversed with one constant path
+    acceleration ``u``, so ``x = ṡ²`` is linear and ``ṡ`` monotone. On a straight piece
+    ``q̇_i = c_i' ṡ`` peaks at an end and ``q̈_i = c_i' u`` is constant: the ends give the exact
+    maximum. On an arc of radius r the second and third derivatives of ``c_i`` are at most
+    ``A_i / r`` and ``A_i / r²`` with ``A_i = hypot(u1_i, x_i)``, so ``|c_i'|`` and
+    ``q̈_i = c_i'' x + c_i' u`` are Lipschitz in s with constants ``A_i / r`` and
+    ``A_i (x_max / r² + 3|u| / r)``; a Lipschitz function on ``[a, b]`` never exceeds the mean
+    of its end values plus ``Lip · (b − a) / 2``.
+    """
+    k0, k1 = curve.section_pieces(float(law.s[0]), float(law.s[-1]))
+    cuts = [law.s, curve.breaks[k0 : k1 + 2]]
+    for k in range(k0, k1 + 1):
+        p = curve.pieces[k]
+        if isinstance(p, Arc):
+            m = int(math.ceil(p.angle / ARC_CHECK))
+            cuts.append(curve.breaks[k] + np.linspace(0.0, p.length, m + 1))
+    pts = np.unique(np.concatenate(cuts))
+    pts = pts[(pts >= law.s[0]) & (pts <= law.s[-1])]
+    a, b = pts[:-1], pts[1:]
+    mid = 0.5 * (a + b)
+    piece = np.clip(curve.piece_index(mid), k0, k1)
+    g = np.clip(np.searchsorted(law.s, mid, side="right") - 1, 0, len(law.u) - 1)
+    u = law.u[g]
+
+    def x_at(s: np.ndarray) -> np.ndarray:
+        return np.maximum(law.sd[g] ** 2 + 2.0 * u * (s - law.s[g]), 0.0)
+
+    xa, xb = x_at(a), x_at(b)
+    d1a, d1b, d2a, d2b = (np.empty((len(a), curve.dim)) for _ in range(4))
+    lip_v = np.zeros((len(a), curve.dim))  # Lipschitz constant of |c_i'| on the cut
+    lip_a = np.zeros((len(a), curve.dim))  # ... of q̈_i
+    for k in np.unique(piece):
+        m = piece == k
+        p, s0 = curve.pieces[k], curve.breaks[k]
+        d1a[m], d1b[m] = p.evaluate(a[m] - s0, 1), p.evaluate(b[m] - s0, 1)
+        d2a[m], d2b[m] = p.evaluate(a[m] - s0, 2), p.evaluate(b[m] - s0, 2)
+        if isinstance(p, Arc):
+            amp = np.hypot(p.u1, p.x)[None, :]
+            r = p.radius
+            lip_v[m] = amp / r
+            xmax = np.maximum(xa[m], xb[m])[:, None]
+            lip_a[m] = amp * (xmax / r**2 + 3.0 * np.abs(u[m])[:, None] / r)
+    h = (b - a)[:, None]
+    speed = np.sqrt(np.maximum(xa, xb))[:, None]
+    vel = (np.maximum(np.abs(d1a), np.abs(d1b)) + 0.5 * lip_v * h) * speed
+    fa = d2a * xa[:, None] + d1a * u[:, None]
+    fb = d2b * xb[:, None] + d1b * u[:, None]
+    acc = 0.5 * (np.abs(fa) + np.abs(fb)) + 0.5 * lip_a * h
+    rv = float(np.max(vel / vlim, initial=0.0))
+    ra = float(np.max(acc / alim, initial=0.0))
+    return max(rv, math.sqrt(ra))
 
 
 def time_curve(
@@ -331,9 +384,9 @@ def time_curve(
         sd = np.sqrt(np.maximum(np.asarray(sd, dtype=float) ** 2, 0.0))
         sd[0] = sd[-1] = 0.0  # rest to rest (toppra's ends are 0 up to its tolerance)
         law = TimeLaw(inst.problem_data.gridpoints, sd)
-        k = _section_ratio(curve, law, v, a)
+        k = limit_bound(curve, law, v, a)
         if k > 1.0:
-            law = law.scaled(k * (1.0 + 1e-9))
+            law = law.scaled(k * (1.0 + 1e-12))
         laws.append(law)
     return laws
 

@@ -112,21 +112,8 @@ class TimeLaw:
         u = self.u[i]
         s = np.clip(self.s[i] + dt * (self.sd[i] + 0.5 * u * dt), self.s[i], self.s[i + 1])
         sd = np.maximum(self.sd[i] + u * dt, 0.0)
-        return s, sd, u
-
-    def on_grid(self, shares: Sequence[float] = (0.0, 0.25, 0.5, 0.75)) -> tuple[np.ndarray, ...]:
-        """``(s, ṡ, s̈)`` at the given shares of every interval's arc length, and at the end.
-
-        Where a limit check needs them: ``ṡ(s)² = sd_i² + 2 u_i (s − s_i)`` inside interval i.
-        """
-        ds = np.diff(self.s)
-        f = np.asarray(shares, dtype=float)
-        s = (self.s[:-1, None] + f[None, :] * ds[:, None]).ravel()
-        i = np.repeat(np.arange(len(ds)), len(f))
-        x = np.maximum(self.sd[i] ** 2 + 2.0 * self.u[i] * (s - self.s[i]), 0.0)
-        s = np.append(s, self.s[-1])
-        sd = np.append(np.sqrt(x), self.sd[-1])
-        u = np.append(self.u[i], self.u[-1])
+        end = tau >= self.t[-1]  # exactly at rest at the end, whatever the rounding
+        s[end], sd[end] = self.s[-1], self.sd[-1]
         return s, sd, u
 
     def scaled(self, k: float) -> TimeLaw:
