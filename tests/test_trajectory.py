@@ -271,6 +271,24 @@ def test_time_parameterize_takes_an_ompl_path(floor, floor_traj):
         time_parameterize(floor, np.zeros((3, 3)))
 
 
+def test_a_sampling_arm_goes_through_the_same_door(floor):
+    # RRTConnect with the certificate as its motion validator: the solved SimpleSetup itself
+    from ompl_gcscert.certify.validators import make_setup
+    from ompl_gcscert.ompl import ob, og, ou
+
+    ou.RNG.setSeed(3)
+    ss = make_setup(floor)
+    ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
+    a, b = ob.State(ss.getStateSpace()), ob.State(ss.getStateSpace())
+    for i, (x, y) in enumerate(zip(floor.named("start"), floor.named("goal"))):
+        a[i], b[i] = float(x), float(y)
+    ss.setStartAndGoalStates(a, b)
+    assert ss.solve(5.0) and ss.haveExactSolutionPath()
+    traj = time_parameterize(floor, ss)
+    assert traj.certified and np.allclose(traj.position(traj.duration), floor.named("goal"))
+    assert DiscJudge(floor).clearance(traj.positions(1000.0)).min() > 0
+
+
 def test_json_round_trip_is_exact(tmp_path, panda_traj):
     path = panda_traj.save(tmp_path / "t.json", rate=50.0)
     data = json.loads(path.read_text())
