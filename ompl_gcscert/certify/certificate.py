@@ -12,7 +12,9 @@ A clearance query at ``q`` proves a whole neighbourhood free (paper, Lemma "cert
 :func:`certify_segment` chains such strides from ``a`` until they reach ``b``'s own ball;
 :func:`certify_path` does it for every segment of a polyline; :func:`verify_path` is the independent judge used on
 every planner's answer (dense boolean probes in arc length plus the certificate, with a
-penetration-depth profile of whatever collides).
+penetration-depth profile of whatever collides). The chain itself, :func:`ball_chain`, works on
+any piece given as ``at(t)`` with its arc length and per-pair rates, so that
+:mod:`ompl_gcscert.certify.curve` certifies curved pieces with the same code.
 
 Stall rule (what ``phi_min`` means)
     The paper stops a stalled advancement when φ < φ_min. Here both modes stop when the proven
