@@ -28,6 +28,7 @@ Prints a table per scene and writes ``<out>/<scene>.json`` and ``<out>/summary.m
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import time
@@ -84,7 +85,7 @@ def judge(scene, row: Timed, Q: np.ndarray, V: np.ndarray, A: np.ndarray) -> Tim
     depth = 0.0
     for i in bad[:: max(1, len(bad) // 200)]:  # at most ~200 exact depth queries
         depth = max(depth, -scene.clearance(Q[i], check=False))
-    row.samples, row.colliding, row.out_of_bounds = len(Q), int(len(bad)), int(oob.sum())
+    row.samples, row.colliding, row.out_of_bounds = len(Q), len(bad), int(oob.sum())
     row.max_penetration_mm = 1e3 * max(depth, 0.0)
     row.vel_ratio = float(np.max(np.abs(V) / scene.velocity_limits))
     row.acc_ratio = float(np.max(np.abs(A) / scene.acceleration_limits))
@@ -115,7 +116,7 @@ def stop_every_waypoint(scene, W: np.ndarray, query: str) -> Timed:
     """Rest at every waypoint; per segment the time-optimal trapezoid under the same box limits."""
     v, a = scene.velocity_limits, scene.acceleration_limits
     total = 0.0
-    for p, q in zip(W[:-1], W[1:]):
+    for p, q in itertools.pairwise(W):
         d = float(np.linalg.norm(q - p))
         u = np.abs(q - p) / d
         with np.errstate(divide="ignore"):
@@ -134,7 +135,10 @@ def spline(scene, W: np.ndarray, query: str) -> Timed:
     ss = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(W, axis=0), axis=1))])
     path = toppra.SplineInterpolator(ss / ss[-1], W)
     inst = algo.TOPPRA(
-        [tc.JointVelocityConstraint(np.column_stack([-v, v])), tc.JointAccelerationConstraint(np.column_stack([-a, a]))],
+        [
+            tc.JointVelocityConstraint(np.column_stack([-v, v])),
+            tc.JointAccelerationConstraint(np.column_stack([-a, a])),
+        ],
         path,
         solver_wrapper="seidel",
     )
@@ -147,7 +151,9 @@ def spline(scene, W: np.ndarray, query: str) -> Timed:
     return judge(scene, row, traj(t), traj(t, 1), traj(t, 2))
 
 
-def drake_timed(scene, library, qs: np.ndarray, qg: np.ndarray, query: str, time_limit: float) -> Timed:
+def drake_timed(
+    scene, library, qs: np.ndarray, qg: np.ndarray, query: str, time_limit: float
+) -> Timed:
     """Drake's GcsTrajectoryOptimization, timed with the velocity and acceleration bounds."""
     from pydrake.common import Parallelism
     from pydrake.geometry.optimization import GraphOfConvexSetsOptions, HPolyhedron, Point
@@ -178,8 +184,14 @@ def drake_timed(scene, library, qs: np.ndarray, qg: np.ndarray, query: str, time
     )  # fmt: skip
     source = gcs.AddRegions([Point(qs)], order=0, name="source")
     target = gcs.AddRegions([Point(qg)], order=0, name="target")
-    into = gcs.AddEdges(source, regions, edges_between_regions=[(0, local[int(r)]) for r in start if int(r) in local])
-    out = gcs.AddEdges(regions, target, edges_between_regions=[(local[int(r)], 0) for r in goal if int(r) in local])
+    into = gcs.AddEdges(
+        source,
+        regions,
+        edges_between_regions=[(0, local[int(r)]) for r in start if int(r) in local],
+    )
+    out = gcs.AddEdges(
+        regions, target, edges_between_regions=[(local[int(r)], 0) for r in goal if int(r) in local]
+    )
     gcs.AddTimeCost()
     gcs.AddPathLengthCost()
     gcs.AddVelocityBounds(-v, v)
@@ -200,7 +212,13 @@ def drake_timed(scene, library, qs: np.ndarray, qg: np.ndarray, query: str, time
     try:
         traj, result = gcs.SolvePath(source, target, options)
     except Exception as exc:  # noqa: BLE001 - whatever Drake throws is a failed query
-        return Timed("drake", query, False, compute_time=time.perf_counter() - t0, note=f"SolvePath threw: {exc}")
+        return Timed(
+            "drake",
+            query,
+            False,
+            compute_time=time.perf_counter() - t0,
+            note=f"SolvePath threw: {exc}",
+        )
     dt = time.perf_counter() - t0
     if not result.is_success():
         return Timed("drake", query, False, compute_time=dt, note=str(result.get_solution_result()))
@@ -208,7 +226,14 @@ def drake_timed(scene, library, qs: np.ndarray, qg: np.ndarray, query: str, time
     t = T0 + sample_times(T1 - T0, RATE)
     Q = traj.vector_values(list(t)).T
     D1, D2 = traj.MakeDerivative(1), traj.MakeDerivative(2)
-    row = Timed("drake", query, True, float(T1 - T0), compute_time=dt, note=f"corridor of {len(keep)} regions")
+    row = Timed(
+        "drake",
+        query,
+        True,
+        float(T1 - T0),
+        compute_time=dt,
+        note=f"corridor of {len(keep)} regions",
+    )
     return judge(scene, row, Q, D1.vector_values(list(t)).T, D2.vector_values(list(t)).T)
 
 
@@ -216,14 +241,19 @@ def drake_timed(scene, library, qs: np.ndarray, qg: np.ndarray, query: str, time
 # the run
 
 
-def run_scene(name: str, limit: int | None, plan_time: float, drake: bool, drake_time: float) -> dict:
+def run_scene(
+    name: str, limit: int | None, plan_time: float, drake: bool, drake_time: float
+) -> dict:
     scene = load_scene(name)
     lib = scene_library(scene, None)
     pairs = named_pairs(scene, lib)
     total = len(pairs)
     pairs = pairs[:limit] if limit else pairs
-    print(f"\n{name}: {len(pairs)} of {total} task queries; {lib.num_regions} regions; "
-          f"limits v = {np.round(scene.velocity_limits, 3).tolist()}, a = {np.round(scene.acceleration_limits, 3).tolist()}")
+    print(
+        f"\n{name}: {len(pairs)} of {total} task queries; {lib.num_regions} regions; "
+        f"limits v = {np.round(scene.velocity_limits, 3).tolist()}, "
+        f"a = {np.round(scene.acceleration_limits, 3).tolist()}"
+    )
     eng = CertifiedEngine(lib, scene, PlannerParams())
     eng.prepare()
     rows: list[Timed] = []
@@ -243,7 +273,9 @@ def run_scene(name: str, limit: int | None, plan_time: float, drake: bool, drake
             got.append(drake_timed(scene, lib, qs, qg, query, drake_time))
         rows.extend(got)
         print(f"  {query}: " + "; ".join(
-            f"{r.method} {r.duration:.2f} s" + (" COLLIDES" if r.collides else "") + (" OUT-OF-BOUNDS" if r.leaves_bounds else "")
+            f"{r.method} {r.duration:.2f} s"
+            + (" COLLIDES" if r.collides else "")
+            + (" OUT-OF-BOUNDS" if r.leaves_bounds else "")
             if r.answered else f"{r.method} -"
             for r in got
         ))  # fmt: skip
@@ -256,11 +288,17 @@ def summarize(res: dict) -> tuple[list[str], dict]:
     by = {m: {r.query: r for r in rows if r.method == m} for m in METHODS}
     base = by["ours"]
     lines = [
-        f"### {res['scene']}: {len(base)} task queries answered by CertifiedGCS (of {res['queries']} run, "
-        f"{res['task_queries']} in all)",
+        (
+            f"### {res['scene']}: {len(base)} task queries answered by CertifiedGCS "
+            f"(of {res['queries']} run, "
+            f"{res['task_queries']} in all)"
+        ),
         "",
-        "| timing | answers | collide at 1 kHz | leave the joint bounds | max vel / limit | max acc / limit | "
-        "duration median (s) | duration / ours (median, min–max) |",
+        (
+            "| timing | answers | collide at 1 kHz | leave the joint bounds | max vel / limit | "
+            "max acc / limit | "
+            "duration median (s) | duration / ours (median, min–max) |"
+        ),
         "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     stats = {}
@@ -270,49 +308,91 @@ def summarize(res: dict) -> tuple[list[str], dict]:
             continue
         col = sum(r.collides for r in got)
         oob = sum(r.leaves_bounds for r in got)
-        ratio = [r.duration / base[q].duration for q, r in by[m].items() if r.answered and q in base and base[q].answered and base[q].duration > 0]
+        ratio = [
+            r.duration / base[q].duration
+            for q, r in by[m].items()
+            if r.answered and q in base and base[q].answered and base[q].duration > 0
+        ]
         probed = [r for r in got if r.samples]
         vr = max((r.vel_ratio for r in probed), default=math.nan)
         ar = max((r.acc_ratio for r in probed), default=math.nan)
         med = float(np.median([r.duration for r in got])) if got else math.nan
         rmed = float(np.median(ratio)) if ratio else math.nan
-        stats[m] = {"answers": len(got), "of": len(by[m]), "collide": col, "leave_bounds": oob,
-                    "vel_ratio": vr, "acc_ratio": ar,
-                    "duration_median": med, "ratio_median": rmed,
-                    "ratio_min": min(ratio, default=math.nan), "ratio_max": max(ratio, default=math.nan),
-                    "depth_max_mm": max((r.max_penetration_mm for r in got), default=0.0)}
-        name = {"ours": "ours (certified curve)", "stop": "stop at every waypoint", "spline": "spline + toppra",
-                "drake": "Drake GcsTrajectoryOptimization"}[m]
+        stats[m] = {
+            "answers": len(got),
+            "of": len(by[m]),
+            "collide": col,
+            "leave_bounds": oob,
+            "vel_ratio": vr,
+            "acc_ratio": ar,
+            "duration_median": med,
+            "ratio_median": rmed,
+            "ratio_min": min(ratio, default=math.nan),
+            "ratio_max": max(ratio, default=math.nan),
+            "depth_max_mm": max((r.max_penetration_mm for r in got), default=0.0),
+        }
+        name = {
+            "ours": "ours (certified curve)",
+            "stop": "stop at every waypoint",
+            "spline": "spline + toppra",
+            "drake": "Drake GcsTrajectoryOptimization",
+        }[m]
         colcell = "0 (the certified polyline)" if m == "stop" else f"{col} / {len(got)}"
         oobcell = "0" if m == "stop" else f"{oob} / {len(got)}"
         vcell = "1 (by construction)" if m == "stop" else f"{vr:.5f}"
         acell = "1 (by construction)" if m == "stop" else f"{ar:.5f}"
-        rcell = "1" if m == "ours" else f"{rmed:.2f} ({min(ratio):.2f}–{max(ratio):.2f})" if ratio else "—"
-        lines.append(f"| {name} | {len(got)} / {len(by[m])} | {colcell} | {oobcell} | {vcell} | {acell} | {med:.2f} | {rcell} |")
+        rcell = (
+            "1"
+            if m == "ours"
+            else f"{rmed:.2f} ({min(ratio):.2f}–{max(ratio):.2f})"
+            if ratio
+            else "—"
+        )
+        lines.append(
+            f"| {name} | {len(got)} / {len(by[m])} | {colcell} | {oobcell} | {vcell} | {acell} "
+            f"| {med:.2f} | {rcell} |"
+        )
     o = [r for r in base.values() if r.answered]
+
+    def count(key: str) -> int:
+        return int(sum(r.extra[key] for r in o))
+
     if o:
         lines += [
             "",
-            f"Ours: {sum(r.extra['certified'] for r in o)} of {len(o)} trajectories certified; corners "
-            f"{sum(r.extra['corners'] for r in o)}, blended {sum(r.extra['blended'] for r in o)} "
-            f"({sum(r.extra['shrunk'] for r in o)} shrunk), stops {sum(r.extra['stopped'] for r in o)}; "
-            f"median {np.median([r.extra['clearance_queries'] for r in o]):.0f} clearance queries and "
-            f"{np.median([r.compute_time for r in o]):.2f} s per trajectory.",
+            (
+                f"Ours: {count('certified')} of {len(o)} trajectories certified; corners "
+                f"{count('corners')}, blended {count('blended')} ({count('shrunk')} shrunk), "
+                f"stops {count('stopped')}; median "
+                f"{np.median([r.extra['clearance_queries'] for r in o]):.0f} clearance queries and "
+                f"{np.median([r.compute_time for r in o]):.2f} s per trajectory."
+            ),
         ]
     for m, what in (("spline", "splines"), ("drake", "Drake answers")):
         if m in stats and stats[m]["collide"]:
-            lines.append(f"Colliding {what}: deepest penetration {stats[m]['depth_max_mm']:.1f} mm (at most ~200 "
-                         "exact depth queries per answer).")
+            lines.append(
+                f"Colliding {what}: deepest penetration {stats[m]['depth_max_mm']:.1f} mm "
+                "(at most ~200 "
+                "exact depth queries per answer)."
+            )
     return lines, stats
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="*", default=["panda_shelf", "bimanual_shelf"])
-    ap.add_argument("--limit", type=int, default=12, help="first N task queries per scene (0: all; default 12)")
-    ap.add_argument("--plan-time", type=float, default=3.0, help="CertifiedGCS seconds per query (default 3)")
-    ap.add_argument("--no-drake", action="store_true", help="skip Drake's timed GcsTrajectoryOptimization")
-    ap.add_argument("--drake-time", type=float, default=60.0, help="Clarabel time limit per Drake solve (s)")
+    ap.add_argument(
+        "--limit", type=int, default=12, help="first N task queries per scene (0: all; default 12)"
+    )
+    ap.add_argument(
+        "--plan-time", type=float, default=3.0, help="CertifiedGCS seconds per query (default 3)"
+    )
+    ap.add_argument(
+        "--no-drake", action="store_true", help="skip Drake's timed GcsTrajectoryOptimization"
+    )
+    ap.add_argument(
+        "--drake-time", type=float, default=60.0, help="Clarabel time limit per Drake solve (s)"
+    )
     ap.add_argument("--out", type=Path, default=Path("results/trajectory"))
     args = ap.parse_args()
     from ompl_gcscert.planners.drake_gcs import DRAKE_MISSING, drake_available
@@ -332,7 +412,8 @@ def main() -> None:
         md += lines + [""]
         (args.out / f"{name}.json").write_text(json.dumps(
             {**{k: v for k, v in res.items() if k != "rows"}, "stats": stats,
-             "rows": [{**asdict(r), "collides": r.collides, "leaves_bounds": r.leaves_bounds} for r in res["rows"]]},
+             "rows": [{**asdict(r), "collides": r.collides, "leaves_bounds": r.leaves_bounds}
+                      for r in res["rows"]]},
             indent=1, default=float))  # fmt: skip
     md.append(f"Total time {time.perf_counter() - t0:.0f} s.")
     (args.out / "summary.md").write_text("\n".join(md) + "\n")

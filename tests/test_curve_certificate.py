@@ -69,7 +69,9 @@ def test_arc_keeps_its_promises(dim):
         assert isinstance(arc, CurvePiece)
         assert np.allclose(arc.point(0.0), arc.start, atol=1e-12)
         assert np.allclose(arc.point(1.0), arc.end, atol=1e-12)
-        assert np.allclose(arc.start, corner - arc.delta * u1) and np.allclose(arc.end, corner + arc.delta * u2)
+        assert np.allclose(arc.start, corner - arc.delta * u1) and np.allclose(
+            arc.end, corner + arc.delta * u2
+        )
         sig = np.linspace(0.0, arc.length, 4001)
         P, D1, D2 = arc.evaluate(sig), arc.evaluate(sig, 1), arc.evaluate(sig, 2)
         # unit speed and the tangents of the two segments at the ends (a C¹ blend)
@@ -108,7 +110,14 @@ def test_line_is_the_segment_certificate(floor, panda):
             assert np.allclose(line.speed_bounds(), np.abs(b - a) / np.linalg.norm(b - a))
             for mode in MODES:
                 c, ref = certify_piece(s, line, mode=mode), certify_segment(s, a, b, mode=mode)
-                for key in ("certified", "queries", "reason", "failure_t", "last_valid_t", "length"):
+                for key in (
+                    "certified",
+                    "queries",
+                    "reason",
+                    "failure_t",
+                    "last_valid_t",
+                    "length",
+                ):
                     assert getattr(c, key) == getattr(ref, key), key
                 assert c.min_clearance == pytest.approx(ref.min_clearance, abs=1e-6, nan_ok=True)
 
@@ -216,7 +225,7 @@ _boxes = DiscJudge(load_scene("floorplan2d"))
 def test_property_no_certified_floorplan_arc_collides(
     floor, box, side, offset, heading, turn, sign, delta, mode
 ):
-    """Arcs whose corner lies ``offset`` from an obstacle's inflated boundary, turning either way."""
+    """Arcs with their corner ``offset`` from an inflated obstacle's boundary, turning both ways."""
     judge = _boxes
     lo, hi = judge.lo[box], judge.hi[box]
     per = 2 * (hi - lo).sum()
@@ -249,7 +258,9 @@ def test_property_no_certified_floorplan_arc_collides(
             assert c.failure_q == pytest.approx(arc.point(c.failure_t))
 
 
-def near_contact_arcs(scene: Scene, n: int, rng: np.random.Generator, max_delta: float) -> list[Arc]:
+def near_contact_arcs(
+    scene: Scene, n: int, rng: np.random.Generator, max_delta: float
+) -> list[Arc]:
     """Arcs whose corner is within a few mm of contact, turning in random directions.
 
     The corner is found by bisection on φ along a ray from a valid to an invalid configuration;
@@ -344,7 +355,10 @@ def test_padding_keeps_the_clearance(floor):
     # every pair keeps `padding` metres along a certified piece: checked with the analytic judge
     judge = DiscJudge(floor)
     arcs = near_contact_arcs(floor, 120, np.random.default_rng(13), 1.0)
-    arcs += [Arc(a.corner + 0.06 * random_unit(np.random.default_rng(i), 2), a.u1, a.u2, a.delta) for i, a in enumerate(arcs)]
+    arcs += [
+        Arc(a.corner + 0.06 * random_unit(np.random.default_rng(i), 2), a.u1, a.u2, a.delta)
+        for i, a in enumerate(arcs)
+    ]
     pad = 0.05
     n = 0
     for arc in arcs:

@@ -8,6 +8,7 @@ Every test judges the *timed* trajectory as a robot would execute it: samples at
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import subprocess
@@ -50,7 +51,9 @@ def panda_answer(panda):
 
     lib = scene_library(panda, None)
     a, b = named_pairs(panda, lib)[12]
-    rep = CertifiedEngine(lib, panda, PlannerParams(stop_at_first=True)).solve(panda.named(a), panda.named(b))
+    rep = CertifiedEngine(lib, panda, PlannerParams(stop_at_first=True)).solve(
+        panda.named(a), panda.named(b)
+    )
     assert rep.certified and len(rep.path) >= 4
     return rep
 
@@ -77,7 +80,7 @@ def limit_ratios(traj: Trajectory, rate: float) -> tuple[float, float]:
 def trapezoid_time(W: np.ndarray, v: np.ndarray, a: np.ndarray) -> float:
     """Rest-to-rest time along each straight segment, trapezoidal speed (by hand)."""
     total = 0.0
-    for p, q in zip(W[:-1], W[1:]):
+    for p, q in itertools.pairwise(W):
         d = np.linalg.norm(q - p)
         u = np.abs(q - p) / d
         vm, am = np.min(v / np.maximum(u, 1e-300)), np.min(a / np.maximum(u, 1e-300))
@@ -107,7 +110,9 @@ def test_starts_and_ends_at_rest_on_the_path_ends(which, request):
     W = traj.curve.waypoints
     T = traj.duration
     assert T > 0
-    assert np.array_equal(traj.position(0.0), W[0]) and np.allclose(traj.position(T), W[-1], atol=1e-12)
+    assert np.array_equal(traj.position(0.0), W[0]) and np.allclose(
+        traj.position(T), W[-1], atol=1e-12
+    )
     assert np.all(traj.velocity(0.0) == 0) and np.all(traj.velocity(T) == 0)
     # outside [0, T] the robot stays put
     assert np.allclose(traj.position(-1.0), W[0]) and np.allclose(traj.position(T + 1.0), W[-1])
@@ -131,7 +136,10 @@ def test_position_and_velocity_are_continuous(which, request):
     # position(t), velocity(t), acceleration(t) take scalars and arrays alike
     t = 0.37 * traj.duration
     assert np.allclose(traj.position(t), traj.position(np.array([t]))[0])
-    assert traj.velocity(t).shape == (traj.dim,) and traj.acceleration([t, t]).shape == (2, traj.dim)
+    assert traj.velocity(t).shape == (traj.dim,) and traj.acceleration([t, t]).shape == (
+        2,
+        traj.dim,
+    )
 
 
 def test_blends_beat_stopping_and_stopping_is_the_trapezoid(floor, panda, panda_answer):
@@ -146,7 +154,9 @@ def test_blends_beat_stopping_and_stopping_is_the_trapezoid(floor, panda, panda_
     # scaled limits: half the speed, a quarter of the acceleration: twice the time (up to
     # toppra's tolerances) within the scaled limits
     slow = time_parameterize(panda, panda_answer, vel_scale=0.5, acc_scale=0.25)
-    assert slow.duration == pytest.approx(2 * time_parameterize(panda, panda_answer).duration, rel=3e-3)
+    assert slow.duration == pytest.approx(
+        2 * time_parameterize(panda, panda_answer).duration, rel=3e-3
+    )
     assert np.allclose(slow.velocity_limits, 0.5 * panda.velocity_limits)
     rv, ra = limit_ratios(slow, 1000.0)
     assert rv <= 1 + TOL and ra <= 1 + TOL
@@ -163,7 +173,9 @@ def test_certificate_covers_the_executed_curve(floor, floor_traj, panda, panda_t
         cert = traj.certificate
         assert traj.certified and cert.certified
         assert cert.num_pieces == len(traj.curve.pieces) == len(cert.pieces)
-        assert [c.length for c in cert.pieces] == pytest.approx([p.length for p in traj.curve.pieces])
+        assert [c.length for c in cert.pieces] == pytest.approx(
+            [p.length for p in traj.curve.pieces]
+        )
         assert cert.length == pytest.approx(traj.length)
         # every executed position is a point of the certified curve...
         smp = traj.sample(1000.0)
@@ -358,16 +370,22 @@ def test_plan_writes_a_trajectory(tmp_path):
     out = tmp_path / "traj.csv"
     code = "from ompl_gcscert.cli import run; run()"
     res = subprocess.run(
-        [sys.executable, "-c", code, "plan", "floorplan2d", "start", "goal", "--trajectory", str(out), "--time", "5"],
-        capture_output=True, text=True, timeout=300,
+        [sys.executable, "-c", code, "plan", "floorplan2d", "start", "goal"]
+        + ["--trajectory", str(out), "--time", "5"],
+        capture_output=True, text=True, timeout=300, check=False,
     )  # fmt: skip
     assert res.returncode == 0, res.stderr
-    assert "trajectory:" in res.stdout and "limits at 1 kHz" in res.stdout and "respected" in res.stdout
+    assert (
+        "trajectory:" in res.stdout
+        and "limits at 1 kHz" in res.stdout
+        and "respected" in res.stdout
+    )
     smp = TrajectorySamples.from_csv(out)
     assert smp.joint_names == ("x", "y") and smp.times[0] == 0.0
     assert np.allclose(smp.positions[0], [1.0, 1.0]) and np.allclose(smp.positions[-1], [9.0, 9.0])
     bad = subprocess.run(
-        [sys.executable, "-c", code, "plan", "floorplan2d", "start", "goal", "--trajectory", str(tmp_path / "t.txt")],
-        capture_output=True, text=True, timeout=300,
+        [sys.executable, "-c", code, "plan", "floorplan2d", "start", "goal"]
+        + ["--trajectory", str(tmp_path / "t.txt")],
+        capture_output=True, text=True, timeout=300, check=False,
     )  # fmt: skip
     assert bad.returncode == 2 and ".json or .csv" in bad.stderr

@@ -321,7 +321,7 @@ def pair_rates(scene: Scene, speeds: np.ndarray, L: float) -> np.ndarray:
 def out_of_bounds_certificate(
     t: float, q: np.ndarray, length: float, mode: str
 ) -> SegmentCertificate:
-    """The certificate of a piece that leaves the joint bounds at parameter ``t`` (no query made)."""
+    """The certificate of a piece that leaves the joint bounds at ``t`` (no query is made)."""
     return SegmentCertificate(
         False, 0, math.nan, t, q.copy(), math.nan, length, mode, "out_of_bounds", 0.0, 0.0
     )
@@ -546,7 +546,8 @@ def certify_segment(
         if np.any(q_end < lo) or np.any(q_end > hi):
             return out_of_bounds_certificate(t_end, q_end, length, mode)
 
-    w = pair_rates(scene, np.abs(delta) / length, L) if mode == "directional" and length > 0 else None
+    directional = mode == "directional" and length > 0
+    w = pair_rates(scene, np.abs(delta) / length, L) if directional else None
     return ball_chain(
         scene, a, b, lambda t: a + t * delta, length, w,
         L=L, phi_min=phi_min, mode=mode, ends=ends, lookahead=lookahead,

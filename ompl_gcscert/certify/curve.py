@@ -68,7 +68,7 @@ class CurvePiece(Protocol):
         ...
 
     def speed_bounds(self) -> np.ndarray:
-        """Promise: ``|c_i'(σ)| ≤ speed_bounds()[i]`` for every joint i along the unit-speed piece."""
+        """Promise: ``|c_i'(σ)| ≤ speed_bounds()[i]`` for every joint i on the unit-speed piece."""
         ...
 
     def hull(self) -> np.ndarray:
@@ -119,7 +119,9 @@ class CurveCertificate:
         return min(vals) if vals else math.nan
 
     @classmethod
-    def combine(cls, pieces: Iterable[SegmentCertificate], padding: float = 0.0) -> CurveCertificate:
+    def combine(
+        cls, pieces: Iterable[SegmentCertificate], padding: float = 0.0
+    ) -> CurveCertificate:
         """The certificate of a curve from the certificates of its pieces, in curve order."""
         pieces = tuple(pieces)
         first = next((i for i, c in enumerate(pieces) if not c.certified), None)

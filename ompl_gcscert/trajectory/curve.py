@@ -13,10 +13,10 @@ The curve is C¹ (continuous unit tangent) wherever a corner is blended, and is 
 arc length ``s`` with analytic first and second derivatives (``|c'| = 1``, ``|c''| = 1/r`` on an
 arc, 0 on a straight piece). A corner with δ = 0 is a *stop*: the curve keeps the exact corner
 and the trajectory comes to rest there. Every piece follows
-:class:`~ompl_gcscert.certify.curve.CurvePiece`, so :func:`~ompl_gcscert.certify.curve.certify_curve`
-certifies the curve exactly as it is executed. An arc lies in the triangle ``P1 W_i P2`` (a
-circular arc of angle below π inside the two tangents that meet at ``W_i``), so it stays inside
-the joint bounds when the polyline does.
+:class:`~ompl_gcscert.certify.curve.CurvePiece`, so
+:func:`~ompl_gcscert.certify.curve.certify_curve` certifies the curve exactly as it is executed.
+An arc lies in the triangle ``P1 W_i P2`` (a circular arc of angle below π inside the two
+tangents that meet at ``W_i``), so it stays inside the joint bounds when the polyline does.
 """
 
 from __future__ import annotations
@@ -56,7 +56,7 @@ class Line:
         object.__setattr__(self, "direction", u)
 
     def point(self, t: float) -> np.ndarray:
-        """Configuration at the share ``t`` of the length (the segment certificate's ``a + t·Δ``)."""
+        """Configuration at the share ``t`` of the length (the segment certificate's ``a + tΔ``)."""
         return self.start + t * (self.end - self.start)
 
     def evaluate(self, sigma: np.ndarray, order: int = 0) -> np.ndarray:
@@ -317,7 +317,11 @@ class BlendedCurve:
         scalar = np.ndim(s) == 0
         s = np.clip(np.atleast_1d(np.asarray(s, dtype=float)), 0.0, self.length)
         if not self.pieces:
-            out = np.repeat(self.waypoints[:1], len(s), axis=0) if order == 0 else np.zeros((len(s), self.dim))
+            out = (
+                np.repeat(self.waypoints[:1], len(s), axis=0)
+                if order == 0
+                else np.zeros((len(s), self.dim))
+            )
             return out[0] if scalar else out
         k = self.piece_index(s)
         if pieces is not None:

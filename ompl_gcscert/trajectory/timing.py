@@ -1,4 +1,4 @@
-"""Certified time parameterization: blend the corners the certificate allows, time the curve with toppra.
+"""Certified time parameterization: blend the corners the certificate allows, time them with toppra.
 
 :func:`time_parameterize` takes any planner answer with waypoints (an array, an
 ``og.PathGeometric``, an ``og.SimpleSetup``, a CertifiedGCS ``SolveReport``, a reference planner's
@@ -92,7 +92,10 @@ def answer_waypoints(scene: Any, answer: Any) -> np.ndarray:
         answer = answer.getSolutionPath()
     if hasattr(answer, "getStateCount") and hasattr(answer, "getState"):  # og.PathGeometric
         W = np.array(
-            [[answer.getState(i)[j] for j in range(scene.dim)] for i in range(answer.getStateCount())],
+            [
+                [answer.getState(i)[j] for j in range(scene.dim)]
+                for i in range(answer.getStateCount())
+            ],
             dtype=float,
         )
     elif hasattr(answer, "waypoints") and not isinstance(answer, np.ndarray):
@@ -266,7 +269,7 @@ def _gridpoints(curve: BlendedCurve, s0: float, s1: float, n: int) -> np.ndarray
     pts = []
     for k in range(k0, k1 + 1):
         a, b = curve.breaks[k], curve.breaks[k + 1]
-        m = max(int(math.ceil(n * (b - a) / span)), 2)
+        m = max(math.ceil(n * (b - a) / span), 2)
         if curve.origins[k][0] == "arc":
             m = max(m, MIN_ARC_POINTS)
         pts.append(np.linspace(a, b, m + 1)[1:-1])
@@ -299,7 +302,7 @@ def limit_bound(curve: BlendedCurve, law: TimeLaw, vlim: np.ndarray, alim: np.nd
     for k in range(k0, k1 + 1):
         p = curve.pieces[k]
         if isinstance(p, Arc):
-            m = int(math.ceil(p.angle / ARC_CHECK))
+            m = math.ceil(p.angle / ARC_CHECK)
             cuts.append(curve.breaks[k] + np.linspace(0.0, p.length, m + 1))
     pts = np.unique(np.concatenate(cuts))
     pts = pts[(pts >= law.s[0]) & (pts <= law.s[-1])]
@@ -454,7 +457,9 @@ def time_parameterize(
         )  # fmt: skip
     else:
         curve, certificate = BlendedCurve(W, max_blends(W, blend)), None
-        report = BlendReport(corners=int(np.sum(curve.turn_angles[1:-1] > TURN_TOL)), blended=curve.num_blends)
+        report = BlendReport(
+            corners=int(np.sum(curve.turn_angles[1:-1] > TURN_TOL)), blended=curve.num_blends
+        )
     laws = time_curve(curve, vlim, alim, gridpoints=gridpoints)
     traj = Trajectory(
         curve,

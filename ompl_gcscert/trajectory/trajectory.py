@@ -1,4 +1,4 @@
-"""The timed trajectory a robot executes, its samples, and their exports (JSON, CSV, JointTrajectory).
+"""The timed trajectory a robot executes, its samples, their exports (JSON, CSV, JointTrajectory).
 
 A :class:`Trajectory` is a :class:`~ompl_gcscert.trajectory.curve.BlendedCurve` and, for each of
 its sections (stop to stop), a :class:`TimeLaw` ``s(τ)``. Positions, velocities and
@@ -43,7 +43,7 @@ def sample_times(duration: float, rate: float) -> np.ndarray:
     """``0, 1/rate, 2/rate, …`` up to ``duration``, and ``duration`` itself (s)."""
     if not (rate > 0 and math.isfinite(rate)):
         raise ValueError(f"rate must be a positive number of samples per second, got {rate!r}")
-    n = int(math.floor(duration * rate + 1e-9))
+    n = math.floor(duration * rate + 1e-9)
     t = np.arange(n + 1) / rate
     if duration - t[-1] > 1e-12:
         t = np.append(t, duration)
@@ -182,7 +182,9 @@ class TrajectorySamples:
         if not head or head[0] != "time" or (len(head) - 1) % 3:
             raise ValueError("not a trajectory CSV: the header must be time, joints, .vel, .acc")
         dim = (len(head) - 1) // 3
-        data = np.array([[float(x) for x in r] for r in rows[1:]], dtype=float).reshape(-1, len(head))
+        data = np.array([[float(x) for x in r] for r in rows[1:]], dtype=float).reshape(
+            -1, len(head)
+        )
         return cls(
             tuple(head[1 : 1 + dim]),
             data[:, 0],
@@ -194,7 +196,7 @@ class TrajectorySamples:
     # -- JSON and JointTrajectory ------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain lists: ``joint_names``, ``time``, ``positions``, ``velocities``, ``accelerations``."""
+        """The samples as plain lists (``joint_names``, ``time``, ``positions``, …)."""
         return {
             "joint_names": list(self.joint_names),
             "time": self.times.tolist(),
@@ -228,7 +230,7 @@ class TrajectorySamples:
         """
         points = []
         for t, q, v, a in zip(self.times, self.positions, self.velocities, self.accelerations):
-            ns = int(round(float(t) * 1e9))
+            ns = round(float(t) * 1e9)
             points.append(
                 {
                     "positions": q.tolist(),
@@ -373,7 +375,9 @@ class Trajectory:
         t = np.clip(t, 0.0, self.duration)
         n = len(t)
         s, sd, sdd = np.zeros(n), np.zeros(n), np.zeros(n)
-        k = np.clip(np.searchsorted(self._starts, t, side="right") - 1, 0, max(len(self.laws) - 1, 0))
+        k = np.clip(
+            np.searchsorted(self._starts, t, side="right") - 1, 0, max(len(self.laws) - 1, 0)
+        )
         secs = np.zeros(n, dtype=int) if not self.laws else k
         for j in np.unique(secs) if self.laws else ():
             m = secs == j
@@ -409,7 +413,10 @@ class Trajectory:
     def acceleration(self, t: Any) -> np.ndarray:
         """Joint accelerations ``c''(s) ṡ² + c'(s) s̈`` at time(s) ``t`` (rad/s² or m/s²)."""
         scalar, s, sd, sdd, secs = self._eval(t)
-        a = self._derivatives(s, secs, 2) * (sd**2)[:, None] + self._derivatives(s, secs, 1) * sdd[:, None]
+        a = (
+            self._derivatives(s, secs, 2) * (sd**2)[:, None]
+            + self._derivatives(s, secs, 1) * sdd[:, None]
+        )
         return a[0] if scalar else a
 
     def times(self, rate: float = 100.0) -> np.ndarray:
@@ -423,7 +430,7 @@ class Trajectory:
     def sample(self, rate: float = 100.0, times: Any = None) -> TrajectorySamples:
         """Positions, velocities and accelerations at ``rate`` Hz (or at the given ``times``)."""
         t = self.times(rate) if times is None else np.asarray(times, dtype=float)
-        scalar, s, sd, sdd, secs = self._eval(t)
+        _, s, sd, sdd, secs = self._eval(t)
         d1 = self._derivatives(s, secs, 1)
         return TrajectorySamples(
             self.joint_names,
@@ -440,7 +447,7 @@ class Trajectory:
         ra = float(np.max(np.abs(smp.accelerations) / self.acceleration_limits, initial=0.0))
         return rv, ra
 
-    # -- exports -------------------------------------------------------------------------------------
+    # -- exports ---------------------------------------------------------------------------------
 
     def to_joint_trajectory(self, rate: float = 100.0, frame_id: str = "") -> dict[str, Any]:
         """A ``trajectory_msgs/JointTrajectory``-shaped mapping of the samples at ``rate`` Hz."""
@@ -458,7 +465,10 @@ class Trajectory:
             "velocity_limits": self.velocity_limits.tolist(),
             "acceleration_limits": self.acceleration_limits.tolist(),
             "blends": self.blends.__dict__,
-            "curve": {"waypoints": self.curve.waypoints.tolist(), "blend_sizes": self.curve.blends.tolist()},
+            "curve": {
+                "waypoints": self.curve.waypoints.tolist(),
+                "blend_sizes": self.curve.blends.tolist(),
+            },
             "time_laws": [{"s": law.s.tolist(), "sd": law.sd.tolist()} for law in self.laws],
             "samples": {"rate": rate, **self.sample(rate).to_dict()},
         }

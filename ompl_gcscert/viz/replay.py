@@ -296,7 +296,7 @@ def write_replay(
         if not fps > 0:
             raise ValueError("fps must be > 0")
         horizon = max(float(v.duration) for v in timed.values())
-        frames = max(2, int(math.ceil(horizon * fps)) + 1)
+        frames = max(2, math.ceil(horizon * fps) + 1)
         clock = np.minimum(np.arange(frames) / fps, horizon)
     meshes, joints = _scene_meshes(scene)
     views = []
