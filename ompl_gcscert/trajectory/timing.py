@@ -282,30 +282,14 @@ def _gridpoints(curve: BlendedCurve, s0: float, s1: float, n: int) -> np.ndarray
 
 #: Spacing (rad) of the limit bound's check points on an arc (see :func:`limit_bound`).
 ARC_CHECK = 1e-4
+_CHUNK = 20_000  # cuts per batch in limit_bound
 
 
-def limit_bound(curve: BlendedCurve, law: TimeLaw, vlim: np.ndarray, alim: np.ndarray) -> float:
-    """An upper bound of ``max(|q̇_i|/v_i, sqrt(|q̈_i|/a_i))`` over a whole section, every instant.
-
-    The section is cut at its gridpoints, at the breaks between pieces and, on arcs, every
-    :data:`ARC_CHECK` rad. On each cut ``[a, b]`` one piece is traversed with one constant path
-    acceleration ``u``, so ``x = ṡ²`` is linear and ``ṡ`` monotone. On a straight piece
-    ``q̇_i = c_i' ṡ`` peaks at an end and ``q̈_i = c_i' u`` is constant: the ends give the exact
-    maximum. On an arc of radius r the second and third derivatives of ``c_i`` are at most
-    ``A_i / r`` and ``A_i / r²`` with ``A_i = hypot(u1_i, x_i)``, so ``|c_i'|`` and
-    ``q̈_i = c_i'' x + c_i' u`` are Lipschitz in s with constants ``A_i / r`` and
-    ``A_i (x_max / r² + 3|u| / r)``; a Lipschitz function on ``[a, b]`` never exceeds the mean
-    of its end values plus ``Lip · (b − a) / 2``.
-    """
-    k0, k1 = curve.section_pieces(float(law.s[0]), float(law.s[-1]))
-    cuts = [law.s, curve.breaks[k0 : k1 + 2]]
-    for k in range(k0, k1 + 1):
-        p = curve.pieces[k]
-        if isinstance(p, Arc):
-            m = math.ceil(p.angle / ARC_CHECK)
-            cuts.append(curve.breaks[k] + np.linspace(0.0, p.length, m + 1))
-    pts = np.unique(np.concatenate(cuts))
-    pts = pts[(pts >= law.s[0]) & (pts <= law.s[-1])]
+def _cut_bounds(
+    curve: BlendedCurve, law: TimeLaw, pts: np.ndarray, pieces: tuple[int, int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of ``|q̇_i|`` and ``|q̈_i|`` (units/s, units/s²) on each cut between ``pts``."""
+    k0, k1 = pieces
     a, b = pts[:-1], pts[1:]
     mid = 0.5 * (a + b)
     piece = np.clip(curve.piece_index(mid), k0, k1)
@@ -336,8 +320,36 @@ def limit_bound(curve: BlendedCurve, law: TimeLaw, vlim: np.ndarray, alim: np.nd
     fa = d2a * xa[:, None] + d1a * u[:, None]
     fb = d2b * xb[:, None] + d1b * u[:, None]
     acc = 0.5 * (np.abs(fa) + np.abs(fb)) + 0.5 * lip_a * h
-    rv = float(np.max(vel / vlim, initial=0.0))
-    ra = float(np.max(acc / alim, initial=0.0))
+    return vel, acc
+
+
+def limit_bound(curve: BlendedCurve, law: TimeLaw, vlim: np.ndarray, alim: np.ndarray) -> float:
+    """An upper bound of ``max(|q̇_i|/v_i, sqrt(|q̈_i|/a_i))`` over a whole section, every instant.
+
+    The section is cut at its gridpoints, at the breaks between pieces and, on arcs, every
+    :data:`ARC_CHECK` rad. On each cut ``[a, b]`` one piece is traversed with one constant path
+    acceleration ``u``, so ``x = ṡ²`` is linear and ``ṡ`` monotone. On a straight piece
+    ``q̇_i = c_i' ṡ`` peaks at an end and ``q̈_i = c_i' u`` is constant: the ends give the exact
+    maximum. On an arc of radius r the second and third derivatives of ``c_i`` are at most
+    ``A_i / r`` and ``A_i / r²`` with ``A_i = hypot(u1_i, x_i)``, so ``|c_i'|`` and
+    ``q̈_i = c_i'' x + c_i' u`` are Lipschitz in s with constants ``A_i / r`` and
+    ``A_i (x_max / r² + 3|u| / r)``; a Lipschitz function on ``[a, b]`` never exceeds the mean
+    of its end values plus ``Lip · (b − a) / 2``.
+    """
+    k0, k1 = curve.section_pieces(float(law.s[0]), float(law.s[-1]))
+    cuts = [law.s, curve.breaks[k0 : k1 + 2]]
+    for k in range(k0, k1 + 1):
+        p = curve.pieces[k]
+        if isinstance(p, Arc):
+            m = math.ceil(p.angle / ARC_CHECK)
+            cuts.append(curve.breaks[k] + np.linspace(0.0, p.length, m + 1))
+    pts = np.unique(np.concatenate(cuts))
+    pts = pts[(pts >= law.s[0]) & (pts <= law.s[-1])]
+    rv = ra = 0.0
+    for c0 in range(0, len(pts) - 1, _CHUNK):  # bounded memory on long arcs
+        cv, ca = _cut_bounds(curve, law, pts[c0 : c0 + _CHUNK + 1], (k0, k1))
+        rv = max(rv, float(np.max(cv / vlim, initial=0.0)))
+        ra = max(ra, float(np.max(ca / alim, initial=0.0)))
     return max(rv, math.sqrt(ra))
 
 
