@@ -362,6 +362,25 @@ def test_curve_structure_is_what_the_fallback_reports(floor, floor_traj):
     assert repr(floor_traj).startswith("Trajectory(floorplan2d")
 
 
+def test_replay_plays_a_trajectory_in_real_time(tmp_path, floor, floor_traj):
+    import re
+
+    from ompl_gcscert.viz.replay import write_replay
+
+    W = floor_traj.curve.waypoints
+    res = write_replay(floor, {"timed": floor_traj, "polyline": W}, tmp_path / "r.html", fps=20.0)
+    T = floor_traj.duration
+    assert res.frames == math.ceil(T * 20.0) + 1 and res.colliding_frames == {"timed": 0, "polyline": 0}
+    text = (tmp_path / "r.html").read_text()
+    data = json.loads(re.search(r'id="replay-data" type="application/json">(.*?)</script>', text, re.S)[1])
+    assert data["timed"] and data["fps"] == 20.0 and data["frames"] == res.frames
+    timed, poly = data["views"]
+    assert timed["duration"] == pytest.approx(T, abs=1e-4) and poly["duration"] is None
+    # frame k shows the trajectory at k / fps seconds
+    k = res.frames // 3
+    assert timed["s"][k] == pytest.approx(floor_traj.path_position(k / 20.0), abs=1e-5)
+
+
 # ----------------------------------------------------------------------------------------------
 # the command line
 
