@@ -370,9 +370,11 @@ def test_replay_plays_a_trajectory_in_real_time(tmp_path, floor, floor_traj):
     W = floor_traj.curve.waypoints
     res = write_replay(floor, {"timed": floor_traj, "polyline": W}, tmp_path / "r.html", fps=20.0)
     T = floor_traj.duration
-    assert res.frames == math.ceil(T * 20.0) + 1 and res.colliding_frames == {"timed": 0, "polyline": 0}
+    assert res.frames == math.ceil(T * 20.0) + 1
+    assert res.colliding_frames == {"timed": 0, "polyline": 0}
     text = (tmp_path / "r.html").read_text()
-    data = json.loads(re.search(r'id="replay-data" type="application/json">(.*?)</script>', text, re.S)[1])
+    found = re.search(r'id="replay-data" type="application/json">(.*?)</script>', text, re.DOTALL)
+    data = json.loads(found[1])
     assert data["timed"] and data["fps"] == 20.0 and data["frames"] == res.frames
     timed, poly = data["views"]
     assert timed["duration"] == pytest.approx(T, abs=1e-4) and poly["duration"] is None
