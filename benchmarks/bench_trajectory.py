@@ -154,6 +154,48 @@ def spline(scene, W: np.ndarray, query: str) -> Timed:
 def drake_timed(
     scene, library, qs: np.ndarray, qg: np.ndarray, query: str, time_limit: float
 ) -> Timed:
+    """Drake's GcsTrajectoryOptimization in a child process, stopped after ``time_limit`` s.
+
+    Drake's solve cannot be interrupted, and SNOPT's restrictions here run past any solver time
+    limit, so the child is forked and killed at the wall-clock limit: the query then has no
+    Drake answer.
+    """
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    t0 = time.perf_counter()
+    child = ctx.Process(target=_drake_child, args=(send, scene, library, qs, qg, query, time_limit))
+    child.start()
+    send.close()
+    row = None
+    if recv.poll(time_limit):
+        try:
+            row = recv.recv()
+        except EOFError:
+            row = None
+    child.join(1.0)
+    if child.is_alive():
+        child.kill()
+        child.join()
+    if row is None:
+        return Timed(
+            "drake", query, False, compute_time=time.perf_counter() - t0,
+            note=f"no answer within {time_limit:g} s (wall clock)",
+        )  # fmt: skip
+    return row
+
+
+def _drake_child(send, scene, library, qs, qg, query, time_limit) -> None:
+    try:
+        send.send(_drake_solve(scene, library, qs, qg, query, time_limit))
+    finally:
+        send.close()
+
+
+def _drake_solve(
+    scene, library, qs: np.ndarray, qg: np.ndarray, query: str, time_limit: float
+) -> Timed:
     """Drake's GcsTrajectoryOptimization, timed with the velocity and acceleration bounds."""
     from pydrake.common import Parallelism
     from pydrake.geometry.optimization import GraphOfConvexSetsOptions, HPolyhedron, Point
@@ -391,7 +433,7 @@ def main() -> None:
         "--no-drake", action="store_true", help="skip Drake's timed GcsTrajectoryOptimization"
     )
     ap.add_argument(
-        "--drake-time", type=float, default=60.0, help="Clarabel time limit per Drake solve (s)"
+        "--drake-time", type=float, default=60.0, help="wall-clock limit per Drake query (s, default 60)"
     )
     ap.add_argument("--out", type=Path, default=Path("results/trajectory"))
     args = ap.parse_args()
