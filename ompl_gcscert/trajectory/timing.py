@@ -396,7 +396,7 @@ def time_curve(
                 f"toppra found no parameterization of the section [{s0:.4g}, {s1:.4g}] "
                 f"(return code {inst.problem_data.return_code})"
             )
-        sd = np.sqrt(np.maximum(np.asarray(sd, dtype=float) ** 2, 0.0))
+        sd = np.maximum(np.asarray(sd, dtype=float), 0.0)
         sd[0] = sd[-1] = 0.0  # rest to rest (toppra's ends are 0 up to its tolerance)
         law = TimeLaw(inst.problem_data.gridpoints, sd)
         k = limit_bound(curve, law, v, a)
