@@ -18,8 +18,10 @@ where it collides; fainter where a building hides it), the other views' paths in
 comparison, and a marker at the body's current position (``trail=`` turns it on or off for any
 scene; it follows the last joint's origin).
 
-:func:`write_replay` is the low-level entry (paths given as waypoints); the ``gcscert replay``
-command (:mod:`ompl_gcscert.cli.visual`) plans the two answers first.
+:func:`write_replay` is the low-level entry (paths given as waypoints, or as timed
+:class:`~ompl_gcscert.trajectory.trajectory.Trajectory` objects, which play in real time: frames
+at the trajectory's own times); the ``gcscert replay`` command (:mod:`ompl_gcscert.cli.visual`)
+plans the two answers first.
 """
 
 from __future__ import annotations
@@ -218,6 +220,11 @@ def _colliding_geometries(scene: Any, Q: np.ndarray) -> list[list[int]]:
     return out
 
 
+def _is_trajectory(path: Any) -> bool:
+    """A timed trajectory (has ``duration`` and ``position(t)``) rather than waypoints."""
+    return hasattr(path, "duration") and callable(getattr(path, "position", None))
+
+
 def _resample(W: np.ndarray, frames: int) -> tuple[np.ndarray, np.ndarray, float]:
     """``frames`` configurations equally spaced in arc length, their arc lengths, the length."""
     W = np.asarray(W, dtype=float)
@@ -258,15 +265,20 @@ def write_replay(
     probes: int = 2000,
     title: str | None = None,
     trail: bool | None = None,
+    fps: float = 30.0,
 ) -> ReplayResult:
-    """Write a self-contained HTML replay of ``paths`` (label → waypoints ``(n, dim)``).
+    """Write a self-contained HTML replay of ``paths`` (label → waypoints ``(n, dim)`` or a Trajectory).
 
     Parameters
     ----------
     scene : Scene
         The scene the paths live in (any scene: its collision geometry is drawn).
-    paths : mapping of str to array_like
-        Waypoints per path, in view order (e.g. ``{"reference": W_ref, "certified": W}``).
+    paths : mapping of str to array_like or Trajectory
+        Waypoints per path, in view order (e.g. ``{"reference": W_ref, "certified": W}``). A
+        :class:`~ompl_gcscert.trajectory.trajectory.Trajectory` plays in real time: with any
+        trajectory among the paths, frames are ``1/fps`` s apart over the longest duration
+        (``frames`` is ignored), trajectories show their position at each frame's time and
+        waypoint paths are spread evenly in arc length over the same frames.
     out : path
         The HTML file to write.
     colliding : mapping of str to sequence of (float, float), optional
@@ -284,6 +296,9 @@ def write_replay(
     trail : bool, optional
         Draw each path's trail (the last joint's origin, m) and a marker at the current frame;
         default: on when every joint is prismatic (a flying or sliding body).
+    fps : float
+        Frames per second of real time when a trajectory is among the paths (and the playback
+        rate at speed 1×).
 
     Returns
     -------
@@ -293,6 +308,13 @@ def write_replay(
         raise ValueError("write_replay needs at least one path")
     if frames < 2:
         raise ValueError("frames must be >= 2")
+    timed = {k: v for k, v in paths.items() if _is_trajectory(v)}
+    if timed:
+        if not fps > 0:
+            raise ValueError("fps must be > 0")
+        horizon = max(float(v.duration) for v in timed.values())
+        frames = max(2, math.ceil(horizon * fps) + 1)
+        clock = np.minimum(np.arange(frames) / fps, horizon)
     meshes, joints = _scene_meshes(scene)
     if trail is None:
         trail = translation_only(scene)
@@ -300,6 +322,11 @@ def write_replay(
     result_colliding: dict[str, int] = {}
     result_intervals: dict[str, tuple[tuple[float, float], ...]] = {}
     for label, W in paths.items():
+        if _is_trajectory(W):
+            traj = W
+            W = traj.positions(1000.0)  # the executed curve at 1 kHz: probed and drawn
+        else:
+            traj = None
         W = np.asarray(W, dtype=float)
         if W.ndim != 2 or W.shape[1] != scene.dim or len(W) < 1:
             raise ValueError(
@@ -309,7 +336,11 @@ def write_replay(
             raise ValueError(f"path {label!r}: waypoints contain NaN or inf")
         if len(W) == 1:
             W = np.vstack([W, W])
-        Q, s, total = _resample(W, frames)
+        if traj is not None:
+            Q, s = traj.position(clock), traj.path_position(clock)
+            total = float(traj.length)
+        else:
+            Q, s, total = _resample(W, frames)
         if colliding is not None and label in colliding:
             intervals = tuple((float(a), float(b)) for a, b in colliding[label])
             depth = math.nan
@@ -341,6 +372,7 @@ def write_replay(
                 "hits": [h for h in hits],
                 "poses": [round(float(x), 5) for x in poses.ravel()],
                 "trail": trail_points,
+                "duration": round(float(traj.duration), 4) if traj is not None else None,
             }
         )
         result_colliding[str(label)] = int(sum(bad))
@@ -356,6 +388,8 @@ def write_replay(
         "title": title or f"{scene.name}: path replay",
         "scene": scene.name,
         "frames": frames,
+        "fps": fps if timed else 30.0,
+        "timed": bool(timed),
         "meshes": meshes,
         "njoints": len(joints),
         "views": views,
@@ -410,7 +444,7 @@ button{font-size:13px;padding:3px 10px}
 <span class="legend"><span style="background:#d9dde3"></span>robot<span style="background:#b48a5a"></span>obstacles<span style="background:#ff1a1a"></span>in collision</span>
 </div>
 <div id="views"></div>
-<p style="font-size:12px;color:#666">Drag a view to orbit, wheel to zoom. Frames are equally spaced in arc length; every path plays in the same time. The bar under each view is its path: red where it collides.</p>
+<p id="caption" style="font-size:12px;color:#666">Drag a view to orbit, wheel to zoom. Frames are equally spaced in arc length; every path plays in the same time. The bar under each view is its path: red where it collides.</p>
 <script id="replay-data" type="application/json">__DATA__</script>
 <script>
 "use strict";
@@ -549,12 +583,13 @@ if (D.views.some(v=>v.trail.length)) document.querySelector(".legend").insertAdj
 const slider=document.getElementById("slider"), label=document.getElementById("frame"), playBtn=document.getElementById("play");
 slider.max = D.frames-1;
 let frame=0, playing=false, last=0, acc=0;
-function draw(){for (const v of views) render(v, frame); slider.value=frame; label.textContent="frame "+(frame+1)+" / "+D.frames;}
+if (D.timed) document.getElementById("caption").textContent="Drag a view to orbit, wheel to zoom. Timed trajectories play in real time at 1\u00d7 (frames "+(1000/D.fps).toFixed(1)+" ms apart); paths without times are spread evenly in arc length over the same frames. The bar under each view is its path: red where it collides.";
+function draw(){for (const v of views) render(v, frame); slider.value=frame; label.textContent=D.timed?("t = "+(frame/D.fps).toFixed(2)+" s"):("frame "+(frame+1)+" / "+D.frames);}
 slider.addEventListener("input", ()=>{frame=+slider.value; draw();});
 playBtn.addEventListener("click", ()=>{playing=!playing; playBtn.innerHTML=playing?"&#10074;&#10074; pause":"&#9654; play"; if (playing){if (frame>=D.frames-1) frame=0; last=performance.now(); requestAnimationFrame(tick);}});
 function tick(now){
   if (!playing) return;
-  acc += (now-last)/1000*30*(+document.getElementById("speed").value); last=now;
+  acc += (now-last)/1000*D.fps*(+document.getElementById("speed").value); last=now;
   const step=Math.floor(acc); if (step>0){acc-=step; frame=Math.min(D.frames-1, frame+step); draw();}
   if (frame>=D.frames-1){playing=false; playBtn.innerHTML="&#9654; play"; return;}
   requestAnimationFrame(tick);

@@ -19,9 +19,9 @@ from hypothesis import strategies as st
 from ompl_gcscert.certify.certificate import (
     PHI_MIN,
     binding_stride,
-    ball_chain,
     certify_path,
     certify_segment,
+    paper_ball_chain,
     verify_path,
 )
 from ompl_gcscert.scene import DISTANCE_MARGIN, Scene, load_scene
@@ -516,7 +516,7 @@ def test_ball_chain_hand_checked(floor):
     # at (2.5, 2.5) the nearest walls are mid_v_south (x = 4.9) and mid_h_west (y = 4.9):
     # clearance 4.9 - 2.5 - 0.2 = 2.2 m, L = sqrt(2), so the first ball has radius 2.2 / sqrt(2)
     W = np.array([[2.5, 2.5], [2.5, 0.6]])
-    balls, covered = ball_chain(floor, W)
+    balls, covered = paper_ball_chain(floor, W)
     assert floor.lipschitz == pytest.approx(math.sqrt(2))
     assert balls[0].clearance == pytest.approx(2.2, abs=1e-4)
     assert balls[0].radius == pytest.approx(2.2 / math.sqrt(2), abs=1e-4)
@@ -542,26 +542,26 @@ def test_ball_chain_stalls_below_phi_min(floor):
     # y = 2.5 the chain queries y = 2.5, 0.944, 0.418, 0.264; with a floor of 0.2 m the last
     # query (φ = 0.064 m) stalls before the chain reaches y = 0.22
     W = np.array([[2.5, 2.5], [2.5, 0.22]])
-    balls, covered = ball_chain(floor, W, phi_min=0.2)
+    balls, covered = paper_ball_chain(floor, W, phi_min=0.2)
     assert not covered
     assert [bl.center[1] for bl in balls] == pytest.approx([2.5, 0.9444, 0.4180, 0.2639], abs=1e-4)
     assert [bl.clearance for bl in balls] == pytest.approx([2.2, 0.7444, 0.2180, 0.0639], abs=1e-4)
-    assert ball_chain(floor, W)[1]  # with the default floor (2 mm) the same segment is covered
+    assert paper_ball_chain(floor, W)[1]  # with the default floor (2 mm) the same segment is covered
     # through the wall at y = 5: the first segment stalls (φ < PHI_MIN) before the wall; the
     # second, free one is still walked and covered by the balls after the stall
     W = np.array([[1.5, 4.0], [1.5, 6.0], [2.5, 6.0]])
-    assert not ball_chain(floor, W[:2])[1]
-    balls, covered = ball_chain(floor, W)
+    assert not paper_ball_chain(floor, W[:2])[1]
+    balls, covered = paper_ball_chain(floor, W)
     stall = next(i for i, bl in enumerate(balls) if bl.clearance < PHI_MIN)
     assert not covered and balls[stall].center[1] < 4.7
     assert all(bl.clearance >= PHI_MIN for k, bl in enumerate(balls) if k != stall)
     assert np.allclose(balls[stall + 1].center, W[1])
     assert np.linalg.norm(W[2] - balls[-1].center) <= balls[-1].radius + 1e-12
     # a single waypoint is one ball; an L below the scene's proven bound is refused
-    one, ok = ball_chain(floor, W[0])
+    one, ok = paper_ball_chain(floor, W[0])
     assert ok and len(one) == 1 and one[0].radius == pytest.approx(0.7 / math.sqrt(2), abs=1e-4)
     with pytest.raises(ValueError, match="Lipschitz"):
-        ball_chain(floor, W, L=1.0)
+        paper_ball_chain(floor, W, L=1.0)
 
 
 def test_verify_path_depth_profile(floor):
