@@ -32,7 +32,7 @@ import itertools
 import json
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -436,7 +436,17 @@ def main() -> None:
         "--drake-time", type=float, default=60.0, help="wall-clock limit per Drake query (s, default 60)"
     )
     ap.add_argument("--out", type=Path, default=Path("results/trajectory"))
+    ap.add_argument(
+        "--report", action="store_true", help="print the tables of the runs already in --out (no runs)"
+    )
     args = ap.parse_args()
+    if args.report:
+        for name in args.scenes:
+            res = json.loads((args.out / f"{name}.json").read_text())
+            names = {f.name for f in fields(Timed)}
+            res["rows"] = [Timed(**{k: v for k, v in r.items() if k in names}) for r in res["rows"]]
+            print("\n".join(summarize(res)[0]) + "\n")
+        return
     from ompl_gcscert.planners.drake_gcs import DRAKE_MISSING, drake_available
 
     drake = not args.no_drake and drake_available()

@@ -112,18 +112,9 @@ def _named_connectivity(lib: Any, scene: Any) -> tuple[int, int, int, int]:
 
 def _executor(args: argparse.Namespace):
     if args.scheduler:
-        try:
-            from dask.distributed import Client
-        except ImportError:
-            raise ValueError(
-                "--scheduler needs dask.distributed: pip install 'ompl_gcscert[cluster]' (or 'dask[distributed]')"
-            ) from None
-        try:
-            client = Client(args.scheduler, timeout=30)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise ValueError(
-                f"cannot reach the dask scheduler at {args.scheduler}: {exc}"
-            ) from None
+        from ..harness.cluster import connect
+
+        client = connect(args.scheduler)
         return client.get_executor(), client
     if args.jobs is not None and args.jobs < 1:
         raise ValueError("--jobs must be >= 1")

@@ -13,7 +13,6 @@ success, beside the certified answer to the same query.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import asdict
@@ -25,7 +24,7 @@ import numpy as np
 from ..regions.audit import audit_library
 from ..regions.shipped import scene_library
 from ..scene import load_scene
-from .records import Query, RunRecord
+from .records import Query, RunRecord, write_experiment
 
 __all__ = [
     "AERIAL_ARMS",
@@ -33,7 +32,6 @@ __all__ = [
     "WORLDS",
     "aerial",
     "aerial_queries",
-    "write_experiment",
 ]
 
 #: The worlds of the family (``aerial:world=K``).
@@ -75,23 +73,6 @@ def aerial_queries(
         if library.connects(qa, qb):
             out.append(Query(f"{a}-{b}", tuple(map(float, qa)), tuple(map(float, qb))))
     return out[:limit] if limit else out
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
-
-
-def write_experiment(out: Path, stem: str, data: dict[str, Any], markdown: str) -> dict[str, str]:
-    """Write ``out/<stem>.json`` and ``out/<stem>.md``; their paths."""
-    out.mkdir(parents=True, exist_ok=True)
-    j, m = out / f"{stem}.json", out / f"{stem}.md"
-    j.write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
-    m.write_text(markdown.rstrip() + "\n")
-    return {"json": str(j), "markdown": str(m)}
 
 
 def _pct(x: float) -> str:

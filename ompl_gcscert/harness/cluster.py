@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from .records import json_default
+
 __all__ = [
     "JobRefused",
     "Lost",
@@ -123,19 +125,9 @@ class ResultStore:
         """Store ``payload`` under ``key`` (written to a temporary file, then renamed)."""
         p = self.path(name)
         tmp = p.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps({**payload, "key": key}, default=_json_default))
+        tmp.write_text(json.dumps({**payload, "key": key}, default=json_default))
         os.replace(tmp, p)
         return p
-
-
-def _json_default(o: Any) -> Any:
-    import numpy as np
-
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
 
 
 # ----------------------------------------------------------------------------------------------

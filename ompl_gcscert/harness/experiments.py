@@ -33,27 +33,12 @@ from ..regions.library import RegionLibrary
 from ..regions.shipped import scene_library
 from ..scene import load_scene
 from .aerial import aerial  # noqa: F401 - experiment 6, re-exported
+from .records import write_experiment
 from .sos_regions import sos_regions  # noqa: F401 - experiment 7, re-exported
 
 #: Scenes whose default libraries ship with the package (the contamination experiment audits them).
 SHIPPED_SCENES = ("floorplan2d", "panda_shelf", "bimanual_shelf")
 KLINK = (2, 3, 5, 7, 10, 14)
-
-
-def _write(out: Path, stem: str, data: dict[str, Any], markdown: str) -> dict[str, Path]:
-    out.mkdir(parents=True, exist_ok=True)
-    j, m = out / f"{stem}.json", out / f"{stem}.md"
-    j.write_text(json.dumps(data, indent=1, default=_default) + "\n")
-    m.write_text(markdown.rstrip() + "\n")
-    return {"json": j, "markdown": m}
-
-
-def _default(o: Any) -> Any:
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
 
 
 def _pct(x: float) -> str:
@@ -99,7 +84,16 @@ def judge_reference(scene: Any, library: RegionLibrary, pairs: Sequence[tuple[st
     if executor is None and out is None:
         return [_judge_pair(scene, library, a, b, probes, timeout) for a, b in pairs]
     from ..scene.identity import SceneIdentity
-    from .cluster import Lost, ResultStore, code_version, file_hash, is_dask_client, job_key, run_tasks, share
+    from .cluster import (
+        Lost,
+        ResultStore,
+        code_version,
+        file_hash,
+        is_dask_client,
+        job_key,
+        run_tasks,
+        share,
+    )
 
     lib_path = str(library.path)
     lib_hash = file_hash(lib_path)
@@ -203,7 +197,7 @@ def contamination(out: Path = Path("results/contamination"), *, samples: int = 2
         md += [f"| {r['k']} | {r['regions']} | {r['interfaces']} | {_pct(r['interface_contamination'])} | "
                f"{_pct(r['volume_contamination'])} | {r.get('answers_colliding', '—')} / {r.get('answers_total', '—')} |" for r in series]
     data = {"libraries": rows, "klink": series, "samples": samples, "seed": seed}
-    data["files"] = {k: str(v) for k, v in _write(out, "contamination", data, "\n".join(md)).items()}
+    data["files"] = write_experiment(out, "contamination", data, "\n".join(md))
     return data
 
 
@@ -239,7 +233,7 @@ def answer_failure(scene_name: str = "bimanual_shelf", library: str | None = Non
            f"{_pct(v.colliding_fraction)} | {_pct(v.longest_colliding_share)} |" for v in verdicts if v.solved]
     data = {"scene": scene_name, "summary": stats, "timeout": timeout, "task_queries": total,
             "answers": [asdict(v) for v in verdicts]}
-    data["files"] = {k: str(v) for k, v in _write(out, f"answers_{scene_name}", data, "\n".join(md)).items()}
+    data["files"] = write_experiment(out, f"answers_{scene_name}", data, "\n".join(md))
     return data
 
 
@@ -429,7 +423,7 @@ def head_to_head_report(scene_name, query_names, ref_records, ours, seeds, time_
            + "".join(f" {x['drake'][a]['cost']:.4f} | {_judged(x['drake'][a]['certified'], x['drake'][a]['colliding'], x['drake'][a]['solved'])} |" for a in arms) for x in rows]
     data = {"scene": scene_name, "summary": summary, "queries": rows, "planners": _planner_rows(rows),
             "cost_ratio_label": "delivered cost / GCS* claimed cost (queries GCS* answered)"}
-    data["files"] = {k: str(v) for k, v in _write(out, "head_to_head", data, "\n".join(md)).items()}
+    data["files"] = write_experiment(out, "head_to_head", data, "\n".join(md))
     return data
 
 
@@ -499,14 +493,14 @@ def sampling_planners(scene_name: str = "panda_shelf", library: str | None = Non
              "cost_ratio_median": s.cost_ratio_median} for s in summarize(recs)]
     md = [f"# Sampling-based planners on {scene_name}", "", (f"{len(queries)} queries x {runs} runs, {time_limit:g} s per run. "
           "Delivered path = OMPL's simplified path (raw path for the GCS planners)."), "",
-          "| planner | runs | certified share | queries never certified | first certified (median s) | "
-          "final answer (median s) | cost / best certified (median) |",
+          ("| planner | runs | certified share | queries never certified | first certified (median s) | "
+          "final answer (median s) | cost / best certified (median) |"),
           "| --- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     md += [f"| {r['arm']} | {r['runs']} | {_pct(r['certified_share'])} | {r['queries_never_certified']} | "
            f"{r['t_first_certified_median']:.3f} | {r['t_final_median']:.3f} | {r['cost_ratio_median']:.3f} |" for r in rows]
     md += ["", "## Benchmark summary", "", summary_table(recs)]
     data = {"scene": scene_name, "rows": rows, "db": str(res.db), "report": str(res.report)}
-    data["files"] = {k: str(v) for k, v in _write(out, "sampling", data, "\n".join(md)).items()}
+    data["files"] = write_experiment(out, "sampling", data, "\n".join(md))
     return data
 
 
@@ -552,7 +546,7 @@ def remedies(scene_name: str = "panda_shelf", library: str | None = None, out: P
                "| contract | regions kept | unfinished | interfaces | interface contamination | build time (s) |", "| --- | ---: | ---: | ---: | ---: | ---: |"]
         md += [f"| {r['contract']} | {r['regions']} | {r['unfinished']} | {r['interfaces']} | {_pct(r['interface_contamination'])} | {r['build_time']:.0f} |" for r in strict]
     data = {"scene": scene_name, "erosion": sweep, "strict": strict}
-    data["files"] = {k: str(v) for k, v in _write(out, "remedies", data, "\n".join(md)).items()}
+    data["files"] = write_experiment(out, "remedies", data, "\n".join(md))
     return data
 
 

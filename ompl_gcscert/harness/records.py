@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
-__all__ = ["Query", "RunRecord", "grasp_queries", "record_from_json"]
+__all__ = ["Query", "RunRecord", "grasp_queries", "json_default", "record_from_json", "write_experiment"]
 
 
 @dataclass(frozen=True)
@@ -59,3 +61,23 @@ def grasp_queries(scene: Any, library: Any = None, *, prefix: str = "grasp", lim
                 continue
             out.append(Query(f"{a}-{b}", tuple(map(float, named[a])), tuple(map(float, named[b]))))
     return out[:limit] if limit else out
+
+
+def json_default(o: Any) -> Any:
+    """``json.dumps(..., default=json_default)``: NumPy scalars and arrays as plain numbers and lists."""
+    import numpy as np
+
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o).__name__)
+
+
+def write_experiment(out: Path, stem: str, data: dict[str, Any], markdown: str) -> dict[str, str]:
+    """Write ``out/<stem>.json`` and ``out/<stem>.md``; their paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    j, m = out / f"{stem}.json", out / f"{stem}.md"
+    j.write_text(json.dumps(data, indent=1, default=json_default) + "\n")
+    m.write_text(markdown.rstrip() + "\n")
+    return {"json": str(j), "markdown": str(m)}

@@ -45,7 +45,7 @@ from ..regions.ciris import (
 )
 from ..regions.generator import grow_library
 from ..scene import load_scene
-from .aerial import write_experiment
+from .records import write_experiment
 
 __all__ = ["PAPER", "sos_regions"]
 
