@@ -377,6 +377,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=None, help="benchmark job processes at once and worker processes of the timed rebuild (default: all cores)")
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "stale")
     args = ap.parse_args()
+    args.out = args.out.resolve()  # jobs run in a temporary folder: library paths must be absolute
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores", flush=True)

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from ..ompl import ob, og, ou
 from .certificate import (
     LOOKAHEAD,
     PHI_MIN,
@@ -38,7 +39,6 @@ from .certificate import (
     check_padding,
     resolve_lipschitz,
 )
-from ..ompl import ob, og, ou
 
 if TYPE_CHECKING:
     from ..scene import Scene

@@ -19,7 +19,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -94,6 +94,8 @@ class CertifiedEngine:
         check_planner_inputs("CertifiedGCS", library, scene)
         self.scene = scene
         self.params = params or PlannerParams()
+        if self.params.seed is None:  # the OMPL planner draws one per run; alone: 0
+            self.params = replace(self.params, seed=0)
         #: Regions of a stale library dropped up front (``stale_regions="drop"``), by index.
         self.dropped_regions: tuple[int, ...] = ()
         if self.params.stale_regions == "drop":
@@ -147,6 +149,17 @@ class CertifiedEngine:
         """Setup-time work (:meth:`InterfaceRoadmap.prepare`): round-one samples of every
         interface, their validity checks, and round one's roadmap core, which no query changes."""
         self.roadmap.prepare()
+
+    def restart(self, seed: int | None = None) -> None:
+        """Forget every query's work (:meth:`InterfaceRoadmap.restart`: later rounds' samples, edge
+        verdicts; the informed bounds) and keep what :meth:`prepare` built; with ``seed``, the
+        random choices from now on (samples, repairs, polish) follow it.
+
+        Raises ``ValueError`` for a new seed when round one's samples depend on it.
+        """
+        self.roadmap.restart(seed)
+        self.params = self.roadmap.params
+        self._ell, self._ell_query = {}, None
 
     def round_nodes(
         self, alive: np.ndarray, budget: int, qs: np.ndarray, qg: np.ndarray, cap: float = math.inf
