@@ -127,3 +127,23 @@ def test_head_to_head_reuse_needs_the_stored_reference_runs(tmp_path):
     with pytest.raises(ValueError, match="lack 2 of the queries"):
         head_to_head("panda_shelf", out=tmp_path, seeds=[0], limit=2, reuse_reference=True)
     assert not list(tmp_path.glob("certified_s*"))  # nothing run, nothing written
+
+
+#: On the straight run of query "a" through the bottom corridor (the regions were built without it).
+CRATE = {"name": "crate", "shape": "box", "size": [0.6, 0.6, 0.5], "xyz": [7.5, 1.4, 0.0]}
+
+
+def test_jobs_apply_scene_changes_and_take_a_stale_library_only_on_purpose(library_file, tmp_path):
+    changed = load_scene("floorplan2d").with_obstacles(CRATE)
+    assert changed.is_valid(np.array(QUERIES[0].start)) and changed.is_valid(np.array(QUERIES[0].goal))
+    res = run_benchmark("floorplan2d", library_file, QUERIES[:1], ["CertifiedGCS", "GCSStar"], runs=1, time_limit=2.0,
+                        out_dir=tmp_path / "stale", scene_changes=changed.changes, stale_library=True)
+    by_arm = {r.arm: r for r in res.records}
+    ours, ref = by_arm["CertifiedGCS"], by_arm["GCSStar"]
+    assert not ours.crashed and ours.colliding_probes == 0 and (ours.certified or not ours.solved)
+    assert ref.solved and ref.colliding_probes > 0  # it trusts the regions the crate invades
+    # without the explicit choice the job refuses the library built for the other world
+    res = run_benchmark("floorplan2d", library_file, QUERIES[:1], ["CertifiedGCS"], runs=1, time_limit=1.0,
+                        out_dir=tmp_path / "accident", scene_changes=changed.changes)
+    (rec,) = res.records
+    assert rec.crashed and "geometry hash" in rec.error
