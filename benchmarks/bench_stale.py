@@ -40,6 +40,7 @@ obstacles, usable with ``gcscert refine-library LIB --obstacles FILE``).
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import os
@@ -82,7 +83,7 @@ def task_path(lib, q: Query) -> np.ndarray:
     pts = [qs]
     if found is not None:
         chain = found[0]
-        for a, b in zip(chain, chain[1:]):
+        for a, b in itertools.pairwise(chain):
             F = next(F for F in lib.interfaces_of(a) if {F.u, F.v} == {a, b})
             pts.append(np.asarray(F.center, dtype=float))
     pts.append(qg)
@@ -140,7 +141,10 @@ def _shape(rng: np.random.Generator, name: str, xyz, resting_on: float | None = 
         half = size[2] / 2
         table = {"name": name, "shape": "box", "size": size}
     else:
-        r, length = round(float(rng.uniform(0.015, 0.04)), 4), round(float(rng.uniform(0.04, 0.12)), 4)
+        r, length = (
+            round(float(rng.uniform(0.015, 0.04)), 4),
+            round(float(rng.uniform(0.04, 0.12)), 4),
+        )
         half = length / 2
         table = {"name": name, "shape": "cylinder", "radius": r, "length": length}
     xyz = [float(x) for x in xyz]
@@ -152,7 +156,9 @@ def _shape(rng: np.random.Generator, name: str, xyz, resting_on: float | None = 
     return table
 
 
-def place_obstacles(scene, queries: list[Query], paths: list[np.ndarray], k: int, seed: int) -> list[dict]:
+def place_obstacles(
+    scene, queries: list[Query], paths: list[np.ndarray], k: int, seed: int
+) -> list[dict]:
     """``k`` obstacles (see the module docstring), deterministic from ``seed``; nested in k."""
     rng = np.random.default_rng([seed, 22])
     keep_free = [np.array(q.start) for q in queries] + [np.array(q.goal) for q in queries]
@@ -181,7 +187,9 @@ def place_obstacles(scene, queries: list[Query], paths: list[np.ndarray], k: int
         if all(trial.clearance(q) >= CLEAR for q in keep_free):
             out.append(table)
     if len(out) < k:
-        raise RuntimeError(f"{scene.name}: placed only {len(out)} of {k} obstacles in {tries} tries")
+        raise RuntimeError(
+            f"{scene.name}: placed only {len(out)} of {k} obstacles in {tries} tries"
+        )
     return out
 
 
@@ -205,8 +213,11 @@ def refine_params(lib: RegionLibrary, args: argparse.Namespace):
     from dataclasses import replace
 
     p = library_params(lib)
-    return replace(p, epsilon=args.refine_epsilon or p.epsilon, num_particles=args.refine_particles or p.num_particles)
-
+    return replace(
+        p,
+        epsilon=args.refine_epsilon or p.epsilon,
+        num_particles=args.refine_particles or p.num_particles,
+    )
 
 
 def time_rebuild(lib: RegionLibrary, scene, jobs: int | None, queries: list[Query]) -> dict:
@@ -217,15 +228,30 @@ def time_rebuild(lib: RegionLibrary, scene, jobs: int | None, queries: list[Quer
         if scene.is_valid(q) and scene.clearance(q) > 0:
             seeds[f"{m.get('name') or 'seed'}#{i}"] = q
     t = time.perf_counter()
-    new = grow_library(scene, seeds, library_params(lib), seed=int(lib.meta.get("root_seed", 0)), progress=False, jobs=jobs)
-    return {"seconds": time.perf_counter() - t, "regions": len(new.regions), "seeds_in_collision": len(lib.regions) - len(seeds),
-            "grow_time": new.meta["grow_time"], "graph_time": new.meta["graph_time"], "method": f"measured (grow_library, jobs={jobs})",
-            "connected": sum(new.connects(np.array(q.start), np.array(q.goal)) for q in queries)}
+    new = grow_library(
+        scene,
+        seeds,
+        library_params(lib),
+        seed=int(lib.meta.get("root_seed", 0)),
+        progress=False,
+        jobs=jobs,
+    )
+    return {
+        "seconds": time.perf_counter() - t,
+        "regions": len(new.regions),
+        "seeds_in_collision": len(lib.regions) - len(seeds),
+        "grow_time": new.meta["grow_time"],
+        "graph_time": new.meta["graph_time"],
+        "method": f"measured (grow_library, jobs={jobs})",
+        "connected": sum(new.connects(np.array(q.start), np.array(q.goal)) for q in queries),
+    }
 
 
 def estimate_rebuild(lib: RegionLibrary, scene, n: int, workers: int) -> dict:
     """The header's recorded build time, and a same-session estimate from ``n`` regrown regions."""
-    recorded = float(lib.meta.get("grow_wall_total", lib.meta.get("grow_time", math.nan))) + float(lib.meta.get("graph_time", 0.0))
+    recorded = float(lib.meta.get("grow_wall_total", lib.meta.get("grow_time", math.nan))) + float(
+        lib.meta.get("graph_time", 0.0)
+    )
     params = library_params(lib)
     rng = np.random.default_rng(0)
     times = []
@@ -238,8 +264,14 @@ def estimate_rebuild(lib: RegionLibrary, scene, n: int, workers: int) -> dict:
         times.append(time.perf_counter() - t)
     per = float(np.mean(times)) if times else math.nan
     estimate = per * len(lib.regions) / workers + float(lib.meta.get("graph_time", 0.0))
-    return {"seconds": recorded, "recorded": recorded, "session_estimate": estimate, "per_region": per,
-            "regrown_sample": len(times), "method": "recorded in the header (grow_wall_total + graph_time)"}
+    return {
+        "seconds": recorded,
+        "recorded": recorded,
+        "session_estimate": estimate,
+        "per_region": per,
+        "regrown_sample": len(times),
+        "method": "recorded in the header (grow_wall_total + graph_time)",
+    }
 
 
 # ---------------------------------------------------------------------------------------------
@@ -254,48 +286,108 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> dict:
     paths = [task_path(lib, q) for q in queries]
     t = time.perf_counter()
     tables = place_obstacles(scene, queries, paths, max(args.k), args.seed)
-    print(f"{name}: {len(queries)} queries, {len(tables)} obstacles placed in {time.perf_counter() - t:.1f} s", flush=True)
-    result = {"scene": name, "library": str(scene.default_library.relative_to(ROOT)), "queries": [q.name for q in queries], "k": {}}
+    print(
+        f"{name}: {len(queries)} queries, {len(tables)} obstacles placed in {time.perf_counter() - t:.1f} s",
+        flush=True,
+    )
+    result = {
+        "scene": name,
+        "library": str(scene.default_library.relative_to(ROOT)),
+        "queries": [q.name for q in queries],
+        "k": {},
+    }
     ref_arms = available_arms(["GCSStar", "DrakeGCS"])
     for k in args.k:
         t_k = time.perf_counter()
         changed = scene.with_obstacles(tables[:k])
         write_obstacles(out / f"{name}_k{k}.toml", tables[:k])
         t = time.perf_counter()
-        refined = refine_library(lib, changed, refine_params(lib, args), samples=args.refine_samples, seed=args.seed)
+        refined = refine_library(
+            lib, changed, refine_params(lib, args), samples=args.refine_samples, seed=args.seed
+        )
         refine_s = time.perf_counter() - t
         rpath = refined.save(out / f"{name}_k{k}_refined.npz")
         info = refined.meta["refined_for"]
         # every region of each library (region indices differ once regions are added or dropped)
-        stale_hit = audit_change(lib, changed, scene, range(len(lib.regions)), samples=500, seed=args.seed)
-        ref_hit = audit_change(refined, changed, scene, range(len(refined.regions)), samples=500, seed=args.seed)
-        row = {"obstacles": tables[:k], "refine_seconds": refine_s, "refine_params": {"epsilon": args.refine_epsilon,
-               "num_particles": args.refine_particles, "samples": args.refine_samples},
-               "connected": [sum(L.connects(np.array(q.start), np.array(q.goal)) for q in all_q) for L in (lib, refined)], "refined_for": info,
-               "interfaces": [len(lib.interfaces), len(refined.interfaces)],
-               "audit_stale": stale_hit, "audit_refined": ref_hit}
-        print(f"{name} k={k}: refine {refine_s:.1f} s: {info['invaded']} invaded, {info['cut']} cut, "
-              f"{info['regrown']} regrown, {info['added']} added, {len(info['dropped'])} dropped; new-obstacle samples "
-              f"{stale_hit[0]}/{stale_hit[1]} stale -> {ref_hit[0]}/{ref_hit[1]} refined; grasp pairs connected "
-              f"{row['connected'][0]} -> {row['connected'][1]}", flush=True)
-        base = dict(runs=1, seed=args.seed, scene_changes=changed.changes, probes=2000)
+        stale_hit = audit_change(
+            lib, changed, scene, range(len(lib.regions)), samples=500, seed=args.seed
+        )
+        ref_hit = audit_change(
+            refined, changed, scene, range(len(refined.regions)), samples=500, seed=args.seed
+        )
+        row = {
+            "obstacles": tables[:k],
+            "refine_seconds": refine_s,
+            "refine_params": {
+                "epsilon": args.refine_epsilon,
+                "num_particles": args.refine_particles,
+                "samples": args.refine_samples,
+            },
+            "connected": [
+                sum(L.connects(np.array(q.start), np.array(q.goal)) for q in all_q)
+                for L in (lib, refined)
+            ],
+            "refined_for": info,
+            "interfaces": [len(lib.interfaces), len(refined.interfaces)],
+            "audit_stale": stale_hit,
+            "audit_refined": ref_hit,
+        }
+        print(
+            f"{name} k={k}: refine {refine_s:.1f} s: {info['invaded']} invaded, {info['cut']} cut, "
+            f"{info['regrown']} regrown, {info['added']} added, {len(info['dropped'])} dropped; new-obstacle samples "
+            f"{stale_hit[0]}/{stale_hit[1]} stale -> {ref_hit[0]}/{ref_hit[1]} refined; grasp pairs connected "
+            f"{row['connected'][0]} -> {row['connected'][1]}",
+            flush=True,
+        )
+        base = {"runs": 1, "seed": args.seed, "scene_changes": changed.changes, "probes": 2000}
         folder = out / f"{name}_k{k}"
         groups = [
-            ("stale", str(scene.default_library), ["CertifiedGCS", "RRTConnect+cert"], args.time, {}, True),
+            (
+                "stale",
+                str(scene.default_library),
+                ["CertifiedGCS", "RRTConnect+cert"],
+                args.time,
+                {},
+                True,
+            ),
             ("ref", str(scene.default_library), ref_arms, args.ref_time, {}, True),
-            ("drop", str(scene.default_library), ["CertifiedGCS"], args.time, {"stale_regions": "drop"}, True),
+            (
+                "drop",
+                str(scene.default_library),
+                ["CertifiedGCS"],
+                args.time,
+                {"stale_regions": "drop"},
+                True,
+            ),
             ("refined", str(rpath), ["CertifiedGCS"], args.time, {}, False),
         ]
         records = []
-        pool = ThreadPoolExecutor(max_workers=args.jobs or os.cpu_count() or 1)  # job processes at once
+        pool = ThreadPoolExecutor(
+            max_workers=args.jobs or os.cpu_count() or 1
+        )  # job processes at once
         for group, library, arms, limit, params, stale in groups:
             if not arms:
                 continue
-            res = run_benchmark(name, library, queries, arms, time_limit=limit, out_dir=folder / group,
-                                planner_params=params, stale_library=stale, experiment=f"stale-{group}",
-                                executor=pool, **base)
+            res = run_benchmark(
+                name,
+                library,
+                queries,
+                arms,
+                time_limit=limit,
+                out_dir=folder / group,
+                planner_params=params,
+                stale_library=stale,
+                experiment=f"stale-{group}",
+                executor=pool,
+                **base,
+            )
             for r in res.records:
-                suffix = {"stale": "+stale", "ref": "+stale", "drop": "+drop", "refined": "+refined"}[group]
+                suffix = {
+                    "stale": "+stale",
+                    "ref": "+stale",
+                    "drop": "+drop",
+                    "refined": "+refined",
+                }[group]
                 r.arm = r.arm if r.arm.endswith("+cert") else r.arm + suffix
             records.extend(res.records)
         pool.shutdown()
@@ -309,17 +401,35 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> dict:
         changed = scene.with_obstacles(tables[: max(args.k)])
         result["rebuild"] = time_rebuild(lib, changed, args.jobs, all_q)
     else:
-        result["rebuild"] = estimate_rebuild(lib, scene.with_obstacles(tables[: max(args.k)]), args.regrow_sample, args.jobs or os.cpu_count() or 1)
-    print(f"{name}: rebuild {result['rebuild']['seconds']:.0f} s ({result['rebuild']['method']}); grasp pairs "
-          f"connected {result['rebuild'].get('connected', '?')}", flush=True)
+        result["rebuild"] = estimate_rebuild(
+            lib,
+            scene.with_obstacles(tables[: max(args.k)]),
+            args.regrow_sample,
+            args.jobs or os.cpu_count() or 1,
+        )
+    print(
+        f"{name}: rebuild {result['rebuild']['seconds']:.0f} s ({result['rebuild']['method']}); grasp pairs "
+        f"connected {result['rebuild'].get('connected', '?')}",
+        flush=True,
+    )
     return result
 
 
 def _summary_dict(s) -> dict:
-    return {"arm": s.arm, "queries": len(s.queries), "certified_queries": s.certified_queries, "certified": s.certified,
-            "colliding": s.colliding, "uncertified": s.uncertified, "no_answer": s.no_answer, "solved": s.solved,
-            "t_first_certified_median": s.t_first_certified_median, "cost_ratio_median": s.cost_ratio_median,
-            "t_first_certified": list(s.t_first_certified), "cost_ratios": list(s.cost_ratios)}
+    return {
+        "arm": s.arm,
+        "queries": len(s.queries),
+        "certified_queries": s.certified_queries,
+        "certified": s.certified,
+        "colliding": s.colliding,
+        "uncertified": s.uncertified,
+        "no_answer": s.no_answer,
+        "solved": s.solved,
+        "t_first_certified_median": s.t_first_certified_median,
+        "cost_ratio_median": s.cost_ratio_median,
+        "t_first_certified": list(s.t_first_certified),
+        "cost_ratios": list(s.cost_ratios),
+    }
 
 
 def _json(o):
@@ -336,7 +446,9 @@ def markdown(results: list[dict]) -> str:
     for res in results:
         reb = res.get("rebuild", {})
         out.append(f"### {res['scene']} ({len(res['queries'])} queries)\n")
-        out.append("| k | invaded / cut / regrown / added / dropped | new-obstacle samples, stale → refined | interfaces | grasp pairs connected | refine (s) | rebuild (s) | speed-up |")
+        out.append(
+            "| k | invaded / cut / regrown / added / dropped | new-obstacle samples, stale → refined | interfaces | grasp pairs connected | refine (s) | rebuild (s) | speed-up |"
+        )
         out.append("| ---: | --- | --- | --- | --- | ---: | ---: | ---: |")
         for k, row in res["k"].items():
             f = row["refined_for"]
@@ -347,8 +459,10 @@ def markdown(results: list[dict]) -> str:
                 f"{row['interfaces'][0]} → {row['interfaces'][1]} | {row['connected'][0]} → {row['connected'][1]} | {row['refine_seconds']:.1f} | {rb:.0f} | {rb / row['refine_seconds']:.0f}× |"
             )
         out.append("")
-        out.append(f"Rebuild: {reb.get('seconds', math.nan):.0f} s, {reb.get('method', '?')}; grasp pairs the rebuilt "
-                   f"library connects: {reb.get('connected', '—')} (of the largest k's scene).\n")
+        out.append(
+            f"Rebuild: {reb.get('seconds', math.nan):.0f} s, {reb.get('method', '?')}; grasp pairs the rebuilt "
+            f"library connects: {reb.get('connected', '—')} (of the largest k's scene).\n"
+        )
         for k, row in res["k"].items():
             out.append(f"k = {k}:\n")
             out.append(row["table"])
@@ -364,17 +478,44 @@ def main() -> None:
     ap.add_argument("--scenes", nargs="+", default=["panda_shelf", "bimanual_shelf"])
     ap.add_argument("--k", nargs="+", type=int, default=[1, 3, 10])
     ap.add_argument("--queries", type=int, default=6)
-    ap.add_argument("--time", type=float, default=5.0, help="time limit of CertifiedGCS and RRTConnect+cert runs (s)")
-    ap.add_argument("--ref-time", type=float, default=10.0, help="time limit of GCS* and DrakeGCS runs (s)")
+    ap.add_argument(
+        "--time",
+        type=float,
+        default=5.0,
+        help="time limit of CertifiedGCS and RRTConnect+cert runs (s)",
+    )
+    ap.add_argument(
+        "--ref-time", type=float, default=10.0, help="time limit of GCS* and DrakeGCS runs (s)"
+    )
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--refine-epsilon", type=float, default=0.05,
-                    help="acceptance test ε of the refinement's cuts (0: the library's own)")
-    ap.add_argument("--refine-particles", type=int, default=300,
-                    help="particles per round of the refinement's cuts (0: the library's own)")
+    ap.add_argument(
+        "--refine-epsilon",
+        type=float,
+        default=0.05,
+        help="acceptance test ε of the refinement's cuts (0: the library's own)",
+    )
+    ap.add_argument(
+        "--refine-particles",
+        type=int,
+        default=300,
+        help="particles per round of the refinement's cuts (0: the library's own)",
+    )
     ap.add_argument("--refine-samples", type=int, default=1000, help="screen samples per region")
-    ap.add_argument("--rebuild", nargs="*", default=["panda_shelf"], help="scenes whose full rebuild is timed")
-    ap.add_argument("--regrow-sample", type=int, default=4, help="regions regrown for the rebuild estimate elsewhere")
-    ap.add_argument("--jobs", type=int, default=None, help="benchmark job processes at once and worker processes of the timed rebuild (default: all cores)")
+    ap.add_argument(
+        "--rebuild", nargs="*", default=["panda_shelf"], help="scenes whose full rebuild is timed"
+    )
+    ap.add_argument(
+        "--regrow-sample",
+        type=int,
+        default=4,
+        help="regions regrown for the rebuild estimate elsewhere",
+    )
+    ap.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        help="benchmark job processes at once and worker processes of the timed rebuild (default: all cores)",
+    )
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "stale")
     args = ap.parse_args()
     args.out = args.out.resolve()  # jobs run in a temporary folder: library paths must be absolute

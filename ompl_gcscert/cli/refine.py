@@ -14,7 +14,9 @@ __all__ = ["COMMANDS", "cmd_refine_library", "configure_refine_library"]
 
 def configure_refine_library(p: argparse.ArgumentParser) -> None:
     """Options of ``gcscert refine-library``."""
-    p.add_argument("library", help="library file (.npz), SCENE/NAME, or SCENE (its default library)")
+    p.add_argument(
+        "library", help="library file (.npz), SCENE/NAME, or SCENE (its default library)"
+    )
     p.add_argument(
         "--obstacles",
         type=Path,
@@ -22,10 +24,22 @@ def configure_refine_library(p: argparse.ArgumentParser) -> None:
         help="TOML file of [[obstacle]] (and [[attached]]) tables, as in a scene file, added to the scene",
     )
     p.add_argument(
-        "--remove", nargs="+", action="extend", default=[], metavar="NAME", help="obstacles of the scene to remove first"
+        "--remove",
+        nargs="+",
+        action="extend",
+        default=[],
+        metavar="NAME",
+        help="obstacles of the scene to remove first",
     )
-    p.add_argument("--out", type=Path, help="output .npz (default: <library>_refined.npz beside the library)")
-    p.add_argument("--seed", type=int, default=0, help="root random seed of the screen and the cuts (default 0)")
+    p.add_argument(
+        "--out", type=Path, help="output .npz (default: <library>_refined.npz beside the library)"
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="root random seed of the screen and the cuts (default 0)",
+    )
     p.add_argument(
         "--params",
         nargs="+",
@@ -34,7 +48,13 @@ def configure_refine_library(p: argparse.ArgumentParser) -> None:
         metavar="KEY=VALUE",
         help="generator settings (default: the ones the library's header records; see docs/generator.md)",
     )
-    p.add_argument("--samples", type=int, default=None, metavar="N", help="screen samples per region (default: the generator's first test)")
+    p.add_argument(
+        "--samples",
+        type=int,
+        default=None,
+        metavar="N",
+        help="screen samples per region (default: the generator's first test)",
+    )
     p.add_argument(
         "--keep-fraction",
         type=float,
@@ -44,11 +64,17 @@ def configure_refine_library(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-regrow", action="store_true", help="never regrow or fill; keep every cut")
     p.add_argument(
-        "--no-fill", action="store_true", help="add no region for what a cut that keeps too little loses"
+        "--no-fill",
+        action="store_true",
+        help="add no region for what a cut that keeps too little loses",
     )
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes (default 1)")
     p.add_argument(
-        "--audit", type=int, default=2000, metavar="N", help="uniform samples per changed region checked against the change (0: skip; default 2000)"
+        "--audit",
+        type=int,
+        default=2000,
+        metavar="N",
+        help="uniform samples per changed region checked against the change (0: skip; default 2000)",
     )
 
 
@@ -71,13 +97,18 @@ def cmd_refine_library(args: argparse.Namespace) -> int:
     if args.obstacles:
         scene = scene.with_obstacles(load_obstacles(args.obstacles))
     if scene.named_in_collision:
-        print(f"note: named configuration(s) in collision after the change: {', '.join(scene.named_in_collision)}")
+        print(
+            f"note: named configuration(s) in collision after the change: {', '.join(scene.named_in_collision)}"
+        )
     params = library_params(lib).with_strings(args.params) if args.params else None
     src = Path(getattr(lib, "path", Path(str(args.library))))
     out = Path(args.out) if args.out else src.with_name(src.stem + "_refined.npz")
     if out.suffix != ".npz":
         out = out.with_suffix(".npz")
-    print(f"refine-library {lib.meta.get('scene', scene.name)}: {lib.num_regions} regions -> {out}", flush=True)
+    print(
+        f"refine-library {lib.meta.get('scene', scene.name)}: {lib.num_regions} regions -> {out}",
+        flush=True,
+    )
     t0 = time.perf_counter()
     ref = refine_library(
         lib,
@@ -105,9 +136,13 @@ def cmd_refine_library(args: argparse.Namespace) -> int:
         ta = time.perf_counter()
         hit, n = audit_change(ref, scene, before, changed, samples=args.audit, seed=args.seed)
         info["audit"] = {"regions": len(changed), "samples": n, "colliding": hit}
-        print(f"audit: {hit}/{n} uniform samples of the changed regions collide with the change [{time.perf_counter() - ta:.1f} s]")
+        print(
+            f"audit: {hit}/{n} uniform samples of the changed regions collide with the change [{time.perf_counter() - ta:.1f} s]"
+        )
     path = ref.save(out)
-    print(f"wrote {path} and {path.with_suffix('.json').name}; total {time.perf_counter() - t0:.1f} s")
+    print(
+        f"wrote {path} and {path.with_suffix('.json').name}; total {time.perf_counter() - t0:.1f} s"
+    )
     return 0
 
 

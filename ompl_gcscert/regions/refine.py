@@ -44,7 +44,16 @@ from .library import RegionLibrary
 
 log = logging.getLogger("ompl_gcscert")
 
-__all__ = ["ChangeChecker", "RegionScreen", "audit_change", "built_for_scene", "library_params", "refine_library", "screen_regions", "screen_samples"]
+__all__ = [
+    "ChangeChecker",
+    "RegionScreen",
+    "audit_change",
+    "built_for_scene",
+    "library_params",
+    "refine_library",
+    "screen_regions",
+    "screen_samples",
+]
 
 
 class ChangeChecker:
@@ -137,13 +146,20 @@ def screen_regions(
     checker = ChangeChecker(scene, before, params.check_threads)
     children = np.random.SeedSequence([int(seed), 1]).spawn(len(library.regions))
     return {
-        int(i): _screen_one(library.regions[i], scene, checker, params, np.random.default_rng(children[i]), n)
+        int(i): _screen_one(
+            library.regions[i], scene, checker, params, np.random.default_rng(children[i]), n
+        )
         for i in (range(len(library.regions)) if regions is None else regions)
     }
 
 
 def _screen_one(
-    P: HPolytope, scene: Any, checker: ChangeChecker, params: GeneratorParams, rng: np.random.Generator, n: int
+    P: HPolytope,
+    scene: Any,
+    checker: ChangeChecker,
+    params: GeneratorParams,
+    rng: np.random.Generator,
+    n: int,
 ) -> RegionScreen:
     grower = RegionGrower(scene, P.chebyshev()[0], params, rng, checker=checker)
     grower.draw(P, params.sampling_chains)  # burn-in: the chains leave the centre
@@ -255,7 +271,9 @@ def refine_library(
     """
     t0 = time.perf_counter()
     if int(scene.dim) != library.dim:
-        raise ValueError(f"the library has dimension {library.dim}, the scene {scene.name!r} has {scene.dim}")
+        raise ValueError(
+            f"the library has dimension {library.dim}, the scene {scene.name!r} has {scene.dim}"
+        )
     if not 0.0 <= float(keep_fraction) <= 1.0:
         raise ValueError(f"keep_fraction must lie in [0, 1], got {keep_fraction!r}")
     before = built_for if built_for is not None else built_for_scene(library, scene)
@@ -270,7 +288,19 @@ def refine_library(
     cut_ss = np.random.SeedSequence([int(seed), 2]).spawn(len(library.regions))
     keep = float(keep_fraction) if regrow else 0.0
     tasks = [
-        (scene, before, i, P, library.region_meta[i].get("seed"), params, n, screen_ss[i], cut_ss[i], keep, fill)
+        (
+            scene,
+            before,
+            i,
+            P,
+            library.region_meta[i].get("seed"),
+            params,
+            n,
+            screen_ss[i],
+            cut_ss[i],
+            keep,
+            fill,
+        )
         for i, P in enumerate(library.regions)
     ]
     results = _run_tasks(tasks, scene, before, jobs)
@@ -283,7 +313,12 @@ def refine_library(
         if r["outcome"] == "changed":
             changed[r["i"]], records[r["i"]] = r["polytope"], r["record"]
             if progress:
-                log.info("refine: region %d %s (kept %.0f %%)", r["i"], r["record"]["refined"], 100 * r["record"]["kept_fraction"])
+                log.info(
+                    "refine: region %d %s (kept %.0f %%)",
+                    r["i"],
+                    r["record"]["refined"],
+                    100 * r["record"]["kept_fraction"],
+                )
     for i in dropped:
         log.info("refine: region %d has no free point left: dropped", i)
     fills = [r["fill"] for r in results if r.get("fill") is not None]
@@ -297,8 +332,12 @@ def refine_library(
         "scene_changes": scene.changes,
     }
     out = library.replace_regions(
-        changed, region_meta=records, meta=meta, shrunk=list(changed),
-        added=[F for F, _ in fills], added_meta=[m for _, m in fills],
+        changed,
+        region_meta=records,
+        meta=meta,
+        shrunk=list(changed),
+        added=[F for F, _ in fills],
+        added_meta=[m for _, m in fills],
     )
     if dropped:
         out = out.subset([i for i in range(len(out.regions)) if i not in set(dropped)])
@@ -327,8 +366,13 @@ def refine_library(
     }
     log.info(
         "refined %d regions for %s: %d invaded, %d cut, %d regrown, %d dropped in %.1f s",
-        len(library.regions), scene.name, len(invaded), out.meta["refined_for"]["cut"],
-        out.meta["refined_for"]["regrown"], len(dropped), out.meta["refined_for"]["time"],
+        len(library.regions),
+        scene.name,
+        len(invaded),
+        out.meta["refined_for"]["cut"],
+        out.meta["refined_for"]["regrown"],
+        len(dropped),
+        out.meta["refined_for"]["time"],
     )
     return out
 
@@ -342,7 +386,12 @@ def _refine_region(task: tuple) -> dict[str, Any]:
     checker = _checker(scene, before, params.check_threads)
     t0 = time.perf_counter()
     screen = _screen_one(P, scene, checker, params, np.random.default_rng(screen_ss), n)
-    out: dict[str, Any] = {"i": i, "outcome": "untouched", "screen_time": time.perf_counter() - t0, "cut_time": 0.0}
+    out: dict[str, Any] = {
+        "i": i,
+        "outcome": "untouched",
+        "screen_time": time.perf_counter() - t0,
+        "cut_time": 0.0,
+    }
     if not screen.invaded:
         return out
     t1 = time.perf_counter()
@@ -354,7 +403,11 @@ def _refine_region(task: tuple) -> dict[str, Any]:
         out["outcome"] = "clean"
     else:
         P_new, C, rec = cut
-        out.update(outcome="changed", polytope=P_new, record={**rec, "screen_colliding": int(screen.hit.sum())})
+        out.update(
+            outcome="changed",
+            polytope=P_new,
+            record={**rec, "screen_colliding": int(screen.hit.sum())},
+        )
         if fill and rec["kept_fraction"] < keep:
             out["fill"] = _fill(P, P_new, C, i, scene, checker, params, rng, screen)
     out["cut_time"] = time.perf_counter() - t1
@@ -385,7 +438,9 @@ def _fill(
     fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
     checks0 = checker.checks
     grower = RegionGrower(scene, z, params, rng, checker=checker)
-    got = grow_from(grower, z.copy(), _metric(max(fit, 1e-3) * C), start=P, iterations=REGROW_ITERATIONS)
+    got = grow_from(
+        grower, z.copy(), _metric(max(fit, 1e-3) * C), start=P, iterations=REGROW_ITERATIONS
+    )
     share = float(np.mean(got.polytope.contains(screen.samples)))
     if share < FILL_MIN_SHARE:
         return None
@@ -430,7 +485,9 @@ def _workers(jobs: int | None, n: int) -> int:
     return max(1, min(n, int(jobs) if jobs else (os.cpu_count() or 1)))
 
 
-def _run_tasks(tasks: list[tuple], scene: Any, before: Any, jobs: int | None) -> list[dict[str, Any]]:
+def _run_tasks(
+    tasks: list[tuple], scene: Any, before: Any, jobs: int | None
+) -> list[dict[str, Any]]:
     """The tasks in this process (one worker) or over spawned processes, in task order."""
     workers = _workers(jobs, len(tasks))
     if workers == 1:
@@ -441,7 +498,9 @@ def _run_tasks(tasks: list[tuple], scene: Any, before: Any, jobs: int | None) ->
     tokens = (scene_token(scene), scene_token(before))
     remote = [(*tokens, *t[2:]) for t in tasks]
     with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
-        return list(pool.map(_refine_region, remote, chunksize=max(1, len(remote) // (4 * workers))))
+        return list(
+            pool.map(_refine_region, remote, chunksize=max(1, len(remote) // (4 * workers)))
+        )
 
 
 def _cut_region(
@@ -502,20 +561,29 @@ def _cut_region(
         # too little kept: grow the region again from its seed inside the old polytope, from the
         # old ellipsoid's shape shrunk to fit there, with an ellipsoid step between two cuts
         fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
-        again = grow_from(RegionGrower(scene, z, params, rng, checker=checker), z.copy(),
-                          _metric(max(fit, 1e-3) * C), start=P, iterations=REGROW_ITERATIONS)
+        again = grow_from(
+            RegionGrower(scene, z, params, rng, checker=checker),
+            z.copy(),
+            _metric(max(fit, 1e-3) * C),
+            start=P,
+            iterations=REGROW_ITERATIONS,
+        )
         if kept(again.polytope) > share:
             got, how, share = again, "regrown", kept(again.polytope)
-    return got.polytope, C, {
-        "refined": how,
-        "refine_planes": int(got.polytope.num_rows - P.num_rows),
-        "refine_rounds": int(got.rounds),
-        "refine_status": "accepted" if got.tests[-1] else "unfinished",
-        "refine_last_fraction": float(got.last_fraction),
-        "refine_checks": int(checker.checks - checks0),
-        "kept_fraction": share,
-        "containment": label,
-    }
+    return (
+        got.polytope,
+        C,
+        {
+            "refined": how,
+            "refine_planes": int(got.polytope.num_rows - P.num_rows),
+            "refine_rounds": int(got.rounds),
+            "refine_status": "accepted" if got.tests[-1] else "unfinished",
+            "refine_last_fraction": float(got.last_fraction),
+            "refine_checks": int(checker.checks - checks0),
+            "kept_fraction": share,
+            "containment": label,
+        },
+    )
 
 
 def library_params(library: RegionLibrary) -> GeneratorParams:

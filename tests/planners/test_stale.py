@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 
-import numpy as np
 import pytest
 
 from ompl_gcscert.certify.certificate import verify_path
@@ -32,8 +31,17 @@ def world():
         path = answers[a, b] = gcs_star(lib, named[a], named[b]).waypoints
         if len(path) < 2:
             continue
-        mid = 0.5 * (path[len(path) // 2 - 1] + path[len(path) // 2]) if len(path) > 2 else path.mean(axis=0)
-        crate = {"name": f"crate{n}", "shape": "box", "size": [0.25, 0.25, 0.5], "xyz": [*map(float, mid), 0.0]}
+        mid = (
+            0.5 * (path[len(path) // 2 - 1] + path[len(path) // 2])
+            if len(path) > 2
+            else path.mean(axis=0)
+        )
+        crate = {
+            "name": f"crate{n}",
+            "shape": "box",
+            "size": [0.25, 0.25, 0.5],
+            "xyz": [*map(float, mid), 0.0],
+        }
         trial = scene.with_obstacles([*crates, crate])
         if all(trial.clearance(q) > 0.1 for q in named.values()):
             crates.append(crate)
@@ -84,7 +92,9 @@ def test_explicit_use_is_accepted_and_recorded(world, cls):
 def test_certified_answers_with_a_stale_library_never_cross_the_new_obstacles(world, mode):
     _, lib, changed, pairs, _ = world
     named = changed.named_configurations
-    engine = CertifiedEngine(lib.used_with(changed), changed, PlannerParams(rounds=4, stale_regions=mode))
+    engine = CertifiedEngine(
+        lib.used_with(changed), changed, PlannerParams(rounds=4, stale_regions=mode)
+    )
     if mode == "drop":
         assert engine.dropped_regions and len(engine.library.regions) < len(lib.regions)
     certified = 0
@@ -102,5 +112,7 @@ def test_certified_answers_with_a_stale_library_never_cross_the_new_obstacles(wo
 def test_the_regions_trusting_reference_collides_with_the_stale_library(world):
     """What the benchmark shows: GCS* plans through the crates the stale regions still hold."""
     _, _, changed, _, answers = world
-    colliding = sum(verify_path(changed, W, 2000).colliding_probes > 0 for W in answers.values() if len(W) >= 2)
+    colliding = sum(
+        verify_path(changed, W, 2000).colliding_probes > 0 for W in answers.values() if len(W) >= 2
+    )
     assert colliding >= 1

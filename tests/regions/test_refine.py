@@ -42,8 +42,15 @@ def test_the_new_obstacle_leaves_the_refined_regions(world):
     assert before > 0 and drawn == 2000 * len(touched)
     assert after == 0
     info = refined.meta["refined_for"]
-    assert info["cut"] + info["regrown"] + info["added"] == len(touched) <= info["invaded"] + info["added"]
-    assert info["from_scene_hash"] == scene.geometry_hash and info["scene_hash"] == changed.geometry_hash
+    assert (
+        info["cut"] + info["regrown"] + info["added"]
+        == len(touched)
+        <= info["invaded"] + info["added"]
+    )
+    assert (
+        info["from_scene_hash"] == scene.geometry_hash
+        and info["scene_hash"] == changed.geometry_hash
+    )
     assert info["changes"] == [{"add": [CRATE]}]
 
 
@@ -74,7 +81,11 @@ def test_cut_regions_shrink_and_keep_their_seed(world):
         seed = np.asarray(m["seed"])
         if m["refined"] == "added":  # grown inside the region whose loss it fills
             P, Q = lib.regions[m["from_region"]], refined.regions[i]
-            assert i >= len(lib.regions) and np.array_equal(Q.A[: P.num_rows], P.A) and Q.contains(seed)
+            assert (
+                i >= len(lib.regions)
+                and np.array_equal(Q.A[: P.num_rows], P.A)
+                and Q.contains(seed)
+            )
         elif m["refined"] == "cut":
             P, Q = lib.regions[i], refined.regions[i]
             assert np.array_equal(Q.A[: P.num_rows], P.A) and Q.num_rows > P.num_rows
@@ -99,7 +110,9 @@ def test_a_refined_library_belongs_to_the_changed_scene(world, tmp_path):
 
 def test_an_obstacle_inside_a_wall_changes_nothing(world):
     scene, lib, _, _ = world
-    hidden = scene.with_obstacles({"name": "in_wall", "shape": "box", "size": [0.1, 0.1, 0.1], "xyz": [5.0, 1.0, 0.0]})
+    hidden = scene.with_obstacles(
+        {"name": "in_wall", "shape": "box", "size": [0.1, 0.1, 0.1], "xyz": [5.0, 1.0, 0.0]}
+    )
     screens = screen_regions(lib, hidden, scene, samples=300, params=FAST)
     assert not any(s.invaded for s in screens.values())
     same = refine_library(lib, hidden, FAST, samples=300)
@@ -118,7 +131,9 @@ def test_change_checker_counts_only_what_the_change_added(world):
 
 def test_refine_needs_the_scene_it_was_built_for(world):
     scene, lib, _, _ = world
-    other = load_scene("klink", k=2).with_obstacles({"name": "b", "shape": "sphere", "radius": 0.05, "xyz": [0.9, 0.9, 0.0]})
+    other = load_scene("klink", k=2).with_obstacles(
+        {"name": "b", "shape": "sphere", "radius": 0.05, "xyz": [0.9, 0.9, 0.0]}
+    )
     with pytest.raises(ValueError, match="pass built_for"):
         refine_library(lib, other)
     with pytest.raises(ValueError, match="keep_fraction"):

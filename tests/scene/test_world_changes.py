@@ -69,28 +69,49 @@ def test_changed_scene_shares_the_parsed_robot(panda, monkeypatch):
     took = time.perf_counter() - t
     assert changed.model is panda.model
     assert changed.num_pairs > panda.num_pairs
-    assert took < 0.5 * max(panda.load_time, 0.2) + 0.2  # a fraction of a load, even on a busy machine
+    assert (
+        took < 0.5 * max(panda.load_time, 0.2) + 0.2
+    )  # a fraction of a load, even on a busy machine
 
 
 def test_attached_objects_mesh_and_every_shape(panda):
     tables = [
         {"name": "ball", "shape": "sphere", "radius": 0.03, "xyz": [0.6, 0.0, 0.7]},
         {"name": "can", "shape": "cylinder", "radius": 0.03, "length": 0.1, "xyz": [0.6, 0.2, 0.7]},
-        {"name": "pill", "shape": "capsule", "radius": 0.02, "length": 0.05, "xyz": [0.6, -0.2, 0.7]},
-        {"name": "hull", "shape": "mesh", "path": "erd:panda_description/meshes/collision/hand.stl",
-         "xyz": [0.6, 0.0, 1.1], "scale": [0.5, 0.5, 0.5]},
-        {"name": "bottle", "link": "panda_hand", "shape": "cylinder", "radius": 0.03, "length": 0.2,
-         "xyz": [0.0, 0.0, 0.15]},
+        {
+            "name": "pill",
+            "shape": "capsule",
+            "radius": 0.02,
+            "length": 0.05,
+            "xyz": [0.6, -0.2, 0.7],
+        },
+        {
+            "name": "hull",
+            "shape": "mesh",
+            "path": "erd:panda_description/meshes/collision/hand.stl",
+            "xyz": [0.6, 0.0, 1.1],
+            "scale": [0.5, 0.5, 0.5],
+        },
+        {
+            "name": "bottle",
+            "link": "panda_hand",
+            "shape": "cylinder",
+            "radius": 0.03,
+            "length": 0.2,
+            "xyz": [0.0, 0.0, 0.15],
+        },
     ]
     changed = panda.with_obstacles(tables)
     kinds = {g.name: g.kind for g in changed.geometries}
     assert [kinds[n] for n in ("ball", "can", "pill", "hull")] == ["obstacle"] * 4
     assert kinds["bottle"] == "attached"
-    bottle = [g for g, info in enumerate(changed.geometries) if info.name == "bottle"][0]
+    bottle = next(g for g, info in enumerate(changed.geometries) if info.name == "bottle")
     # the carried bottle moves with the hand: its reach grows the Lipschitz bound
     assert changed.geometry_reaches[bottle].max() > 0
     assert changed.lipschitz >= panda.lipschitz
-    assert changed.without_obstacles([t["name"] for t in tables]).geometry_hash == panda.geometry_hash
+    assert (
+        changed.without_obstacles([t["name"] for t in tables]).geometry_hash == panda.geometry_hash
+    )
 
 
 def test_pickling_round_trip(panda):
@@ -111,7 +132,10 @@ def test_pickling_round_trip(panda):
         ({"name": "x", "shape": "box", "radius": 1.0}, "a box takes size"),
         ({"name": "x", "shape": "cone", "radius": 1.0}, "shape must be one of"),
         ({"shape": "sphere", "radius": 0.1}, "needs a 'name'"),
-        ({"name": "wall_south", "shape": "sphere", "radius": 0.1}, "already has an object named 'wall_south'"),
+        (
+            {"name": "wall_south", "shape": "sphere", "radius": 0.1},
+            "already has an object named 'wall_south'",
+        ),
         ({"name": "x", "shape": "sphere", "radius": -1.0}, "radius must be > 0"),
         ({"name": "x", "link": "nowhere", "shape": "sphere", "radius": 0.1}, "unknown link"),
         ("a box", "must be a table"),
@@ -130,15 +154,22 @@ def test_removing_an_unknown_obstacle_names_the_known_ones(floorplan):
 
 def test_obstacles_file(tmp_path, floorplan):
     good = tmp_path / "crates.toml"
-    good.write_text('[[obstacle]]\nname = "crate"\nshape = "box"\nsize = [0.6, 0.6, 0.5]\nxyz = [1.6, 3.4, 0.0]\n')
+    good.write_text(
+        '[[obstacle]]\nname = "crate"\nshape = "box"\nsize = [0.6, 0.6, 0.5]\nxyz = [1.6, 3.4, 0.0]\n'
+    )
     tables = load_obstacles(good)
     assert tables == [CRATE]
-    assert floorplan.with_obstacles(tables).geometry_hash == floorplan.with_obstacles(CRATE).geometry_hash
+    assert (
+        floorplan.with_obstacles(tables).geometry_hash
+        == floorplan.with_obstacles(CRATE).geometry_hash
+    )
     bad = tmp_path / "bad.toml"
     bad.write_text('[[obstacles]]\nname = "crate"\n')
     with pytest.raises(ValueError, match=r"bad.toml:1: unknown table or key 'obstacles'"):
         load_obstacles(bad)
     typo = tmp_path / "typo.toml"
-    typo.write_text('[[obstacle]]\nname = "crate"\nshape = "box"\nsize = [1, 1, 1]\nxzy = [0, 0, 0]\n')
+    typo.write_text(
+        '[[obstacle]]\nname = "crate"\nshape = "box"\nsize = [1, 1, 1]\nxzy = [0, 0, 0]\n'
+    )
     with pytest.raises(ValueError, match=r"typo.toml:5: unknown key 'xzy'"):
         load_obstacles(typo)
