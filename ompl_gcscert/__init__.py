@@ -21,6 +21,7 @@ _EXPORTS = {
     "certify_segment": "certify.certificate",
     "certify_path": "certify.certificate",
     "verify_path": "certify.certificate",
+    "certify_curve": "certify.curve",
     "CoalValidityChecker": "certify.validators",
     "CertificateMotionValidator": "certify.validators",
     "make_setup": "certify.validators",
@@ -28,8 +29,16 @@ _EXPORTS = {
     "RegionLibrary": "regions.library",
     "refine_library": "regions.refine",
     "CertifiedGCS": "planners.certified",
+    "PlannerParams": "planners.params",
     "GCSStar": "planners.reference",
+    "GCSStarParams": "planners.reference",
     "GCSRelaxation": "planners.reference",
+    "GCSRelaxationParams": "planners.reference",
+    "PathFile": "planners.path_file",
+    "read_path": "planners.path_file",
+    "write_path": "planners.path_file",
+    "time_parameterize": "trajectory.timing",
+    "Trajectory": "trajectory.trajectory",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -12,7 +12,9 @@ A clearance query at ``q`` proves a whole neighbourhood free (paper, Lemma "cert
 :func:`certify_segment` chains such strides from ``a`` until they reach ``b``'s own ball;
 :func:`certify_path` does it for every segment of a polyline; :func:`verify_path` is the independent judge used on
 every planner's answer (dense boolean probes in arc length plus the certificate, with a
-penetration-depth profile of whatever collides).
+penetration-depth profile of whatever collides). The chain itself, :func:`ball_chain`, works on
+any piece given as ``at(t)`` with its arc length and per-pair rates, so that
+:mod:`ompl_gcscert.certify.curve` certifies curved pieces with the same code.
 
 Stall rule (what ``phi_min`` means)
     The paper stops a stalled advancement when φ < φ_min. Here both modes stop when the proven
@@ -54,6 +56,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -63,6 +66,7 @@ if TYPE_CHECKING:
     from ..scene import Scene
 
 __all__ = [
+    "LOOKAHEAD",
     "PHI_MIN",
     "Ball",
     "PathCertificate",
@@ -71,6 +75,9 @@ __all__ = [
     "ball_chain",
     "certify_path",
     "certify_segment",
+    "out_of_bounds_certificate",
+    "pair_rates",
+    "paper_ball_chain",
     "resolve_lipschitz",
     "verify_path",
 ]
@@ -319,6 +326,177 @@ def resolve_lipschitz(scene: Scene, L: float | None, phi_min: float, mode: str) 
     return L
 
 
+def pair_rates(scene: Scene, speeds: np.ndarray, L: float) -> np.ndarray:
+    """Per-pair rates ``w_p = Σ_i r^p_i · speeds_i`` (m per configuration unit), padded with ``L``.
+
+    ``speeds`` (dim,) bounds ``|dq_i/ds|`` along a piece traversed at unit speed (for a segment of
+    unit direction ``u``: ``|u_i|``). Along that piece pair ``p``'s distance falls at most at
+    ``w_p``. The rates are scaled by ``L / scene.lipschitz`` (a padded ``L`` pads both modes
+    alike) and kept ≥ 1e-12.
+    """
+    w = scene.pair_reaches @ speeds
+    return np.maximum(w * (L / scene.lipschitz), 1e-12)
+
+
+def out_of_bounds_certificate(
+    t: float, q: np.ndarray, length: float, mode: str
+) -> SegmentCertificate:
+    """The certificate of a piece that leaves the joint bounds at ``t`` (no query is made)."""
+    return SegmentCertificate(
+        False, 0, math.nan, t, q.copy(), math.nan, length, mode, "out_of_bounds", 0.0, 0.0
+    )
+
+
+def ball_chain(
+    scene: Scene,
+    a: np.ndarray,
+    b: np.ndarray,
+    at: Callable[[float], np.ndarray],
+    length: float,
+    w: np.ndarray | None,
+    *,
+    L: float,
+    phi_min: float,
+    mode: str,
+    ends: str = "anchored",
+    lookahead: float = LOOKAHEAD,
+    padding: float = 0.0,
+) -> SegmentCertificate:
+    """The chain of proven strides that covers one piece, from ``a = at(0)`` to ``b = at(1)``.
+
+    The engine of :func:`certify_segment` and of :func:`~ompl_gcscert.certify.curve.certify_curve`
+    (query order, look-ahead and stall rule as in the module docstring); the callers check the
+    settings (:func:`resolve_lipschitz`) and the joint bounds first.
+
+    Parameters
+    ----------
+    scene : Scene
+        The oracle.
+    a, b : ndarray, shape (dim,)
+        The piece's endpoints, queried as given.
+    at : callable
+        ``at(t)`` for ``t`` in [0, 1]: the piece's configuration at the share ``t`` of its arc
+        length. Sound only when ``|at(t) − at(t0)| ≤ length · |t − t0|`` and, in directional
+        mode, when ``w`` bounds every pair's rate along the piece (see :func:`pair_rates`).
+    length : float
+        Arc length of the piece (configuration units).
+    w : ndarray or None
+        Per-pair rates (directional mode) or ``None`` (global mode: strides ``φ / L``).
+    L, phi_min, mode, ends, lookahead
+        As in :func:`certify_segment`.
+    padding : float
+        Clearance (m) every pair must keep along the piece: every distance is reduced by
+        ``padding`` before it proves a stride (global ``(φ − padding) / L``, directional
+        ``min_p (d_p − padding) / w_p``). 0 gives exactly the unpadded chain.
+
+    Returns
+    -------
+    SegmentCertificate
+        ``failure_t`` and ``last_valid_t`` are shares of the piece's arc length.
+    """
+    directional = w is not None
+    stride_min = phi_min / L
+
+    queries = 0
+    min_clear = math.inf
+    min_stride = math.inf
+
+    def probe(q: np.ndarray) -> tuple[float, float, bool]:
+        """(stride, clearance-ish, passes): the stride proven beyond ``padding``, and φ (global)
+        or the binding pair's distance (directional)."""
+        nonlocal queries, min_clear, min_stride
+        queries += 1
+        if not directional:
+            phi = scene.clearance(q, check=False)
+            s = (phi - padding) / L
+            ok = phi - padding >= phi_min
+        else:
+            s, beyond = binding_stride(scene, q, w, padding)
+            phi = beyond + padding
+            ok = s >= stride_min
+        min_clear = min(min_clear, phi)
+        min_stride = min(min_stride, s)
+        return s, phi, ok
+
+    def fail(t: float, q: np.ndarray, phi: float, t_valid: float) -> SegmentCertificate:
+        nonlocal queries, min_clear
+        if directional and phi > 0:  # the binding pair's distance is not φ: ask once
+            phi = scene.clearance(q, check=False)
+            queries += 1
+            min_clear = min(min_clear, phi)
+        reason = "collision" if phi <= 0 else "margin" if phi < padding else "stall"
+        return SegmentCertificate(
+            False, queries, min_clear, t, q.copy(), phi, length, mode, reason, t_valid, min_stride
+        )
+
+    s, phi, ok = probe(a)
+    if not ok:
+        return fail(0.0, a, phi, 0.0)
+    if length == 0.0:
+        return SegmentCertificate(
+            True, queries, min_clear, None, None, None, 0.0, mode, "certified", 1.0, min_stride
+        )
+    ta, fa = 0.0, s / length  # last query from a and its frontier (exclusive)
+    tb, fb = 1.0, math.inf  # last query from b and its frontier (exclusive); b not yet queried
+    if ends != "a_only":
+        s, phi, ok = probe(b)
+        if not ok:
+            return fail(1.0, b, phi, ta)
+        fb = 1.0 - s / length
+    from_b = False
+    reach = fa - ta  # stride (parameter units) of the latest point that set the frontier from a
+    # neighbouring balls must overlap by the stall floor's stride, so that every point of the
+    # segment keeps half of it in reserve (the margin of the stall rule)
+    need = stride_min / length
+    while not fa > fb + need:
+        island = None
+        gap = (fb - fa) if math.isfinite(fb) else (1.0 - fa)
+        if not from_b and lookahead > 0 and gap > 2 * need:
+            # query beyond the frontier by a share of the last stride, so that the new ball
+            # reaches back over the frontier instead of spending half of itself on ground
+            # already covered; never past the middle of the gap to b's ball
+            t = fa + min(lookahead * reach, 0.5 * gap)
+            q = at(t)
+            s, phi, ok = probe(q)
+            if s <= 0:  # a proven collision on the segment (or, padded, a proven near miss)
+                return fail(t, q, phi, ta)
+            if ok and t - s / length < fa - need:
+                ta, fa, reach = t, t + s / length, s / length
+                if ends == "alternate":
+                    from_b = not from_b
+                continue
+            if ok:
+                island = (t, s / length)  # proven free, joined if the plain step reaches it
+        if from_b:
+            tb = fb
+            q = at(tb)
+            s, phi, ok = probe(q)
+            if not ok:
+                return fail(tb, q, phi, ta)
+            fb = tb - s / length
+        elif fa >= 1.0:  # a_only: the chain passed b, which must itself pass the stall rule
+            s, phi, ok = probe(b)
+            if not ok:
+                return fail(1.0, b, phi, ta)
+            fb = 1.0 - s / length
+        else:
+            t = fa
+            q = at(t)
+            s, phi, ok = probe(q)
+            if not ok:
+                return fail(t, q, phi, ta)
+            ta, fa, reach = t, t + s / length, s / length
+            if island is not None and fa > island[0] - island[1] + need:  # the missed ball joins
+                ta = island[0]
+                if island[0] + island[1] > fa:
+                    fa, reach = island[0] + island[1], island[1]
+        if ends == "alternate":
+            from_b = not from_b
+    return SegmentCertificate(
+        True, queries, min_clear, None, None, None, length, mode, "certified", 1.0, min_stride
+    )
+
+
 def certify_segment(
     scene: Scene,
     a: Any,
@@ -389,126 +567,14 @@ def certify_segment(
     lo, hi = scene.bounds
     for t_end, q_end in ((0.0, a), (1.0, b)):
         if np.any(q_end < lo) or np.any(q_end > hi):
-            return SegmentCertificate(
-                False,
-                0,
-                math.nan,
-                t_end,
-                q_end.copy(),
-                math.nan,
-                length,
-                mode,
-                "out_of_bounds",
-                0.0,
-                0.0,
-            )
+            return out_of_bounds_certificate(t_end, q_end, length, mode)
 
-    directional = mode == "directional"
-    stride_min = phi_min / L
-    if directional and length > 0:
-        w = scene.pair_reaches @ (np.abs(delta) / length)
-        w = np.maximum(w * (L / scene.lipschitz), 1e-12)
-    else:
-        w = None
-
-    queries = 0
-    min_clear = math.inf
-    min_stride = math.inf
-
-    def probe(q: np.ndarray) -> tuple[float, float, bool]:
-        """(stride, clearance-ish, passes): the stride proven beyond ``padding``, and φ (global)
-        or the binding pair's distance (directional)."""
-        nonlocal queries, min_clear, min_stride
-        queries += 1
-        if w is None:
-            phi = scene.clearance(q, check=False)
-            s = (phi - padding) / L
-            ok = phi - padding >= phi_min
-        else:
-            s, beyond = binding_stride(scene, q, w, padding)
-            phi = beyond + padding
-            ok = s >= stride_min
-        min_clear = min(min_clear, phi)
-        min_stride = min(min_stride, s)
-        return s, phi, ok
-
-    def fail(t: float, q: np.ndarray, phi: float, t_valid: float) -> SegmentCertificate:
-        nonlocal queries, min_clear
-        if w is not None and phi > 0:  # the binding pair's distance is not φ: ask once
-            phi = scene.clearance(q, check=False)
-            queries += 1
-            min_clear = min(min_clear, phi)
-        reason = "collision" if phi <= 0 else "margin" if phi < padding else "stall"
-        return SegmentCertificate(
-            False, queries, min_clear, t, q.copy(), phi, length, mode, reason, t_valid, min_stride
-        )
-
-    s, phi, ok = probe(a)
-    if not ok:
-        return fail(0.0, a, phi, 0.0)
-    if length == 0.0:
-        return SegmentCertificate(
-            True, queries, min_clear, None, None, None, 0.0, mode, "certified", 1.0, min_stride
-        )
-    ta, fa = 0.0, s / length  # last query from a and its frontier (exclusive)
-    tb, fb = 1.0, math.inf  # last query from b and its frontier (exclusive); b not yet queried
-    if ends != "a_only":
-        s, phi, ok = probe(b)
-        if not ok:
-            return fail(1.0, b, phi, ta)
-        fb = 1.0 - s / length
-    from_b = False
-    reach = fa - ta  # stride (parameter units) of the latest point that set the frontier from a
-    # neighbouring balls must overlap by the stall floor's stride, so that every point of the
-    # segment keeps half of it in reserve (the margin of the stall rule)
-    need = stride_min / length
-    while not fa > fb + need:
-        island = None
-        gap = (fb - fa) if math.isfinite(fb) else (1.0 - fa)
-        if not from_b and lookahead > 0 and gap > 2 * need:
-            # query beyond the frontier by a share of the last stride, so that the new ball
-            # reaches back over the frontier instead of spending half of itself on ground
-            # already covered; never past the middle of the gap to b's ball
-            t = fa + min(lookahead * reach, 0.5 * gap)
-            q = a + t * delta
-            s, phi, ok = probe(q)
-            if s <= 0:  # a proven collision on the segment
-                return fail(t, q, phi, ta)
-            if ok and t - s / length < fa - need:
-                ta, fa, reach = t, t + s / length, s / length
-                if ends == "alternate":
-                    from_b = not from_b
-                continue
-            if ok:
-                island = (t, s / length)  # proven free, joined if the plain step reaches it
-        if from_b:
-            tb = fb
-            q = a + tb * delta
-            s, phi, ok = probe(q)
-            if not ok:
-                return fail(tb, q, phi, ta)
-            fb = tb - s / length
-        elif fa >= 1.0:  # a_only: the chain passed b, which must itself pass the stall rule
-            s, phi, ok = probe(b)
-            if not ok:
-                return fail(1.0, b, phi, ta)
-            fb = 1.0 - s / length
-        else:
-            t = fa
-            q = a + t * delta
-            s, phi, ok = probe(q)
-            if not ok:
-                return fail(t, q, phi, ta)
-            ta, fa, reach = t, t + s / length, s / length
-            if island is not None and fa > island[0] - island[1] + need:  # the missed ball joins
-                ta = island[0]
-                if island[0] + island[1] > fa:
-                    fa, reach = island[0] + island[1], island[1]
-        if ends == "alternate":
-            from_b = not from_b
-    return SegmentCertificate(
-        True, queries, min_clear, None, None, None, length, mode, "certified", 1.0, min_stride
-    )
+    directional = mode == "directional" and length > 0
+    w = pair_rates(scene, np.abs(delta) / length, L) if directional else None
+    return ball_chain(
+        scene, a, b, lambda t: a + t * delta, length, w,
+        L=L, phi_min=phi_min, mode=mode, ends=ends, lookahead=lookahead, padding=padding,
+    )  # fmt: skip
 
 
 def _as_waypoints(scene: Scene, waypoints: Any) -> np.ndarray:
@@ -574,7 +640,7 @@ class Ball:
     clearance: float
 
 
-def ball_chain(
+def paper_ball_chain(
     scene: Scene, waypoints: Any, *, L: float | None = None, phi_min: float = PHI_MIN
 ) -> tuple[list[Ball], bool]:
     """The paper's ball chain along a polyline (global mode): query φ, advance by φ/L, repeat.
