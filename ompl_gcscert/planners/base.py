@@ -104,6 +104,11 @@ class PlannerBase(ob.Planner):
         """(seconds since the query began, best cost) pairs of the last solve (none here)."""
         return []
 
+    def solution_added(self, path: np.ndarray) -> bool:
+        """Whether ``path`` is already in the problem definition (an anytime planner adds every
+        improvement as it finds it); the end of ``solve`` adds the best path otherwise."""
+        return False
+
     # -- lifecycle ------------------------------------------------------------------------------
 
     def setup(self) -> None:
@@ -192,7 +197,8 @@ class PlannerBase(ob.Planner):
         if path is None:
             log.warning("%s: no solution (%s)", self.NAME, best.reason)
             return ob.PlannerStatus(getattr(ob.PlannerStatus, status))
-        pdef.addSolutionPath(path_from_waypoints(self._si, path), False, 0.0, self.getName())
+        if not self.solution_added(path):
+            pdef.addSolutionPath(path_from_waypoints(self._si, path), False, 0.0, self.getName())
         return ob.PlannerStatus(True, False)
 
     # -- reporting ------------------------------------------------------------------------------

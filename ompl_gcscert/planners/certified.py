@@ -5,20 +5,33 @@ Alanwar): interface sampling, lazy continuous certification with in-region repai
 pruning by certified costs only, and a corridor polish that is certified again. Every path it
 adds to the problem definition is proven collision-free along its whole length; when it finds
 none it adds nothing and logs why.
+
+It is an anytime planner in OMPL's sense: every improved certified path is added to the problem
+definition as soon as it is found (so ``exactSolnPlannerTerminationCondition``, a cost threshold
+or a time limit stop it with the best certified path so far in place), it optimises path length
+(a ``PathLengthOptimizationObjective`` is set when the problem has none) and stops once a path
+satisfies the objective's cost threshold. It refuses any other objective (``ABORT``, with the
+reason logged and in :attr:`last_result`): it cannot optimise it and never silently optimises
+something else.
 """
 
 from __future__ import annotations
 
+import logging
 import time
+import traceback
 from typing import Any
 
 import numpy as np
 
-from ..ompl import ob
+from ..certify.validators import CoalValidityChecker
+from ..ompl import ob, og
 from .base import PlannerBase
 from .engine import CertifiedEngine
-from .ompl_io import path_from_waypoints, read_state
+from .ompl_io import path_from_waypoints, read_state, space_bounds, waypoints
 from .params import PlannerParams, SolveReport, SolveStatus
+
+log = logging.getLogger("ompl_gcscert")
 
 #: OMPL status of a query that delivers no certified path.
 _STATUS = {
@@ -59,6 +72,10 @@ class CertifiedGCS(PlannerBase):
         super().__init__(si, library, scene, params)
         self.engine: CertifiedEngine | None = None
         self.setup_time = 0.0  # seconds spent in setup(): round-one samples and their checks
+        self._objective: Any = None
+        self._satisfied = False
+        self._added: list[np.ndarray] = []
+        self._simplifier_si: Any = None  # the certified SpaceInformation of the OMPL simplifier
 
     # -- lifecycle ------------------------------------------------------------------------------
 
@@ -66,7 +83,8 @@ class CertifiedGCS(PlannerBase):
         """Draw round one's interface samples and check them (kept across queries)."""
         if self.engine is None:
             t = time.perf_counter()
-            self.engine = CertifiedEngine(self.library, self.scene, self.params)
+            improvers = [("ompl_simplifier", self.ompl_simplify)] if self.params.ompl_simplifier else []
+            self.engine = CertifiedEngine(self.library, self.scene, self.params, improvers)
             self.engine.prepare()
             self.setup_time = time.perf_counter() - t
 
@@ -74,12 +92,87 @@ class CertifiedGCS(PlannerBase):
         """Drop everything: samples, roadmap, certified-edge cache, results."""
         super().clear()
         self.engine = None
+        self._simplifier_si = None
+
+    def getSpecs(self) -> Any:
+        """OMPL's planner specs with ``optimizingPaths`` (path length) set.
+
+        The bindings copy ``specs_`` out and bind no setter, so this is what Python callers see;
+        OMPL's C++ code reads the defaults it was constructed with.
+        """
+        specs = ob.Planner.getSpecs(self)
+        specs.optimizingPaths = True
+        specs.approximateSolutions = False
+        return specs
+
+    # -- the objective --------------------------------------------------------------------------
+
+    def solve(self, ptc: Any) -> Any:
+        """Solve the problem definition's query for path length (see the module docstring)."""
+        self._added, self._satisfied = [], False
+        try:
+            refusal = self._take_objective()
+        except Exception:  # noqa: BLE001 - OMPL only catches std::runtime_error
+            log.error("%s crashed:\n%s", self.NAME, traceback.format_exc())
+            return ob.PlannerStatus(ob.PlannerStatus.CRASH)
+        if refusal is not None:
+            log.error("%s: %s", self.NAME, refusal)
+            self.last_result = SolveReport.without_path(SolveStatus.INVALID_INPUT, refusal)
+            self.results.append(self.last_result)
+            return ob.PlannerStatus(ob.PlannerStatus.ABORT)
+        return super().solve(ptc)
+
+    def _take_objective(self) -> str | None:
+        """Use the problem's objective, or set path length when it has none; the refusal reason
+        for an objective that is not path length, else None."""
+        pdef = self.getProblemDefinition()
+        if pdef is None:
+            return None
+        if not pdef.hasOptimizationObjective():
+            log.info("%s: no optimization objective given: optimizing path length", self.NAME)
+            self._objective = ob.PathLengthOptimizationObjective(self.getSpaceInformation())
+            pdef.setOptimizationObjective(self._objective)
+            return None
+        obj = pdef.getOptimizationObjective()
+        if not is_path_length(obj):
+            return (
+                f"refusing the optimization objective {obj.getDescription()!r} "
+                f"({type(obj).__name__}): CertifiedGCS optimizes path length only "
+                "(PathLengthOptimizationObjective)"
+            )
+        self._objective = obj
+        return None
 
     # -- one query ------------------------------------------------------------------------------
 
     def solve_query(self, q_start: np.ndarray, q_goal: np.ndarray, should_stop: Any) -> SolveReport:
-        """One certified query (:meth:`CertifiedEngine.solve`); never an uncertified path."""
-        return self.engine.solve(q_start, q_goal, ptc=should_stop)
+        """One certified query (:meth:`CertifiedEngine.solve`); never an uncertified path. Every
+        new incumbent goes into the problem definition at once; a path that satisfies the
+        objective's cost threshold ends the solve."""
+
+        def stop() -> bool:
+            return self._satisfied or bool(should_stop())
+
+        return self.engine.solve(q_start, q_goal, ptc=stop, on_incumbent=self._add_incumbent)
+
+    def _add_incumbent(self, path: np.ndarray, cost: float) -> None:
+        """Add a new certified incumbent to the problem definition (an optimized solution)."""
+        pdef = self.getProblemDefinition()
+        if pdef is None:
+            return
+        sol = ob.PlannerSolution(path_from_waypoints(self._si, path))
+        sol.setPlannerName(self.getName())
+        obj = self._objective
+        if obj is not None:
+            satisfied = bool(obj.isSatisfied(ob.Cost(float(cost))))
+            sol.setOptimized(obj, ob.Cost(float(cost)), satisfied)
+            self._satisfied = self._satisfied or satisfied
+        pdef.addSolutionPath(sol)
+        self._added.append(path)
+
+    def solution_added(self, path: np.ndarray) -> bool:
+        """Whether ``path`` went into the problem definition when it was found."""
+        return any(path is a for a in self._added)
 
     def outcome(self, result: SolveReport) -> tuple[str, np.ndarray | None]:
         """``EXACT_SOLUTION`` and the certified path, or why there is none."""
@@ -94,6 +187,55 @@ class CertifiedGCS(PlannerBase):
             f"{result.clearance_queries} clearance queries, {result.repairs} repairs, "
             f"{result.solve_time:.3f} s"
         )
+
+    # -- OMPL's simplifier through the certificate ------------------------------------------------
+
+    def ompl_simplify(self, W: np.ndarray, ptc: Any) -> np.ndarray:
+        """OMPL's ``PathSimplifier`` moves on the certified path ``W`` (vertex reduction, partial
+        shortcuts, collapsing close vertices, one B-spline step; repeated while they gain), on a
+        ``SpaceInformation`` whose motion validator is this planner's certificate (its prescreen
+        and settings, :meth:`CertifiedEngine.certify`): every move is certified by construction.
+        ``ptc`` is asked between moves."""
+        si = self._certified_si()
+        dim = int(si.getStateDimension())
+        path = path_from_waypoints(si, W)
+        simplifier = og.PathSimplifier(si)
+        for _ in range(5):
+            before = path.length()
+            for move in (
+                simplifier.reduceVertices,
+                simplifier.partialShortcutPath,
+                simplifier.collapseCloseVertices,
+                lambda p: simplifier.smoothBSpline(p, 1),
+            ):
+                if ptc():
+                    return waypoints(path, dim)
+                move(path)
+            if not path.length() < before * (1 - 1e-4):
+                break
+        return waypoints(path, dim)
+
+    def _certified_si(self) -> Any:
+        """A ``SpaceInformation`` on this planner's bounds whose motion validator is the engine's
+        certificate (built once per setup)."""
+        if self._simplifier_si is None:
+            lo, hi = space_bounds(self._si)
+            space = ob.RealVectorStateSpace(len(lo))
+            bounds = ob.RealVectorBounds(len(lo))
+            for i in range(len(lo)):
+                bounds.setLow(i, float(lo[i]))
+                bounds.setHigh(i, float(hi[i]))
+            space.setBounds(bounds)
+            space.setup()
+            si = ob.SpaceInformation(space)
+            checker = CoalValidityChecker(si, self.scene, padding=self.params.padding)
+            validator = _EngineCertificate(si, self.engine)
+            si.setStateValidityChecker(checker)
+            si.setMotionValidator(validator)
+            si.setup()
+            self._simplifier_si = si
+            self._simplifier_objects = (space, checker, validator)  # keep them alive
+        return self._simplifier_si
 
     # -- reporting ------------------------------------------------------------------------------
 
@@ -121,11 +263,52 @@ class CertifiedGCS(PlannerBase):
         return [] if self.last_result is None else list(self.last_result.anytime)
 
 
+def is_path_length(objective: Any) -> bool:
+    """Whether an OMPL objective is path length: a ``PathLengthOptimizationObjective`` whose
+    costs a Python subclass has not redefined."""
+    base = ob.PathLengthOptimizationObjective
+    if not isinstance(objective, base):
+        return False
+    cls = type(objective)
+    return all(
+        getattr(cls, name) is getattr(base, name)
+        for name in ("motionCost", "stateCost", "combineCosts", "identityCost", "isCostBetterThan")
+    )
+
+
+class _EngineCertificate(ob.MotionValidator):
+    """A motion validator that is the planner's certificate: the engine's prescreen (which only
+    rejects), then the certificate with the planner's settings, so OMPL's simplifier spends what
+    the planner would and accepts only certified motions."""
+
+    def __init__(self, si: Any, engine: CertifiedEngine) -> None:
+        super().__init__(si)
+        self._space = si.getStateSpace()
+        self._dim = int(si.getStateDimension())
+        self.engine = engine
+        self.valid_motions = 0
+        self.invalid_motions = 0
+
+    def checkMotion(self, s1: Any, s2: Any, lastValid: Any = None) -> bool:
+        """True when the engine certifies the motion ``s1 → s2``."""
+        cert = self.engine.certify(read_state(s1, self._dim), read_state(s2, self._dim))
+        if cert.certified:
+            self.valid_motions += 1
+            return True
+        self.invalid_motions += 1
+        if lastValid is not None:
+            lastValid.second = float(cert.last_valid_t)
+            if lastValid.first is not None:
+                self._space.interpolate(s1, s2, lastValid.second, lastValid.first)
+        return False
+
+
 __all__ = [
     "CertifiedGCS",
     "PlannerParams",
     "SolveReport",
     "SolveStatus",
+    "is_path_length",
     "path_from_waypoints",
     "read_state",
 ]

@@ -9,7 +9,12 @@ A query (:meth:`CertifiedEngine.solve`) runs rounds: sample the alive interfaces
 ``m0 · 2^r``), search the roadmap (A*, nodes joined when they share a region), certify the one
 candidate with the clearance certificate, repair dirty segments by in-region via points or
 blacklist the edge and search again, let only certified costs prune interfaces (the informed
-ellipse), and finally polish the best path on its corridor (SOCP) and certify the polish again.
+ellipse). Every certified path a round finds in a new corridor is post-processed at once
+(:meth:`CertifiedEngine.solve`): the corridor polish (SOCP, certified again), certified shortcuts,
+the certified local optimiser of :mod:`~ompl_gcscert.planners.shortening` and any improvers the
+caller adds. Each step that beats the incumbent replaces it at once (and is reported through
+``on_incumbent``), so the answer at any moment is the best certified path found by then and a
+time limit never throws finished post-processing away.
 """
 
 from __future__ import annotations
@@ -30,6 +35,18 @@ from ..regions.library import RegionLibrary
 from .checks import check_planner_inputs
 from .params import PlannerParams, SolveReport, SolveStatus
 from .roadmap import GOAL, START, EdgeRecord, InterfaceRoadmap
+from .shortening import PathShortener
+
+#: ``on_incumbent(path, cost)``: a new certified incumbent (waypoints (n, dim), length rad / m).
+IncumbentCallback = Callable[[np.ndarray, float], None]
+#: ``improver(path, ptc) -> path or None``: a certified local optimiser the caller adds (its output
+#: is checked again: every segment certified, or a piece of a segment the query certified).
+Improver = Callable[[np.ndarray, Callable[[], bool]], "np.ndarray | None"]
+#: Floor of the corner cuts' ``t`` (share of the path length) while corridors are processed;
+#: the incumbent's refinement after the rounds halves it down to ``FINE_CUT``.
+COARSE_CUT, FINE_CUT = 2e-3, 2.5e-4
+#: The post-processing steps, in the order they run, as named in ``SolveReport.gains``.
+STEPS = ("rounds", "polish", "shortcut", "cut_corners", "improvers", "repolish")
 
 log = logging.getLogger("ompl_gcscert")
 
@@ -54,15 +71,18 @@ class _Query:
     t0: float
     ptc: Callable[[], bool]
     stats: _QueryStats
-    best_cost: float = math.inf
+    on_incumbent: IncumbentCallback | None = None
+    best_cost: float = math.inf  # the incumbent: the best certified path so far, post-processed
     best_path: np.ndarray | None = None
     best_seq: Any = ()
+    raw_best: float = math.inf  # best certified roadmap path (drives the search and the pruning)
     t_first: float = math.inf
     pol_cost: float = math.inf
     # certified paths by region sequence (corridor): (cost, waypoints, edge regions)
     corridors: dict[tuple, tuple[float, np.ndarray, list]] = field(default_factory=dict)
-    polished_keys: set[tuple] = field(default_factory=set)  # corridors polished in this query
+    polished_keys: set[tuple] = field(default_factory=set)  # corridors post-processed
     blocked_query: set[tuple[int, int]] = field(default_factory=set)  # failed endpoint edges
+    gains: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STEPS, 0.0))
 
 
 class CertifiedEngine:
@@ -76,6 +96,11 @@ class CertifiedEngine:
         The collision oracle of every certificate.
     params : PlannerParams, optional
         Settings (defaults: the paper's benchmark configuration).
+    improvers : sequence of (name, callable), optional
+        Beyond the paper: certified local optimisers run on every post-processed path after the
+        engine's own (``improver(path, ptc) -> path or None``); the engine checks their output
+        again (:meth:`accept_improved`). ``CertifiedGCS`` adds OMPL's ``PathSimplifier`` here
+        when ``params.ompl_simplifier`` is on.
 
     Attributes
     ----------
@@ -86,12 +111,18 @@ class CertifiedEngine:
     """
 
     def __init__(
-        self, library: RegionLibrary, scene: Any, params: PlannerParams | None = None
+        self,
+        library: RegionLibrary,
+        scene: Any,
+        params: PlannerParams | None = None,
+        improvers: list[tuple[str, Improver]] | None = None,
     ) -> None:
         check_planner_inputs("CertifiedGCS", library, scene)
         self.library = library
         self.scene = scene
         self.params = params or PlannerParams()
+        self.improvers = list(improvers or [])
+        self._recorded: list[tuple[np.ndarray, np.ndarray]] | None = None  # see accept_improved
         self.L = self.params.L or scene.lipschitz
         self.roadmap = InterfaceRoadmap(library, scene, self.params)
         self._if_box = self._interface_boxes()
@@ -148,7 +179,7 @@ class CertifiedEngine:
                     0.0,
                     math.nan,
                 )
-        return certify_segment(
+        cert = certify_segment(
             self.scene,
             a,
             b,
@@ -159,6 +190,9 @@ class CertifiedEngine:
             padding=p.padding,
             check=False,
         )
+        if cert.certified and self._recorded is not None:
+            self._recorded.append((np.array(a, dtype=float), np.array(b, dtype=float)))
+        return cert
 
     def prescreen(
         self, a: np.ndarray, b: np.ndarray, step: float
@@ -239,8 +273,6 @@ class CertifiedEngine:
             self.roadmap.edges[key] = EdgeRecord(via is not None, stored, cost)
         return via
 
-    # -- search ---------------------------------------------------------------------------------
-
     # -- one query ------------------------------------------------------------------------------
 
     def solve(
@@ -250,10 +282,13 @@ class CertifiedEngine:
         *,
         ptc: Callable[[], bool] | None = None,
         lower_bound: float | None = None,
+        on_incumbent: IncumbentCallback | None = None,
     ) -> SolveReport:
         """Plan ``q_start → q_goal`` (rad / m); never returns an uncertified path.
 
-        ``ptc()`` True stops the query (its best certified path so far, or ``timeout``);
+        ``ptc()`` True stops the query: its incumbent (the best certified path so far, with every
+        post-processing step finished by then), or ``timeout``. ``on_incumbent(path, cost)`` is
+        called with every new incumbent (each certified, each cheaper than the last).
         ``lower_bound`` (rad / m) replaces ``|q_goal − q_start|`` as the bound of ``gamma``.
         """
         t0 = time.perf_counter()
@@ -264,7 +299,7 @@ class CertifiedEngine:
         qs = scene.check_configuration(q_start)
         qg = scene.check_configuration(q_goal)
         lb = float(np.linalg.norm(qg - qs)) if lower_bound is None else float(lower_bound)
-        q = _Query(qs, qg, lb, t0, ptc, stats)
+        q = _Query(qs, qg, lb, t0, ptc, stats, on_incumbent)
 
         if not scene.is_valid(qs, check=False):
             return self._report(
@@ -282,17 +317,16 @@ class CertifiedEngine:
         )
 
         if p.shortcut and self.certify(qs, qg).certified:  # nothing beats the straight segment
-            now = time.perf_counter() - t0
-            stats.anytime.append((now, lb))
+            self._offer(q, np.vstack([qs, qg]), (), "rounds")
             return self._report(
                 q,
                 SolveStatus.CERTIFIED,
                 "certified (straight segment)",
-                np.vstack([qs, qg]),
+                q.best_path,
                 lb,
                 lb,
                 lb,
-                now,
+                q.t_first,
                 0,
             )
         reg_s = tuple(int(r) for r in lib.regions_containing(qs))
@@ -320,8 +354,10 @@ class CertifiedEngine:
             if not self.roadmap.ensure_samples(alive, budget, ptc):
                 reason = "time limit"
                 break
-            # roadmap of this round: endpoints + accepted samples of alive interfaces in the ellipse
-            ids, X_nodes, regions = self.roadmap.round_nodes(alive, budget, qs, qg, q.best_cost)
+            # roadmap of this round: endpoints + accepted samples of alive interfaces in the
+            # ellipse of the best certified roadmap path (post-processed paths leave the regions:
+            # their cost bounds no roadmap path)
+            ids, X_nodes, regions = self.roadmap.round_nodes(alive, budget, qs, qg, q.raw_best)
             links = self._endpoint_links(qs, reg_s, X_nodes, regions, START, ids, stats)
             linkg = self._endpoint_links(qg, reg_g, X_nodes, regions, GOAL, ids, stats)
             if links is None or linkg is None:
@@ -338,13 +374,13 @@ class CertifiedEngine:
             regs = self._attach_links(regs, links, linkg, len(all_ids))
             edges = self.roadmap.edges
             blocked = {k for k, e in edges.items() if not e.certified} | q.blocked_query
-            shared = alive.all() and not math.isfinite(q.best_cost) and links == [] and linkg == []
+            shared = alive.all() and not math.isfinite(q.raw_best) and links == [] and linkg == []
             graph = self.roadmap.round_graph(
                 X, regs, all_ids, (budget, self.roadmap.merges, ids.tobytes()) if shared else None
             )
             certified_path = self._certified_path(q, X, regs, all_ids, blocked, graph)
             if certified_path is not None:
-                self._record(q, *certified_path)
+                self._process(q, *certified_path)
                 if p.stop_at_first:
                     break
             if q.best_path is None:
@@ -361,14 +397,28 @@ class CertifiedEngine:
                     break
                 continue
             if p.informed != "off":
-                alive &= self.informed_alive(qs, qg, q.best_cost)
+                alive &= self.informed_alive(qs, qg, q.raw_best)
 
+        if q.best_path is not None and p.shortcut and p.cut_corners and not p.stop_at_first:
+            self._refine(q)
         if q.best_path is None:
             status = SolveStatus.TIMEOUT if reason == "time limit" else SolveStatus.REFUSED
             if reason == "no path through the region graph":
                 reason = self._refusal_reason(stats, reason)
             return self._report(q, status, reason, rounds=rounds_run)
-        return self._finish(q, rounds_run)
+        region_seq = [r for r in q.best_seq if isinstance(r, int)]
+        return self._report(
+            q,
+            SolveStatus.CERTIFIED,
+            "certified",
+            q.best_path,
+            q.best_cost,
+            q.raw_best,
+            q.pol_cost,
+            q.t_first,
+            rounds_run,
+            _dedupe(region_seq),
+        )
 
     def _certified_path(
         self,
@@ -411,30 +461,179 @@ class CertifiedEngine:
                 return np.array(W), seq
         return None
 
-    def _record(self, q: _Query, W: np.ndarray, seq: list) -> None:
-        """Keep a round's certified path: the best per corridor, and the incumbent if cheaper
-        (the first incumbent is polished at once)."""
-        p, stats = self.params, q.stats
+    # -- the incumbent and its post-processing ---------------------------------------------------
+
+    def _offer(self, q: _Query, W: np.ndarray, seq: Any, step: str) -> bool:
+        """Make the certified path ``W`` the incumbent if it is cheaper (True then): recorded on the
+        anytime curve, its gain booked to ``step``, reported through ``on_incumbent``."""
+        cost = _length(W)
+        if not cost < q.best_cost - 1e-12:
+            return False
+        if math.isfinite(q.best_cost):
+            q.gains[step] += q.best_cost - cost
+        q.best_cost, q.best_path, q.best_seq = cost, np.asarray(W, dtype=float), seq
+        now = time.perf_counter() - q.t0
+        q.t_first = min(q.t_first, now)
+        q.stats.anytime.append((now, cost))
+        if q.on_incumbent is not None:
+            q.on_incumbent(q.best_path, cost)
+        return True
+
+    def _process(self, q: _Query, W: np.ndarray, seq: list) -> None:
+        """A round's certified roadmap path: the incumbent if cheaper, then, in a corridor not
+        post-processed yet (at most ``polish_corridors`` per query), every post-processing step,
+        each result offered as the incumbent as soon as it is certified."""
+        p, ptc = self.params, q.ptc
         cost = _length(W)
         key = tuple(_dedupe([r for r in seq if isinstance(r, int)]))
         if key not in q.corridors or cost < q.corridors[key][0]:
             q.corridors[key] = (cost, W, seq)
-        if cost < q.best_cost - 1e-12:
-            first = q.best_path is None
-            q.best_cost, q.best_path, q.best_seq = cost, W, seq
-            now = time.perf_counter() - q.t0
-            q.t_first = min(q.t_first, now)
-            stats.anytime.append((now, cost))
-            if first and p.polish and not p.stop_at_first and not q.ptc():
-                # polish the first incumbent at once: later rounds can use the whole time
-                # budget, and a time-limited run should still return a polished answer
-                polished = self._polish(W, seq, stats)
-                q.polished_keys.add(key)
-                if polished is not None:
-                    q.pol_cost = min(q.pol_cost, polished[1])  # as for the polishes at the end
-                    if polished[1] < q.best_cost - 1e-12:
-                        q.best_path, q.best_cost = polished
-                        stats.anytime.append((time.perf_counter() - q.t0, q.best_cost))
+        q.raw_best = min(q.raw_best, cost)
+        self._offer(q, W, seq, "rounds")
+        if key in q.polished_keys or len(q.polished_keys) >= p.polish_corridors:
+            return
+        if p.stop_at_first and q.polished_keys:
+            return
+        q.polished_keys.add(key)
+        cur, cur_cost = W, cost
+        if p.polish and not ptc():
+            polished = self._polish(W, seq, q.stats)
+            if polished is not None:
+                q.pol_cost = min(q.pol_cost, polished[1])
+                if polished[1] < cur_cost - 1e-12:
+                    cur, cur_cost = polished
+                    self._offer(q, cur, seq, "polish")
+        if not p.shortcut:
+            return
+        cur, cur_cost = self._post_shorten(q, cur, cur_cost, seq)
+        if p.repolish and not p.stop_at_first and not ptc():
+            again = self._repolish(q, cur)
+            if again is not None and again[1] < cur_cost - 1e-12:
+                self._offer(q, again[0], again[2], "repolish")
+                self._post_shorten(q, again[0], again[1], again[2])
+
+    def _post_shorten(
+        self, q: _Query, W: np.ndarray, cost: float, seq: Any
+    ) -> tuple[np.ndarray, float]:
+        """Certified shortcuts, the corner cuts (``cut_corners``) and the caller's improvers on
+        ``W``: the shortest certified result and its cost."""
+        p, ptc = self.params, q.ptc
+        # coarse here (every corridor gets its turn before the rounds go on); the incumbent is
+        # refined with finer cuts once the rounds are done (:meth:`_refine`)
+        shortener = PathShortener(self._check, first_cut=COARSE_CUT, min_cut=COARSE_CUT, tol=1e-3)
+        if ptc():
+            return W, cost
+        short = shortener.shortcut(W, ptc)
+        c = _length(short)
+        if c < cost - 1e-12:
+            W, cost = short, c
+            self._offer(q, W, seq, "shortcut")
+        if p.stop_at_first:  # the first path, polished and shortcut: nothing slower
+            return W, cost
+        if p.cut_corners and not ptc():
+            state = {"W": W, "cost": cost}
+
+            def better(path: np.ndarray, length: float) -> None:
+                state["W"], state["cost"] = path, length
+                self._offer(q, path, seq, "cut_corners")
+
+            shortener.run(W, ptc, better)
+            W, cost = state["W"], state["cost"]
+        for _name, improve in self.improvers:
+            if ptc():
+                break
+            out = self.accept_improved(W, improve, ptc)
+            if out is not None and _length(out) < cost - 1e-12:
+                W, cost = out, _length(out)
+                self._offer(q, W, seq, "improvers")
+        return W, cost
+
+    def _refine(self, q: _Query) -> None:
+        """After the rounds: finer corner cuts on the incumbent until they stop paying."""
+        if q.ptc():
+            return
+        seq = q.best_seq
+        shortener = PathShortener(self._check, first_cut=COARSE_CUT / 2, min_cut=FINE_CUT, tol=1e-4)
+        shortener.run(q.best_path, q.ptc, lambda W, c: self._offer(q, W, seq, "cut_corners"))
+
+    def _check(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """The segment check of the post-processing: :meth:`certify` (prescreen, certificate)."""
+        return self.certify(a, b).certified
+
+    def accept_improved(
+        self, W: np.ndarray, improve: Improver, ptc: Callable[[], bool]
+    ) -> np.ndarray | None:
+        """Run an outside improver on the certified path ``W`` and check what it returns: kept only
+        when it joins the same endpoints and every segment was certified while it ran (through
+        :meth:`certify`), is a piece of such a segment or of a segment of ``W``, or is certified
+        now. None otherwise."""
+        self._recorded = []
+        try:
+            out = improve(np.asarray(W, dtype=float), ptc)
+        finally:
+            known, self._recorded = self._recorded, None
+        if out is None:
+            return None
+        out = np.asarray(out, dtype=float)
+        if out.ndim != 2 or len(out) < 2 or not np.all(np.isfinite(out)):
+            return None
+        if not (np.array_equal(out[0], W[0]) and np.array_equal(out[-1], W[-1])):
+            return None
+        known.extend(zip(np.asarray(W[:-1], dtype=float), np.asarray(W[1:], dtype=float)))
+        for a, b in itertools.pairwise(out):
+            if not (_covered(a, b, known) or self.certify(a, b).certified):
+                return None
+        return out
+
+    def _repolish(self, q: _Query, W: np.ndarray) -> tuple[np.ndarray, float, list] | None:
+        """The corridor polish of the region sequence the certified path ``W`` visits (sampled
+        every 0.05 rad / m along it; None when a stretch lies outside every region or the
+        polish does not certify)."""
+        seq = self.visited_regions(W)
+        if seq is None or not seq:
+            return None
+        corridor = tuple(seq)
+        if corridor in q.polished_keys:
+            return None
+        q.polished_keys.add(corridor)
+        polished = self._polish(W, list(seq), q.stats)
+        if polished is None:
+            return None
+        return polished[0], polished[1], list(seq)
+
+    def visited_regions(self, W: np.ndarray, step: float = 0.05) -> list[int] | None:
+        """A sequence of regions, consecutive ones intersecting, that contains the polyline ``W``
+        sampled every ``step`` (rad / m), each region held as long as possible; None when a
+        sample lies outside every region or no such sequence is found greedily."""
+        lib = self.library
+        pts = []
+        for a, b in itertools.pairwise(np.asarray(W, dtype=float)):
+            n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
+            pts.extend(a + (k / n) * (b - a) for k in range(n))
+        pts.append(np.asarray(W[-1], dtype=float))
+        member = [{int(r) for r in lib.regions_containing(x)} for x in pts]
+        if not member[0] or not all(member):
+            return None
+        seq: list[int] = []
+        i = 0
+        while i < len(pts):
+            # the region of member[i] (neighbouring the last one) that holds the longest run
+            cands = [r for r in member[i] if not seq or r == seq[-1] or r in lib.neighbors(seq[-1])]
+            if not cands:
+                return None
+            runs = {}
+            for r in cands:
+                j = i
+                while j < len(pts) and r in member[j]:
+                    j += 1
+                runs[r] = j
+            r = max(cands, key=lambda c: (runs[c], -c))
+            if not seq or seq[-1] != r:
+                seq.append(r)
+            if runs[r] == i:
+                return None
+            i = runs[r]
+        return seq
 
     def _refusal_reason(self, stats: _QueryStats, reason: str) -> str:
         """Why no roadmap path was found: blacklisted edges, or samples the oracle rejected."""
@@ -450,49 +649,6 @@ class CertifiedEngine:
                 f"({drawn - accepted} of {drawn} interface samples rejected by the oracle)"
             )
         return reason
-
-    def _finish(self, q: _Query, rounds_run: int) -> SolveReport:
-        """Polish the cheapest certified corridors, shortcut the best path, report it."""
-        p, stats, ptc = self.params, q.stats, q.ptc
-        best_cost = q.best_cost
-        raw_cost = min((c for c, _, _ in q.corridors.values()), default=best_cost)
-        final, final_seq = q.best_path, q.best_seq
-        if p.polish:
-            # every corridor a round certified, cheapest first: the best sampled path can lie in a
-            # corridor whose optimum is worse than another corridor's
-            cheapest = sorted(q.corridors.items(), key=lambda kv: kv[1][0])[: p.polish_corridors]
-            for key_c, (_c_raw, W_c, seq_c) in cheapest:
-                if ptc():
-                    break
-                if key_c in q.polished_keys:
-                    continue
-                polished = self._polish(W_c, seq_c, stats)
-                if polished is None:
-                    continue
-                W2, c2 = polished
-                q.pol_cost = min(q.pol_cost, c2)
-                if c2 < best_cost - 1e-12:
-                    final, final_seq, best_cost = W2, seq_c, c2
-                    stats.anytime.append((time.perf_counter() - q.t0, c2))
-        if p.shortcut and not ptc():
-            short = self._shortcut(final, ptc)
-            c3 = _length(short)
-            if c3 < best_cost - 1e-12:
-                final, best_cost = short, c3
-                stats.anytime.append((time.perf_counter() - q.t0, c3))
-        region_seq = [r for r in final_seq if isinstance(r, int)]
-        return self._report(
-            q,
-            SolveStatus.CERTIFIED,
-            "certified",
-            final,
-            best_cost,
-            raw_cost,
-            q.pol_cost,
-            q.t_first,
-            rounds_run,
-            _dedupe(region_seq),
-        )
 
     def _report(
         self,
@@ -532,6 +688,7 @@ class CertifiedEngine:
             reason,
             list(stats.anytime),
             tuple(seq),
+            dict(q.gains),
         )
         log.info(
             "CertifiedGCS: %s (%s) cost %.4f in %.3f s", status.value, reason, cost, rep.solve_time
@@ -597,28 +754,6 @@ class CertifiedEngine:
                 alive[k] = self._ell[k] <= c + 1e-9
         return alive
 
-    # -- shortcut -----------------------------------------------------------------------------
-
-    def _shortcut(
-        self, W: np.ndarray, ptc: Callable[[], bool], max_certificates: int = 60
-    ) -> np.ndarray:
-        """Greedy certified shortcuts: from each kept waypoint, the farthest one reachable by a
-        certified straight segment (regions do not matter: the certificate is the proof)."""
-        W = np.asarray(W)
-        out, i, spent = [W[0]], 0, 0
-        while i < len(W) - 1:
-            j = len(W) - 1
-            while j > i + 1 and spent < max_certificates and not ptc():
-                spent += 1
-                if self.certify(W[i], W[j]).certified:
-                    break
-                j -= 1
-            else:  # no certified shortcut from W[i] (or out of budget): keep the next waypoint
-                j = i + 1
-            out.append(W[j])
-            i = j
-        return np.array(out)
-
     # -- polish -------------------------------------------------------------------------------
 
     def _polish(self, W: np.ndarray, seq: list, stats: _QueryStats):
@@ -672,6 +807,26 @@ def _pull_inside(A: np.ndarray, b: np.ndarray, center: np.ndarray, z: np.ndarray
 def _length(W) -> float:
     W = np.asarray(W, dtype=float)
     return float(np.sum(np.linalg.norm(np.diff(W, axis=0), axis=1))) if len(W) > 1 else 0.0
+
+
+def _covered(a: np.ndarray, b: np.ndarray, segments: list[tuple[np.ndarray, np.ndarray]]) -> bool:
+    """Whether ``a → b`` is one of ``segments`` or lies on one of them (to 1e-9 of its length)."""
+    for u, v in segments:
+        d = v - u
+        dd = float(d @ d)
+        if dd == 0.0:
+            continue
+        ta, tb = float((a - u) @ d) / dd, float((b - u) @ d) / dd
+        tol = 1e-9
+        if not (-tol <= ta <= 1 + tol and -tol <= tb <= 1 + tol):
+            continue
+        scale = 1e-9 * math.sqrt(dd)
+        if (
+            np.linalg.norm(a - (u + ta * d)) <= scale
+            and np.linalg.norm(b - (u + tb * d)) <= scale
+        ):
+            return True
+    return False
 
 
 def _dedupe(seq: list) -> list:

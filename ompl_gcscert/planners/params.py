@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,8 +56,9 @@ class PlannerParams:
     polish : bool
         Run the corridor SOCP on certified paths and re-certify the result.
     polish_corridors : int
-        Distinct region sequences (corridors) of the rounds' certified paths that are polished,
-        cheapest first (the paper polishes the best one only: 1).
+        Distinct region sequences (corridors) of the rounds' certified paths that are
+        post-processed (polish, shortcuts, corner cuts, ...), in the order the rounds find them,
+        each cheaper than the last (the paper polishes the best one only: 1).
     shortcut : bool
         Beyond the paper: try the straight segment q_s → q_g first, and after the polish replace
         runs of waypoints by certified straight segments (inside the regions or not: the
@@ -66,7 +68,8 @@ class PlannerParams:
         m, at most 64 per segment, bisection order) reject segments through a collision for a
         few cheap checks; 0 turns it off. It only ever rejects (the certificate alone accepts).
     stop_at_first : bool
-        Return the first certified path (skip further rounds; the polish still runs).
+        Return the first certified path (skip further rounds; the polish and the vertex shortcuts
+        still run, the corner cuts, improvers and re-polish do not).
     connect_k : int
         Nearest roadmap nodes tried when the start or goal lies outside every region.
     mixing : int
@@ -76,6 +79,19 @@ class PlannerParams:
         Inward pull of the ``contour_in`` sampler (fraction of the way to the centre).
     seed : int
         Seed of every random choice (interface samples, repair via points).
+    cut_corners : bool
+        Beyond the paper: the certified local optimiser (:mod:`~ompl_gcscert.planners.shortening`:
+        corner cuts and vertex shortcuts, every new segment certified) on every post-processed
+        path until it stops paying; only with ``shortcut`` on. Default on.
+    repolish : bool
+        Beyond the paper: after the local moves, polish the region sequence the improved path
+        visits (when it stays inside the regions), certify it and improve it again. Default on.
+    ompl_simplifier : bool
+        Beyond the paper, ``CertifiedGCS`` only: after the local optimiser, OMPL's
+        ``og.PathSimplifier`` moves (vertex reduction, shortcuts, collapsing close vertices,
+        B-spline smoothing) through a motion validator that is the planner's certificate, so
+        each move is certified by construction. Default off (it costs more than it gains on the
+        shipped libraries: ``benchmarks/bench_anytime.py --steps``).
     """
 
     sampler: str = "center"
@@ -99,6 +115,9 @@ class PlannerParams:
     lam: float = 0.1
     mixing: int = 20
     seed: int = 0
+    cut_corners: bool = True
+    repolish: bool = True
+    ompl_simplifier: bool = False
 
     def __post_init__(self) -> None:
         if self.sampler not in SAMPLERS:
@@ -170,11 +189,21 @@ class SolveReport:
     reason: str
     anytime: list[tuple[float, float]] = field(default_factory=list)
     region_sequence: tuple[int, ...] = ()
+    #: cost removed by each step of the post-processing (``engine.STEPS``; rad / m): ``rounds``
+    #: by cheaper roadmap paths, then ``polish``, ``shortcut``, ``cut_corners``, ``improvers``,
+    #: ``repolish`` by their improvements of the incumbent
+    gains: dict[str, float] = field(default_factory=dict)
 
     @property
     def certified(self) -> bool:
         """Whether a certified path is delivered."""
         return self.status is SolveStatus.CERTIFIED
+
+    @classmethod
+    def without_path(cls, status: SolveStatus, reason: str, solve_time: float = 0.0) -> SolveReport:
+        """The report of a query refused before it ran (no path, nothing spent)."""
+        inf = math.inf
+        return cls(status, None, inf, inf, inf, 0.0, inf, inf, solve_time, 0, 0, 0, 0, 0, 0, reason)
 
     def as_properties(self) -> dict[str, str]:
         """Per-run facts as OMPL benchmark properties (``"name TYPE" -> str``)."""
@@ -194,4 +223,5 @@ class SolveReport:
             "searches INTEGER": str(self.searches),
             "cached certificates INTEGER": str(self.certified_segments_cached),
             "reason STRING": self.reason.replace(";", ",")[:200],
+            **{f"gain {k.replace('_', ' ')} REAL": format_real(v) for k, v in self.gains.items()},
         }
