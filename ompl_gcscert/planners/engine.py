@@ -59,6 +59,7 @@ class _QueryStats:
     searches: int = 0
     cached_hits: int = 0
     anytime: list[tuple[float, float]] = field(default_factory=list)
+    queries_to_first: int = -1  # clearance queries until the first certified path
 
 
 @dataclass
@@ -83,6 +84,8 @@ class _Query:
     polished_keys: set[tuple] = field(default_factory=set)  # corridors post-processed
     blocked_query: set[tuple[int, int]] = field(default_factory=set)  # failed endpoint edges
     gains: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STEPS, 0.0))
+    refiner: PathShortener | None = None  # the fine corner cuts of the incumbent (_refine)
+    refined: np.ndarray | None = None  # the incumbent they refine
 
 
 class CertifiedEngine:
@@ -345,10 +348,16 @@ class CertifiedEngine:
         alive = np.ones(len(lib.interfaces), dtype=bool)
         rounds_run = 0
         reason = "no path through the region graph"
+        refine = p.shortcut and p.cut_corners and not p.stop_at_first
         for rnd in range(p.rounds):
             if ptc():
                 reason = "time limit"
                 break
+            if refine and rnd > 0:  # refinement passes between the rounds, doubling as they do
+                self._refine(q, 2 ** (rnd - 1))
+                if ptc():
+                    reason = "time limit"
+                    break
             rounds_run = rnd + 1
             budget = p.m0 * 2**rnd
             if not self.roadmap.ensure_samples(alive, budget, ptc):
@@ -399,7 +408,7 @@ class CertifiedEngine:
             if p.informed != "off":
                 alive &= self.informed_alive(qs, qg, q.raw_best)
 
-        if q.best_path is not None and p.shortcut and p.cut_corners and not p.stop_at_first:
+        if refine:
             self._refine(q)
         if q.best_path is None:
             status = SolveStatus.TIMEOUT if reason == "time limit" else SolveStatus.REFUSED
@@ -473,7 +482,9 @@ class CertifiedEngine:
             q.gains[step] += q.best_cost - cost
         q.best_cost, q.best_path, q.best_seq = cost, np.asarray(W, dtype=float), seq
         now = time.perf_counter() - q.t0
-        q.t_first = min(q.t_first, now)
+        if not math.isfinite(q.t_first):
+            q.t_first = now
+            q.stats.queries_to_first = self.scene.counters.clearance_queries - q.stats.queries0
         q.stats.anytime.append((now, cost))
         if q.on_incumbent is not None:
             q.on_incumbent(q.best_path, cost)
@@ -548,13 +559,30 @@ class CertifiedEngine:
                 self._offer(q, W, seq, "improvers")
         return W, cost
 
-    def _refine(self, q: _Query) -> None:
-        """After the rounds: finer corner cuts on the incumbent until they stop paying."""
-        if q.ptc():
+    def _refine(self, q: _Query, passes: int | None = None) -> None:
+        """Finer corner cuts on the incumbent, at most ``passes`` passes of them (None: until they
+        stop paying), going on where the last call stopped while the incumbent is the one it
+        refined. The rounds and the refinement share the time: :meth:`solve` calls it before round
+        ``r`` with ``2^(r-1)`` passes (as the rounds double) and without a limit once the rounds
+        are done. Counted in passes, not seconds, so the same query always takes the same steps
+        whatever the machine's load: an answer at a later time is never worse."""
+        if q.ptc() or q.best_path is None:
+            return
+        if q.refiner is None or q.refined is not q.best_path:
+            q.refiner = PathShortener(
+                self._check, first_cut=COARSE_CUT / 2, min_cut=FINE_CUT, tol=1e-4
+            )
+            q.refiner.floor = COARSE_CUT / 2  # the coarse passes and long shortcuts are done
+        if q.refiner.converged:
             return
         seq = q.best_seq
-        shortener = PathShortener(self._check, first_cut=COARSE_CUT / 2, min_cut=FINE_CUT, tol=1e-4)
-        shortener.run(q.best_path, q.ptc, lambda W, c: self._offer(q, W, seq, "cut_corners"))
+
+        def better(W: np.ndarray, c: float) -> None:
+            if self._offer(q, W, seq, "cut_corners"):
+                q.refined = q.best_path
+
+        q.refined = q.best_path
+        q.refiner.run(q.best_path, q.ptc, better, max_passes=passes)
 
     def _check(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The segment check of the post-processing: :meth:`certify` (prescreen, certificate)."""
@@ -596,7 +624,7 @@ class CertifiedEngine:
         if corridor in q.polished_keys:
             return None
         q.polished_keys.add(corridor)
-        polished = self._polish(W, list(seq), q.stats)
+        polished = self._polish(W, list(seq), q.stats, keep_raw=False)
         if polished is None:
             return None
         return polished[0], polished[1], list(seq)
@@ -689,6 +717,7 @@ class CertifiedEngine:
             list(stats.anytime),
             tuple(seq),
             dict(q.gains),
+            stats.queries_to_first,
         )
         log.info(
             "CertifiedGCS: %s (%s) cost %.4f in %.3f s", status.value, reason, cost, rep.solve_time
@@ -756,39 +785,83 @@ class CertifiedEngine:
 
     # -- polish -------------------------------------------------------------------------------
 
-    def _polish(self, W: np.ndarray, seq: list, stats: _QueryStats):
-        """Corridor SOCP on the region sequence of ``W``, then certify (with repair) again."""
+    def _polish(self, W: np.ndarray, seq: list, stats: _QueryStats, *, keep_raw: bool = True):
+        """Corridor SOCP on the region sequence of ``W``, then certify (with repair) again.
+
+        ``seq`` holds the region (or endpoint link) of each edge of ``W``. Where a polished
+        segment fails its certificate and its repair, the polish keeps ``W``'s own crossing at
+        that segment's polished end (``keep_raw``; beyond the paper): segment by segment, the
+        crossings become the raw path's until the segments certify, and a region whose both
+        crossings are raw keeps ``W``'s certified piece in it. So the result is certified, never
+        None when ``keep_raw`` (in the worst case it is ``W``). Without ``keep_raw`` (``seq`` a
+        plain region sequence) a failing segment gives None."""
         corridor = _dedupe([r for r in seq if isinstance(r, int)])
         if not corridor:
             return None
         # endpoints connected by links (outside every region) keep their link segments
         head = 1 if seq and isinstance(seq[0], str) else 0
         tail = 1 if seq and isinstance(seq[-1], str) else 0
-        a, b = W[head], W[len(W) - 1 - tail]
+        ia, ib = head, len(W) - 1 - tail
+        a, b = W[ia], W[ib]
         regions = [self.library.regions[r] for r in corridor]
         res = corridor_polish(regions, a, b)
         if res.status != "optimal":
             return None
         P = res.waypoints
-        out = [W[0]] if head else []
-        out.append(P[0])
-        for s in range(len(P) - 1):
-            x, y = P[s], P[s + 1]
-            cert = self.certify(x, y)
-            if not cert.certified:
-                if cert.failure_q is None:
-                    return None
-                rng = np.random.default_rng([self.params.seed, 104729, s])
-                z = self._repair(x, y, corridor[s], np.asarray(cert.failure_q), rng)
-                if z is None:
-                    return None
-                stats.repairs += 1
-                out.append(z)
-            out.append(y)
-        if tail:
-            out.append(W[-1])
+        k = len(corridor)
+        # W's crossings: the vertex where the region of its edges changes (one per interface)
+        cross = [e + 1 for e in range(len(seq) - 1)
+                 if isinstance(seq[e], int) and isinstance(seq[e + 1], int) and seq[e] != seq[e + 1]]
+        keep_raw = keep_raw and len(seq) == len(W) - 1 and len(cross) == k - 1
+        raw = [False] * (k - 1)  # interface s uses W's crossing instead of the polished one
+        idx = lambda s: ia if s < 0 else ib if s >= k - 1 else cross[s]
+        end = lambda s: W[idx(s)] if (s < 0 or s >= k - 1 or raw[s]) else P[s + 1]
+        pieces: list[list[np.ndarray] | None] = [None] * k
+        s = 0
+        while s < k:
+            left_raw = s == 0 or raw[s - 1]  # the near end is W's vertex (or the start)
+            right_raw = s == k - 1 or raw[s]
+            # both ends W's vertices: W's own certified piece in region s is the fallback
+            own = list(W[idx(s - 1) + 1 : idx(s) + 1]) if keep_raw and left_raw and right_raw else None
+            if own is not None and len(own) == 1:
+                pieces[s] = own
+                s += 1
+                continue
+            piece = self._certified_piece(end(s - 1), end(s), corridor[s], s, stats)
+            piece = piece if piece is not None else own
+            if piece is not None:
+                pieces[s] = piece
+                s += 1
+                continue
+            if not keep_raw:
+                return None
+            if not right_raw:
+                raw[s] = True  # try W's crossing at the far end
+            else:
+                raw[s - 1] = True  # and at the near end: region s - 1 again
+                s -= 1
+        out = list(W[:ia]) + [W[ia]]
+        for piece in pieces:
+            out.extend(piece)
+        out.extend(W[ib + 1 :])
         out = np.array(out)
         return out, _length(out)
+
+    def _certified_piece(
+        self, x: np.ndarray, y: np.ndarray, region: int, s: int, stats: _QueryStats
+    ) -> list[np.ndarray] | None:
+        """``[y]`` when ``x → y`` certifies, ``[z, y]`` with an in-region repair ``z``, or None."""
+        cert = self.certify(x, y)
+        if cert.certified:
+            return [y]
+        if cert.failure_q is None:
+            return None
+        rng = np.random.default_rng([self.params.seed, 104729, s])
+        z = self._repair(x, y, region, np.asarray(cert.failure_q), rng)
+        if z is None:
+            return None
+        stats.repairs += 1
+        return [z, y]
 
 
 def _pull_inside(A: np.ndarray, b: np.ndarray, center: np.ndarray, z: np.ndarray) -> np.ndarray:

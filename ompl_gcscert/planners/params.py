@@ -193,6 +193,7 @@ class SolveReport:
     #: by cheaper roadmap paths, then ``polish``, ``shortcut``, ``cut_corners``, ``improvers``,
     #: ``repolish`` by their improvements of the incumbent
     gains: dict[str, float] = field(default_factory=dict)
+    clearance_queries_to_first: int = -1  # spent until the first certified path (-1: none)
 
     @property
     def certified(self) -> bool:
@@ -217,6 +218,7 @@ class SolveReport:
             "gamma REAL": format_real(self.gamma),
             "lower bound REAL": format_real(self.lower_bound),
             "clearance queries INTEGER": str(self.clearance_queries),
+            "clearance queries to first INTEGER": str(self.clearance_queries_to_first),
             "repairs INTEGER": str(self.repairs),
             "blacklisted edges INTEGER": str(self.blacklisted_edges),
             "rounds INTEGER": str(self.rounds),

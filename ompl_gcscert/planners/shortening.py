@@ -33,6 +33,8 @@ import numpy as np
 
 __all__ = ["PathShortener", "ShortenerStats", "path_length"]
 
+#: How many vertices on the shortcuts between corner-cut passes look (the first call looks at all).
+LOCAL = 4
 #: A check of the straight segment ``a → b``: True only when it is certified.
 SegmentCheck = Callable[[np.ndarray, np.ndarray], bool]
 
@@ -85,6 +87,8 @@ class PathShortener:
         self.tol = float(tol)
         self.max_vertices = int(max_vertices)
         self.stats = ShortenerStats()
+        self.floor: float | None = None  # the corner cuts' current floor (share of the length)
+        self.converged = False
 
     def check(self, a: np.ndarray, b: np.ndarray) -> bool:
         """The segment check, counted."""
@@ -96,15 +100,20 @@ class PathShortener:
     # -- moves ---------------------------------------------------------------------------------
 
     def shortcut(
-        self, W: np.ndarray, ptc: Callable[[], bool], max_checks: int | None = None
+        self,
+        W: np.ndarray,
+        ptc: Callable[[], bool],
+        max_checks: int | None = None,
+        window: int | None = None,
     ) -> np.ndarray:
-        """Greedy certified shortcuts: from each kept vertex, the farthest later vertex joined by a
-        certified straight segment (at most ``max_checks`` checks, default ``4 · len(W)``)."""
+        """Greedy certified shortcuts: from each kept vertex, the farthest later vertex (at most
+        ``window`` vertices on) joined by a certified straight segment (at most ``max_checks``
+        checks, default ``4 · len(W)``)."""
         W = np.asarray(W, dtype=float)
         budget = 4 * len(W) if max_checks is None else int(max_checks)
         out, i, spent = [W[0]], 0, 0
         while i < len(W) - 1:
-            j = len(W) - 1
+            j = len(W) - 1 if window is None else min(len(W) - 1, i + window)
             while j > i + 1 and spent < budget and not ptc():
                 spent += 1
                 if self.check(W[i], W[j]):
@@ -159,32 +168,41 @@ class PathShortener:
         W: np.ndarray,
         ptc: Callable[[], bool],
         on_better: Callable[[np.ndarray, float], None] | None = None,
+        max_passes: int | None = None,
     ) -> np.ndarray:
-        """Shortcuts, then passes of corner cuts and shortcuts until they stop paying (or ``ptc``).
+        """Shortcuts, then passes of corner cuts and local shortcuts until they stop paying (or
+        ``ptc``, or ``max_passes`` passes in this call).
 
         ``on_better(path, length)`` is called after every pass that shortened the path, so a caller
-        interrupted by ``ptc`` keeps what the finished passes gained.
+        interrupted by ``ptc`` keeps what the finished passes gained. A later call goes on from the
+        floor this one reached (:attr:`floor`); :attr:`converged` says the finest floor stopped
+        paying.
         """
         W = np.asarray(W, dtype=float)
         best = path_length(W)
-        W2 = self.shortcut(W, ptc)
-        c2 = path_length(W2)
-        if c2 < best - 1e-12:
-            W, best = W2, c2
-            if on_better is not None:
-                on_better(W, best)
-        floor = self.first_cut
-        while not ptc() and len(W) > 2 and best > 0:
+        if self.floor is None:  # the first call: long shortcuts first
+            self.floor = self.first_cut
+            W2 = self.shortcut(W, ptc)
+            c2 = path_length(W2)
+            if c2 < best - 1e-12:
+                W, best = W2, c2
+                if on_better is not None:
+                    on_better(W, best)
+        passes = 0
+        while not ptc() and not self.converged and len(W) > 2 and best > 0:
+            if max_passes is not None and passes >= max_passes:
+                break
+            passes += 1
             self.stats.passes += 1
-            W2 = self.shortcut(self.cut_corners(W, ptc, floor * best), ptc)
+            W2 = self.shortcut(self.cut_corners(W, ptc, self.floor * best), ptc, window=LOCAL)
             c2 = path_length(W2)
             gained = best - c2
             if gained > 1e-12:
                 W, best = W2, c2
                 if on_better is not None:
                     on_better(W, best)
-            if gained < self.tol * best:
-                if floor <= self.min_cut * (1 + 1e-9):
-                    break
-                floor = max(self.min_cut, 0.5 * floor)
+            if gained < self.tol * best and not ptc():
+                if self.floor <= self.min_cut * (1 + 1e-9):
+                    self.converged = True
+                self.floor = max(self.min_cut, 0.5 * self.floor)
         return W

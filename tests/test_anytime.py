@@ -1,0 +1,200 @@
+"""CertifiedGCS as an anytime planner: more time is never worse, every improvement reaches the
+problem definition, OMPL's termination conditions and cost thresholds stop it, and objectives it
+cannot optimise are refused."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from ompl_gcscert.certify.certificate import verify_path
+from ompl_gcscert.certify.validators import make_setup
+from ompl_gcscert.harness.experiments import named_pairs
+from ompl_gcscert.ompl import ob
+from ompl_gcscert.planners.certified import CertifiedGCS, is_path_length
+from ompl_gcscert.planners.engine import STEPS, CertifiedEngine
+from ompl_gcscert.planners.ompl_io import waypoints
+from ompl_gcscert.planners.params import PlannerParams, SolveStatus
+from ompl_gcscert.regions.library import RegionLibrary
+from ompl_gcscert.scene import load_scene
+
+LIMITS = (0.5, 2.0, 8.0)
+
+
+def _arm(name):
+    scene = load_scene(name)
+    return scene, RegionLibrary.load(scene.default_library, scene)
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return _arm("panda_shelf")
+
+
+@pytest.fixture(scope="module")
+def floorplan():
+    return _arm("floorplan2d")
+
+
+def _timed(seconds):
+    deadline = time.perf_counter() + seconds
+    return lambda: time.perf_counter() > deadline
+
+
+def _monotone(scene, lib, pairs, limits=LIMITS, seed=0):
+    """Each query solved afresh at every limit (same seed): costs non-increasing (no answer costs
+    inf), certified at the longest limit."""
+    for a, b in pairs:
+        costs = []
+        for T in limits:
+            eng = CertifiedEngine(lib, scene, PlannerParams(seed=seed))
+            eng.prepare()
+            rep = eng.solve(scene.named(a), scene.named(b), ptc=_timed(T))
+            if rep.certified:
+                assert rep.cost == pytest.approx(rep.anytime[-1][1])
+                assert all(x[1] > y[1] for x, y in zip(rep.anytime, rep.anytime[1:]))
+            else:
+                assert rep.status is SolveStatus.TIMEOUT and T < limits[-1], (a, b, T, rep.reason)
+            costs.append(rep.cost)
+        assert math.isfinite(costs[-1])
+        assert all(later <= earlier + 1e-12 for earlier, later in zip(costs, costs[1:])), (a, b, costs)
+
+
+def test_more_time_never_costs_more_floorplan2d(floorplan):
+    scene, lib = floorplan
+    _monotone(scene, lib, [("start", "goal"), ("room_se", "room_nw")])
+
+
+def test_more_time_never_costs_more_panda_shelf(panda):
+    scene, lib = panda
+    pairs = named_pairs(scene, lib)
+    _monotone(scene, lib, [pairs[18], pairs[54]])
+
+
+@pytest.mark.slow
+def test_more_time_never_costs_more_on_more_task_queries():
+    for name, picks in (("panda_shelf", (36, 72, 90)), ("bimanual_shelf", (0, 9, 18))):
+        scene, lib = _arm(name)
+        pairs = named_pairs(scene, lib)
+        _monotone(scene, lib, [pairs[k % len(pairs)] for k in picks])
+
+
+def test_every_step_is_booked_and_the_answer_is_post_processed(panda):
+    scene, lib = panda
+    a, b = named_pairs(scene, lib)[18]
+    eng = CertifiedEngine(lib, scene, PlannerParams(rounds=2))
+    eng.prepare()
+    rep = eng.solve(scene.named(a), scene.named(b), ptc=_timed(3.0))
+    assert rep.certified and set(rep.gains) == set(STEPS)
+    assert rep.gains["polish"] > 0 and rep.gains["cut_corners"] > 0
+    first = rep.anytime[0][1]
+    assert first - rep.cost == pytest.approx(sum(rep.gains.values()))
+    assert rep.cost < rep.raw_cost and rep.cost < rep.polished_cost
+    assert 0 < rep.clearance_queries_to_first < rep.clearance_queries
+    assert verify_path(scene, rep.path, 2000).certified
+
+
+# -- OMPL -------------------------------------------------------------------------------------
+
+
+def _status(status):
+    """The status type of an ``ob.PlannerStatus`` (the object itself compares by identity)."""
+    return status.getStatus()
+
+
+def _setup(scene, lib, a, b, params=None):
+    ss = make_setup(scene)
+    planner = CertifiedGCS(ss.getSpaceInformation(), lib, scene, params)
+    ss.setPlanner(planner)
+    s, g = ob.State(ss.getStateSpace()), ob.State(ss.getStateSpace())
+    qa, qb = scene.named(a), scene.named(b)
+    for i in range(scene.dim):
+        s[i], g[i] = float(qa[i]), float(qb[i])
+    ss.setStartAndGoalStates(s, g)
+    return ss, planner
+
+
+def test_every_improvement_reaches_the_problem_definition(panda):
+    scene, lib = panda
+    a, b = named_pairs(scene, lib)[18]
+    ss, planner = _setup(scene, lib, a, b)
+    assert planner.getSpecs().optimizingPaths
+    assert _status(ss.solve(1.0)) == ob.PlannerStatus.EXACT_SOLUTION
+    pdef = ss.getProblemDefinition()
+    rep = planner.last_result
+    assert pdef.hasOptimizationObjective() and is_path_length(pdef.getOptimizationObjective())
+    assert pdef.getSolutionCount() == len(rep.anytime) > 1  # every incumbent, none twice
+    best = waypoints(pdef.getSolutionPath(), scene.dim)
+    np.testing.assert_allclose(best, rep.path)
+    assert pdef.getSolutionPath().length() == pytest.approx(rep.cost)
+    lengths = sorted(s.length_ for s in pdef.getSolutions())
+    assert lengths == pytest.approx(sorted(c for _, c in rep.anytime))
+
+
+def test_exact_solution_termination_stops_at_the_first_certified_path(panda):
+    scene, lib = panda
+    a, b = named_pairs(scene, lib)[54]
+    ss, planner = _setup(scene, lib, a, b)
+    ss.setup()
+    pdef = ss.getProblemDefinition()
+    t = time.perf_counter()
+    status = ss.solve(ob.exactSolnPlannerTerminationCondition(pdef))
+    took = time.perf_counter() - t
+    rep = planner.last_result
+    assert _status(status) == ob.PlannerStatus.EXACT_SOLUTION and rep.certified
+    assert len(rep.anytime) == 1 and pdef.getSolutionCount() == 1
+    assert rep.cost == pytest.approx(rep.anytime[0][1])
+    assert took < 5.0 and rep.solve_time < rep.time_to_first + 0.5
+    assert verify_path(scene, rep.path, 2000).certified
+
+
+def test_a_cost_threshold_stops_the_solve_when_a_certified_path_meets_it(panda):
+    scene, lib = panda
+    a, b = named_pairs(scene, lib)[54]
+    ss, planner = _setup(scene, lib, a, b)
+    ss.solve(1.0)
+    free = planner.last_result  # no threshold: the whole second
+    first, one_second = free.anytime[0][1], free.cost
+    threshold = 0.5 * (first + one_second)  # met after the first path, before the end
+
+    ss, planner = _setup(scene, lib, a, b)
+    obj = ob.PathLengthOptimizationObjective(ss.getSpaceInformation())
+    obj.setCostThreshold(ob.Cost(threshold))
+    ss.setOptimizationObjective(obj)
+    t = time.perf_counter()
+    assert _status(ss.solve(30.0)) == ob.PlannerStatus.EXACT_SOLUTION
+    took = time.perf_counter() - t
+    rep = planner.last_result
+    assert rep.cost < threshold and took < 5.0
+    pdef = ss.getProblemDefinition()
+    assert pdef.hasOptimizedSolution()  # OMPL's flag: the solution meets the objective
+    assert rep.anytime[-2][1] >= threshold  # it stopped at the first path under the threshold
+    assert verify_path(scene, rep.path, 2000).certified
+
+
+def test_an_objective_it_cannot_optimise_is_refused(floorplan):
+    scene, lib = floorplan
+    ss, planner = _setup(scene, lib, "start", "goal")
+    ss.setOptimizationObjective(ob.MaximizeMinClearanceObjective(ss.getSpaceInformation()))
+    status = ss.solve(1.0)
+    assert _status(status) == ob.PlannerStatus.ABORT
+    assert not ss.getProblemDefinition().hasSolution()
+    rep = planner.last_result
+    assert rep.status is SolveStatus.INVALID_INPUT and rep.path is None
+    assert "path length" in rep.reason and "Maximizing Minimum Clearance" in rep.reason
+    assert rep.as_properties()["certified BOOLEAN"] == "0"
+
+    class Weighted(ob.PathLengthOptimizationObjective):
+        def motionCost(self, s1, s2):  # a different cost: refused as well
+            return ob.Cost(2.0)
+
+    assert not is_path_length(Weighted(ss.getSpaceInformation()))
+    # path length itself, set by the user, is used as it is
+    ss2, planner2 = _setup(scene, lib, "start", "goal")
+    obj = ob.PathLengthOptimizationObjective(ss2.getSpaceInformation())
+    ss2.setOptimizationObjective(obj)
+    assert _status(ss2.solve(1.0)) == ob.PlannerStatus.EXACT_SOLUTION
+    assert math.isfinite(planner2.last_result.cost)
