@@ -4,7 +4,7 @@ Run (from the repository root):
 
     PYTHONPATH=. .venv/bin/python benchmarks/bench_anytime.py [--scenes panda_shelf bimanual_shelf]
         [--limit 12] [--times 1 5 30] [--arms CertifiedGCS RRTConnect+cert BITstar+cert AITstar+cert
-        GCSStar] [--jobs 2] [--out results/anytime] [--reuse] [--plot docs/figures/anytime]
+        GCSStar] [--jobs 2] [--out results/anytime] [--reuse [--rerun ARM ...]] [--plot docs/figures/anytime]
     PYTHONPATH=. .venv/bin/python benchmarks/bench_anytime.py --steps [--scenes ...] [--limit 12]
         [--time 5]
 
@@ -23,7 +23,8 @@ the scene's grasp pairs, and prints
   limit;
 
 and draws the curve (``--plot STEM``: ``STEM.png`` and ``STEM.svg`` in the project's style).
-``--reuse`` reads the runs of an earlier call from ``--out`` instead of running them again.
+``--reuse`` reads the runs of an earlier call from ``--out`` (one folder per scene, limit and arm)
+instead of running them again; ``--rerun ARM ...`` runs those arms again.
 
 ``--steps`` measures what each post-processing step buys, in this process (CertifiedGCS in a
 ``SimpleSetup``): the median cost at ``--time`` with the steps switched on one after the other,
@@ -62,8 +63,9 @@ GRID = (0.05, 0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
 
 
 def run_scene(scene_name: str, limit: int, times: list[float], arms: list[str], out: Path, jobs: int,
-              reuse: bool, params: dict[str, str]) -> dict[float, tuple[list[RunRecord], dict]]:
-    """Run (or read back) every time limit's benchmark of one scene: records and run rows."""
+              reuse: bool, params: dict[str, str], rerun: list[str]) -> dict[float, tuple[list[RunRecord], dict]]:
+    """Run (or read back) every time limit's benchmark of one scene, one folder per arm: records
+    and run rows (``--reuse`` reads an arm's earlier runs unless it is in ``rerun``)."""
     from concurrent.futures import ThreadPoolExecutor
 
     scene = load_scene(scene_name)
@@ -71,18 +73,22 @@ def run_scene(scene_name: str, limit: int, times: list[float], arms: list[str], 
     queries = select_queries(scene, lib, "grasp", limit)
     res = {}
     for T in times:
-        where = out / scene_name / f"t{T:g}"
-        runs = where / "runs.json"
-        if not (reuse and runs.is_file()):
-            t0 = time.perf_counter()
-            with ThreadPoolExecutor(max_workers=jobs) as ex:
-                run_benchmark(scene_name, str(lib.path), queries, arms, runs=1, time_limit=T, seed=1,
-                              out_dir=where, experiment=f"anytime {scene_name} {T:g}s", executor=ex,
-                              planner_params=params)
-            print(f"  [{scene_name} {T:g} s: {len(queries)} queries x {len(arms)} arms in "
-                  f"{time.perf_counter() - t0:.0f} s]", file=sys.stderr, flush=True)
-        records = [record_from_json(r) for r in json.loads(runs.read_text())]
-        res[T] = (records, run_rows(where / "benchmark.db"))
+        records: list[RunRecord] = []
+        rows: dict = {}
+        for arm in arms:
+            where = out / scene_name / f"t{T:g}" / arm.replace("+", "_")
+            runs = where / "runs.json"
+            if not (reuse and runs.is_file() and arm not in rerun):
+                t0 = time.perf_counter()
+                with ThreadPoolExecutor(max_workers=jobs) as ex:
+                    run_benchmark(scene_name, str(lib.path), queries, [arm], runs=1, time_limit=T, seed=1,
+                                  out_dir=where, experiment=f"anytime {scene_name} {T:g}s", executor=ex,
+                                  planner_params=params if arm == OURS else None)
+                print(f"  [{scene_name} {T:g} s {arm}: {len(queries)} queries in "
+                      f"{time.perf_counter() - t0:.0f} s]", file=sys.stderr, flush=True)
+            records.extend(record_from_json(r) for r in json.loads(runs.read_text()))
+            rows.update(run_rows(where / "benchmark.db"))
+        res[T] = (records, rows)
     return res
 
 
@@ -313,6 +319,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2, help="parallel job processes")
     ap.add_argument("--out", type=Path, default=Path("results/anytime"))
     ap.add_argument("--reuse", action="store_true", help="read runs of an earlier call from --out")
+    ap.add_argument("--rerun", nargs="*", default=[], metavar="ARM", help="with --reuse: run these arms again")
     ap.add_argument("--plot", default=None, metavar="STEM", help="write the curve to STEM.png / STEM.svg")
     ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="CertifiedGCS parameter")
     ap.add_argument("--steps", action="store_true", help="measure what each post-processing step buys")
@@ -325,7 +332,8 @@ def main() -> None:
     params = dict(p.split("=", 1) for p in args.param)
     all_curves = {}
     for s in args.scenes:
-        res = run_scene(s, args.limit, sorted(args.times), args.arms, args.out, args.jobs, args.reuse, params)
+        res = run_scene(s, args.limit, sorted(args.times), args.arms, args.out, args.jobs, args.reuse, params,
+                        args.rerun)
         for T, (records, rows) in sorted(res.items()):
             print("\n".join(per_query_table(s, T, records, args.arms)))
             price, n = price_of_certification(records)
