@@ -161,11 +161,12 @@ class CertifiedEngine:
 
     # -- certificates --------------------------------------------------------------------------
 
-    def certify(self, a: np.ndarray, b: np.ndarray) -> SegmentCertificate:
+    def certify(self, a: np.ndarray, b: np.ndarray, *, screened: bool = False) -> SegmentCertificate:
         """The planner's check of the segment ``a → b`` (rad / m): the prescreen (when
-        ``params.prescreen > 0``), which can only reject, then the clearance certificate."""
+        ``params.prescreen > 0`` and the caller has not run it: ``screened``), which can only
+        reject, then the clearance certificate."""
         p = self.params
-        if p.prescreen > 0:
+        if p.prescreen > 0 and not screened:
             hit = self.prescreen(a, b, p.prescreen)
             if hit is not None:
                 t, q = hit
@@ -213,6 +214,12 @@ class CertifiedEngine:
                 return t, q
         return None
 
+    def _screen(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """False when the prescreen finds a collision on ``a → b`` (True: it found none, or it
+        is off)."""
+        ps = self.params.prescreen
+        return ps <= 0 or self.prescreen(a, b, ps) is None
+
     def _repair(
         self,
         a: np.ndarray,
@@ -224,7 +231,9 @@ class CertifiedEngine:
         """Via point z in ``region`` near the failure with both halves certified, or None."""
         p = self.params
         P = self.library.regions[region]
-        center = np.asarray(P.chebyshev()[0] if P.chebyshev()[0] is not None else fail_q)
+        # a point of the region to pull trials back toward: the segment's midpoint (both ends lie
+        # in the region), which costs no LP, unlike its Chebyshev centre
+        center = 0.5 * (np.asarray(a, dtype=float) + np.asarray(b, dtype=float))
         lo, hi = self.scene.bounds
         radius = max(p.repair_radius * float(np.linalg.norm(b - a)), 1e-3)
         per_round = [
@@ -240,24 +249,41 @@ class CertifiedEngine:
                 z = np.clip(z, lo, hi)
                 if not self.scene.is_valid(z, check=False):
                     continue
-                if self.certify(a, z).certified and self.certify(z, b).certified:
+                if not (self._screen(a, z) and self._screen(z, b)):
+                    continue  # both halves' boolean checks before either half's certificate
+                if (
+                    self.certify(a, z, screened=True).certified
+                    and self.certify(z, b, screened=True).certified
+                ):
                     return z
         return None
 
+    def _known_edge(self, i: int, j: int) -> EdgeRecord | None:
+        """The roadmap's record of edge ``(i, j)`` (None: never checked, or an endpoint edge)."""
+        return self.roadmap.edges.get((min(i, j), max(i, j))) if i >= 0 and j >= 0 else None
+
     def _verify_edge(
-        self, i: int, j: int, a: np.ndarray, b: np.ndarray, region: int, stats: _QueryStats
+        self,
+        i: int,
+        j: int,
+        a: np.ndarray,
+        b: np.ndarray,
+        region: int,
+        stats: _QueryStats,
+        screened: bool = False,
     ):
-        """Certified waypoints strictly between a and b ([] if straight), or None (blacklisted)."""
+        """Certified waypoints strictly between a and b ([] if straight), or None (blacklisted);
+        ``screened``: the prescreen already passed ``a → b``."""
         key = (min(i, j), max(i, j))
         cacheable = i >= 0 and j >= 0
-        known = self.roadmap.edges.get(key) if cacheable else None
+        known = self._known_edge(i, j)
         if known is not None:
             stats.cached_hits += 1
             if not known.certified:
                 return None
             via = list(known.via)
             return via if i < j else via[::-1]
-        cert = self.certify(a, b)
+        cert = self.certify(a, b, screened=screened)
         via: list[np.ndarray] | None = []
         if not cert.certified:
             rng = np.random.default_rng([self.params.seed, 7919, i & 0xFFFFFFFF, j & 0xFFFFFFFF])
@@ -444,18 +470,33 @@ class CertifiedEngine:
         stats = q.stats
         while not q.ptc():
             stats.searches += 1
-            found = self.roadmap.search(X, regs, len(X) - 1, blocked, all_ids, q.best_cost, graph)
+            found = self.roadmap.search(X, regs, len(X) - 1, blocked, all_ids, q.raw_best, graph)
             if found is None:
                 return None
             nodes, edge_regions = found
-            W, ok, seq = [X[nodes[0]]], True, []
-            for e, (a_loc, b_loc) in enumerate(itertools.pairwise(nodes)):
-                i, j = int(all_ids[a_loc]), int(all_ids[b_loc])
+            edges = [
+                (e, int(all_ids[a_loc]), int(all_ids[b_loc]), a_loc, b_loc)
+                for e, (a_loc, b_loc) in enumerate(itertools.pairwise(nodes))
+            ]
+            # every unchecked edge's boolean prescreen first, and the edges it rejects first: a
+            # path that loses one of them to the blacklist spends no certificate on the others
+            passed: set[int] = set()
+            for e, i, j, a_loc, b_loc in edges:
+                if self._is_link(edge_regions[e]) or self._known_edge(i, j) is not None:
+                    continue
+                if self.params.prescreen > 0 and self._screen(X[a_loc], X[b_loc]):
+                    passed.add(e)
+            order = sorted(edges, key=lambda t: t[0] in passed)  # stable: path order otherwise
+            vias: dict[int, list] = {}
+            ok = True
+            for e, i, j, a_loc, b_loc in order:
                 region = edge_regions[e]
                 via = (
                     []
                     if self._is_link(region)
-                    else self._verify_edge(i, j, X[a_loc], X[b_loc], region, stats)
+                    else self._verify_edge(
+                        i, j, X[a_loc], X[b_loc], region, stats, screened=e in passed
+                    )
                 )
                 if via is None:
                     blocked.add((min(i, j), max(i, j)))
@@ -463,11 +504,13 @@ class CertifiedEngine:
                         q.blocked_query.add((min(i, j), max(i, j)))
                     ok = False
                     break
-                W.extend(via)
-                W.append(X[b_loc])
-                seq.append(region)
+                vias[e] = via
             if ok:
-                return np.array(W), seq
+                W = [X[nodes[0]]]
+                for e, _i, _j, _a, b_loc in edges:
+                    W.extend(vias[e])
+                    W.append(X[b_loc])
+                return np.array(W), list(edge_regions)
         return None
 
     # -- the incumbent and its post-processing ---------------------------------------------------

@@ -62,7 +62,8 @@ class PlannerParams:
     shortcut : bool
         Beyond the paper: try the straight segment q_s → q_g first, and after the polish replace
         runs of waypoints by certified straight segments (inside the regions or not: the
-        certificate is the proof). Off reproduces the paper's corridor-bound answers.
+        certificate is the proof). Off (which also turns off ``cut_corners``, the improvers and
+        ``repolish``) reproduces the paper's corridor-bound answers.
     prescreen : float
         Beyond the paper: before a segment's certificate, boolean checks at this spacing (rad /
         m, at most 64 per segment, bisection order) reject segments through a collision for a
