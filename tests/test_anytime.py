@@ -82,6 +82,24 @@ def test_more_time_never_costs_more_on_more_task_queries():
         _monotone(scene, lib, [pairs[k % len(pairs)] for k in picks])
 
 
+@pytest.mark.slow
+def test_every_incumbent_passes_the_judge_segment_by_segment(panda):
+    """Long solves, down to the finest corner cuts: every path reported as an incumbent is
+    certified segment by segment by the judge's own certificate (a piece of a certified segment
+    is collision-free, but only its own certificate proves it as a segment)."""
+    from ompl_gcscert.certify.certificate import certify_path
+
+    scene, lib = panda
+    for a, b in (("grasp_low_right_deep", "grasp_mid_right_wall"), ("grasp_low_left_high", "grasp_mid_left_high")):
+        seen = []
+        eng = CertifiedEngine(lib, scene)
+        eng.prepare()
+        rep = eng.solve(scene.named(a), scene.named(b), ptc=_timed(20.0),
+                        on_incumbent=lambda W, c: seen.append(W))
+        assert rep.certified and len(seen) > 5
+        assert all(certify_path(scene, W).certified for W in seen), (a, b)
+
+
 def test_every_step_is_booked_and_the_answer_is_post_processed(panda):
     scene, lib = panda
     a, b = named_pairs(scene, lib)[18]
@@ -198,3 +216,28 @@ def test_an_objective_it_cannot_optimise_is_refused(floorplan):
     ss2.setOptimizationObjective(obj)
     assert _status(ss2.solve(1.0)) == ob.PlannerStatus.EXACT_SOLUTION
     assert math.isfinite(planner2.last_result.cost)
+
+
+def test_the_polish_keeps_raw_crossings_where_a_contaminated_corridor_fails(floorplan):
+    """Regions grown into the walls: the polish never fails for want of a certificate (it keeps
+    the raw path's crossings where its own segments do not certify), and is never worse."""
+    scene, _ = floorplan
+    from ompl_gcscert.geometry.polytope import HPolytope
+
+    # the south-west room grown 0.35 m into the wall at y = 5 and a north-west room overlapping it
+    boxes = [([0.3, 0.3], [4.6, 5.35]), ([0.3, 4.65], [4.6, 6.8]), ([3.5, 4.0], [4.6, 6.0])]
+    polys = [HPolytope.from_box(np.array(lo), np.array(hi)) for lo, hi in boxes]
+    lib = RegionLibrary.from_arrays([P.A for P in polys], [P.b for P in polys], scene=scene, executor=None)
+    rng = np.random.default_rng(1)
+    polished = 0
+    for _ in range(8):
+        qs = np.array([rng.uniform(0.5, 3.0), rng.uniform(0.5, 4.4)])
+        qg = np.array([rng.uniform(0.5, 3.0), rng.uniform(5.6, 6.6)])
+        rep = CertifiedEngine(lib, scene, PlannerParams(shortcut=False, rounds=2)).solve(qs, qg)
+        if not rep.certified:
+            continue
+        assert verify_path(scene, rep.path, probes=2000).certified
+        assert math.isfinite(rep.polished_cost) and rep.polished_cost <= rep.raw_cost + 1e-9
+        assert rep.cost == pytest.approx(min(rep.raw_cost, rep.polished_cost))
+        polished += rep.gains["polish"] > 0
+    assert polished >= 6  # 8 of 8 here, 4 of them through the raw crossings

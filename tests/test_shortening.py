@@ -45,7 +45,7 @@ def test_corner_cuts_pull_the_path_taut_around_the_door_jamb(scene):
     calls = []
     sh = PathShortener(_check(scene))
     out = sh.run(W, lambda: False, lambda P, c: calls.append(c))
-    assert verify_path(scene, out, probes=4000).certified
+    assert verify_path(scene, out, probes=4000).certified  # every segment certified on its own
     np.testing.assert_array_equal(out[0], W[0])
     np.testing.assert_array_equal(out[-1], W[-1])
     # any path crosses x = 5 with the disc (r = 0.2) above the jamb's end at y = 2.0
@@ -80,12 +80,14 @@ def test_outside_improvers_are_checked_again(scene):
     assert eng.accept_improved(W, lambda P, _: P[1:], ptc) is None
     assert eng.accept_improved(W, lambda P, _: np.full((3, 2), np.nan), ptc) is None
     assert eng.accept_improved(W, lambda P, _: None, ptc) is None
-    # pieces of its own segments: accepted without a new certificate
-    halves = np.vstack([np.vstack([a, 0.5 * (a + b)]) for a, b in zip(W[:-1], W[1:])] + [W[-1:]])
+    # its own segments: accepted without a new certificate; pieces of them are certified again
     q0 = scene.counters.clearance_queries
+    assert eng.accept_improved(W, lambda P, _: P.copy(), ptc) is not None
+    assert scene.counters.clearance_queries == q0
+    halves = np.vstack([np.vstack([a, 0.5 * (a + b)]) for a, b in zip(W[:-1], W[1:])] + [W[-1:]])
     out = eng.accept_improved(W, lambda P, _: halves, ptc)
     assert out is not None and len(out) == 2 * len(W) - 1
-    assert scene.counters.clearance_queries == q0
+    assert scene.counters.clearance_queries > q0
 
     # a segment the improver had certified through the engine: accepted as well
     def improve(P, _ptc):

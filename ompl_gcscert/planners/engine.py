@@ -635,9 +635,9 @@ class CertifiedEngine:
         self, W: np.ndarray, improve: Improver, ptc: Callable[[], bool]
     ) -> np.ndarray | None:
         """Run an outside improver on the certified path ``W`` and check what it returns: kept only
-        when it joins the same endpoints and every segment was certified while it ran (through
-        :meth:`certify`), is a piece of such a segment or of a segment of ``W``, or is certified
-        now. None otherwise."""
+        when it joins the same endpoints and every segment is one of ``W``'s, was certified while
+        it ran (through :meth:`certify`), or is certified now (a piece of a certified segment is
+        certified again: see :mod:`~ompl_gcscert.planners.shortening`). None otherwise."""
         self._recorded = []
         try:
             out = improve(np.asarray(W, dtype=float), ptc)
@@ -926,23 +926,8 @@ def _length(W) -> float:
 
 
 def _covered(a: np.ndarray, b: np.ndarray, segments: list[tuple[np.ndarray, np.ndarray]]) -> bool:
-    """Whether ``a → b`` is one of ``segments`` or lies on one of them (to 1e-9 of its length)."""
-    for u, v in segments:
-        d = v - u
-        dd = float(d @ d)
-        if dd == 0.0:
-            continue
-        ta, tb = float((a - u) @ d) / dd, float((b - u) @ d) / dd
-        tol = 1e-9
-        if not (-tol <= ta <= 1 + tol and -tol <= tb <= 1 + tol):
-            continue
-        scale = 1e-9 * math.sqrt(dd)
-        if (
-            np.linalg.norm(a - (u + ta * d)) <= scale
-            and np.linalg.norm(b - (u + tb * d)) <= scale
-        ):
-            return True
-    return False
+    """Whether ``a → b`` is exactly one of ``segments`` (same endpoints, same direction)."""
+    return any(np.array_equal(a, u) and np.array_equal(b, v) for u, v in segments)
 
 
 def _dedupe(seq: list) -> list:

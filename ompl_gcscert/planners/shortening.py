@@ -1,11 +1,12 @@
 """Certified path shortening: local moves that make a certified polyline shorter, free of OMPL.
 
 Beyond the paper. Every move replaces a piece of a certified polyline by straight segments and is
-kept only when each *new* segment passes the given check (the planner's certificate). What stays of
-the old segments are sub-segments of certified segments, certified with them (the certificate
-leaves a margin along the whole segment, see :mod:`ompl_gcscert.certify.certificate`, which covers
-the rounding of an interpolated endpoint). So the output is certified whenever the input is, and
-never longer.
+kept only when each segment it leaves that was not a segment before passes the given check (the
+planner's certificate), the pieces of cut segments included: a piece of a certified segment is
+collision-free, but a point inside it may be closer to an obstacle than the certificate's stall
+floor, so only a check of the piece itself proves it *as a segment* (the judge, ``verify_path``,
+certifies every segment of a path on its own). So every segment of the output is a segment that
+passed the check, whenever the input's are, and the output is never longer.
 
 The moves:
 
@@ -14,10 +15,10 @@ The moves:
   proof);
 * **corner cuts** (:meth:`PathShortener.cut_corners`): a vertex ``v`` between ``a`` and ``b`` is
   replaced by ``p`` on ``[v, a]`` and ``r`` on ``[v, b]``, both at distance ``t`` from ``v``, when
-  ``p → r`` is certified. ``t`` starts at the shorter of the two segments (the cut then removes
-  ``v``, or ends at a neighbour) and halves on every failure down to a floor. One certificate per
-  try, on a segment near the corner: repeated, the cuts pull the path taut around the obstacles it
-  touches, like OMPL's B-spline smoothing, without its two certificates per move.
+  ``p → r`` is certified, and then the pieces ``a → p`` and ``r → b``. ``t`` starts at the shorter
+  of the two segments (the cut then removes ``v``, or ends at a neighbour) and halves on every
+  failure down to a floor. A failed try costs one check, on a segment near the corner: repeated,
+  the cuts pull the path taut around the obstacles it touches, like OMPL's B-spline smoothing.
 
 :meth:`PathShortener.run` alternates both until a pass gains less than ``tol`` of the length at
 the finest floor, asking the termination condition before every certificate. It is deterministic.
@@ -147,7 +148,11 @@ class PathShortener:
             while t >= floor and not ptc():
                 p = a if t >= la else v + (t / la) * da
                 r = b if t >= lb else v + (t / lb) * db
-                if self.check(p, r):
+                if (
+                    self.check(p, r)
+                    and (t >= la or self.check(a, p))
+                    and (t >= lb or self.check(r, b))
+                ):
                     new = ([p] if t < la else []) + ([r] if t < lb else [])
                     break
                 t *= 0.5
