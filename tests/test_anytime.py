@@ -183,7 +183,7 @@ def test_a_cost_threshold_stops_the_solve_when_a_certified_path_meets_it(panda):
     obj.setCostThreshold(ob.Cost(threshold))
     ss.setOptimizationObjective(obj)
     t = time.perf_counter()
-    assert _status(ss.solve(30.0)) == ob.PlannerStatus.EXACT_SOLUTION
+    assert _status(ss.solve(300.0)) == ob.PlannerStatus.EXACT_SOLUTION
     took = time.perf_counter() - t
     rep = planner.last_result
     assert rep.cost < threshold and took < 5.0
@@ -241,3 +241,40 @@ def test_the_polish_keeps_raw_crossings_where_a_contaminated_corridor_fails(floo
         assert rep.cost == pytest.approx(min(rep.raw_cost, rep.polished_cost))
         polished += rep.gains["polish"] > 0
     assert polished >= 6  # 8 of 8 here, 4 of them through the raw crossings
+
+
+def test_clear_forgets_the_queries_but_keeps_what_setup_built(panda):
+    """OMPL's Benchmark calls clear() before every run: the next run must not pay for setup()
+    again, and must answer exactly as a freshly set-up planner (no edge certified before)."""
+    scene, lib = panda
+    pairs = named_pairs(scene, lib)
+    (a, b), (c, d) = pairs[18], pairs[54]
+    params = PlannerParams(rounds=2, cut_corners=False)  # runs to its end well within the limit
+    ss, planner = _setup(scene, lib, a, b, params)
+    ss.setup()
+    engine, setup_time = planner.engine, planner.setup_time
+    ss.solve(300.0)
+    first = planner.last_result
+    ss.setStartAndGoalStates(*_states(ss, scene.named(c), scene.named(d)))
+    ss.solve(300.0)  # another query on the same roadmap: certified edges, later samples
+    assert planner.engine.roadmap.edges
+    planner.clear()
+    ss.getProblemDefinition().clearSolutionPaths()
+    assert planner.engine is engine and planner.setup_time == setup_time
+    assert not planner.engine.roadmap.edges
+    ss.setStartAndGoalStates(*_states(ss, scene.named(a), scene.named(b)))
+    ss.solve(300.0)
+    again = planner.last_result
+    np.testing.assert_array_equal(again.path, first.path)
+    assert again.clearance_queries == first.clearance_queries
+    # an engine prepared afresh answers the same
+    fresh = CertifiedEngine(lib, scene, params)
+    fresh.prepare()
+    np.testing.assert_array_equal(fresh.solve(scene.named(a), scene.named(b)).path, first.path)
+
+
+def _states(ss, qa, qb):
+    s, g = ob.State(ss.getStateSpace()), ob.State(ss.getStateSpace())
+    for i in range(len(qa)):
+        s[i], g[i] = float(qa[i]), float(qb[i])
+    return s, g

@@ -89,10 +89,13 @@ class CertifiedGCS(PlannerBase):
             self.setup_time = time.perf_counter() - t
 
     def clear(self) -> None:
-        """Drop everything: samples, roadmap, certified-edge cache, results."""
+        """Forget all previous work: the roadmap's certified and blacklisted edges, later rounds'
+        samples, the results. What ``setup`` built (round one's samples and roadmap core, which
+        depend on library, scene and parameters only) is kept, as it was after ``setup``: OMPL's
+        Benchmark calls ``clear`` before every run, which must not pay for ``setup`` again."""
         super().clear()
-        self.engine = None
-        self._simplifier_si = None
+        if self.engine is not None:
+            self.engine.reset()
 
     def getSpecs(self) -> Any:
         """OMPL's planner specs with ``optimizingPaths`` (path length) set.

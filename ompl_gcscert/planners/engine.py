@@ -129,6 +129,7 @@ class CertifiedEngine:
         self.L = self.params.L or scene.lipschitz
         self.roadmap = InterfaceRoadmap(library, scene, self.params)
         self._if_box = self._interface_boxes()
+        self._prepared: dict[str, Any] | None = None  # the roadmap's checkpoint after prepare()
         self._ell: dict[int, float] = {}
         self._ell_query: tuple[bytes, bytes] | None = None
         self._ptc: Callable[[], bool] | None = None
@@ -149,8 +150,21 @@ class CertifiedEngine:
 
     def prepare(self) -> None:
         """Setup-time work (:meth:`InterfaceRoadmap.prepare`): round-one samples of every
-        interface, their validity checks, and round one's roadmap core, which no query changes."""
+        interface, their validity checks, and round one's roadmap core, which no query changes.
+        A copy of the prepared roadmap is kept for :meth:`reset`."""
         self.roadmap.prepare()
+        self._prepared = self.roadmap.checkpoint()
+
+    def reset(self) -> None:
+        """Forget every query: the roadmap goes back to what :meth:`prepare` built (round-one
+        samples and core, which depend on library, scene and parameters only), without the
+        certified and blacklisted edges, later rounds' samples and caches the queries added.
+        A reset engine answers exactly as a freshly prepared one (without preparing again)."""
+        if self._prepared is None:
+            self.roadmap = InterfaceRoadmap(self.library, self.scene, self.params)
+        else:
+            self.roadmap.rewind(self._prepared)
+        self._ell, self._ell_query = {}, None
 
     def round_nodes(
         self, alive: np.ndarray, budget: int, qs: np.ndarray, qg: np.ndarray, cap: float = math.inf

@@ -106,6 +106,43 @@ class InterfaceRoadmap:
             int, tuple
         ] = {}  # round_nodes with every interface alive, by budget
 
+    # -- checkpoints ---------------------------------------------------------------------------
+
+    def checkpoint(self) -> dict[str, Any]:
+        """The roadmap's state now (cheap: lengths, shallow copies, random-stream states), for
+        :meth:`rewind`. Taken after :meth:`prepare`, it is what every query may start from."""
+        return {
+            "nodes": len(self.nodes),
+            "node_regions": list(self.node_regions),
+            "node_of": dict(self._node_of),
+            "samples": [len(v) for v in self._samples],
+            "drawn": self._drawn.copy(),
+            "pool": list(self._pool),
+            "rng": [g.bit_generator.state for g in self._rng],
+            "core": dict(self._core),
+            "merges": self._merges,
+            "nodes_cache": dict(self._nodes_cache),
+        }
+
+    def rewind(self, state: dict[str, Any]) -> None:
+        """Go back to a :meth:`checkpoint`: later nodes, samples, draws and every edge record
+        are forgotten, and the random streams continue from where they were then, so the
+        roadmap grows again exactly as it did after the checkpoint."""
+        n = state["nodes"]
+        del self.nodes[n:]
+        self.node_regions = list(state["node_regions"])
+        self._node_of = dict(state["node_of"])
+        for v, m in zip(self._samples, state["samples"]):
+            del v[m:]
+        self._drawn = state["drawn"].copy()
+        self._pool = list(state["pool"])
+        for g, st in zip(self._rng, state["rng"]):
+            g.bit_generator.state = st
+        self._core = dict(state["core"])
+        self._merges = state["merges"]
+        self._nodes_cache = dict(state["nodes_cache"])
+        self.edges = {}
+
     # -- what the engine and the tests read -----------------------------------------------------
 
     @property
