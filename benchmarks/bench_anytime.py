@@ -17,7 +17,8 @@ the scene's grasp pairs, and prints
   more than every certified competitor, and the price of certification (CertifiedGCS's cost over
   GCS*'s claimed cost, where GCS* answers);
 * the first answer: CertifiedGCS's median time and clearance queries to its first certified path
-  against RRTConnect+cert's median time to its (first) certified answer;
+  (its runs at the shortest limit) against RRTConnect+cert's median time to its certified answer
+  (its runs at the longest limit), both in fresh job processes;
 * the anytime curve: median over the queries of the best certified cost by time t, CertifiedGCS
   from its recorded incumbents (run at the longest limit), the other arms from their runs at each
   limit;
@@ -62,8 +63,17 @@ GRID = (0.05, 0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0, 30.0)
 # -- running ----------------------------------------------------------------------------------
 
 
-def run_scene(scene_name: str, limit: int, times: list[float], arms: list[str], out: Path, jobs: int,
-              reuse: bool, params: dict[str, str], rerun: list[str]) -> dict[float, tuple[list[RunRecord], dict]]:
+def run_scene(
+    scene_name: str,
+    limit: int,
+    times: list[float],
+    arms: list[str],
+    out: Path,
+    jobs: int,
+    reuse: bool,
+    params: dict[str, str],
+    rerun: list[str],
+) -> dict[float, tuple[list[RunRecord], dict]]:
     """Run (or read back) every time limit's benchmark of one scene, one folder per arm: records
     and run rows (``--reuse`` reads an arm's earlier runs unless it is in ``rerun``)."""
     from concurrent.futures import ThreadPoolExecutor
@@ -81,11 +91,25 @@ def run_scene(scene_name: str, limit: int, times: list[float], arms: list[str], 
             if not (reuse and runs.is_file() and arm not in rerun):
                 t0 = time.perf_counter()
                 with ThreadPoolExecutor(max_workers=jobs) as ex:
-                    run_benchmark(scene_name, str(lib.path), queries, [arm], runs=1, time_limit=T, seed=1,
-                                  out_dir=where, experiment=f"anytime {scene_name} {T:g}s", executor=ex,
-                                  planner_params=params if arm == OURS else None)
-                print(f"  [{scene_name} {T:g} s {arm}: {len(queries)} queries in "
-                      f"{time.perf_counter() - t0:.0f} s]", file=sys.stderr, flush=True)
+                    run_benchmark(
+                        scene_name,
+                        str(lib.path),
+                        queries,
+                        [arm],
+                        runs=1,
+                        time_limit=T,
+                        seed=1,
+                        out_dir=where,
+                        experiment=f"anytime {scene_name} {T:g}s",
+                        executor=ex,
+                        planner_params=params if arm == OURS else None,
+                    )
+                print(
+                    f"  [{scene_name} {T:g} s {arm}: {len(queries)} queries in "
+                    f"{time.perf_counter() - t0:.0f} s]",
+                    file=sys.stderr,
+                    flush=True,
+                )
             records.extend(record_from_json(r) for r in json.loads(runs.read_text()))
             rows.update(run_rows(where / "benchmark.db"))
         res[T] = (records, rows)
@@ -98,8 +122,10 @@ def run_rows(db: Path) -> dict[tuple[str, str], dict]:
         return {}
     with sqlite3.connect(db) as con:
         con.row_factory = sqlite3.Row
-        rows = con.execute("SELECT e.query AS q, e.arm AS a, r.* FROM runs r "
-                           "JOIN experiments e ON r.experimentid = e.id").fetchall()
+        rows = con.execute(
+            "SELECT e.query AS q, e.arm AS a, r.* FROM runs r "
+            "JOIN experiments e ON r.experimentid = e.id"
+        ).fetchall()
     return {(r["q"], r["a"]): dict(r) for r in rows}
 
 
@@ -108,22 +134,31 @@ def run_rows(db: Path) -> dict[tuple[str, str], dict]:
 
 def certified_cost(rec: RunRecord | None) -> float:
     """The judged length of a certified delivered path, else inf."""
-    return rec.length if rec is not None and rec.certified and math.isfinite(rec.length) else math.inf
+    return (
+        rec.length if rec is not None and rec.certified and math.isfinite(rec.length) else math.inf
+    )
 
 
 def fmt(x: float) -> str:
     return "—" if not math.isfinite(x) else f"{x:.3f}"
 
 
-def per_query_table(scene_name: str, T: float, records: list[RunRecord], arms: list[str]) -> list[str]:
+def per_query_table(
+    scene_name: str, T: float, records: list[RunRecord], arms: list[str]
+) -> list[str]:
     """Markdown rows: the certified cost of every arm per query, and who CertifiedGCS beats."""
     by = {(r.query, r.arm): r for r in records}
     queries = list(dict.fromkeys(r.query for r in records))
     comp = [a for a in arms if a != OURS]
     head = ["query", *arms, "ours ≤ all certified"]
-    lines = [(f"\n{scene_name}, {T:g} s: certified cost per query (— none; GCS* in brackets: claimed, "
-             "its answer fails the judge)"), "| " + " | ".join(head) + " |",
-             "| " + " | ".join(["---"] + ["---:"] * (len(head) - 1)) + " |"]
+    lines = [
+        (
+            f"\n{scene_name}, {T:g} s: certified cost per query (— none; GCS* in brackets: claimed, "
+            "its answer fails the judge)"
+        ),
+        "| " + " | ".join(head) + " |",
+        "| " + " | ".join(["---"] + ["---:"] * (len(head) - 1)) + " |",
+    ]
     wins = 0
     for q in queries:
         ours = certified_cost(by.get((q, OURS)))
@@ -140,11 +175,20 @@ def per_query_table(scene_name: str, T: float, records: list[RunRecord], arms: l
                 cells.append(fmt(c))
         ok = math.isfinite(ours) and ours <= best_other + 1e-9
         wins += ok
-        cells.append("yes" if ok else ("no answer" if not math.isfinite(ours) else
-                                       f"no (+{100 * (ours / best_other - 1):.1f} %)"))
+        cells.append(
+            "yes"
+            if ok
+            else (
+                "no answer"
+                if not math.isfinite(ours)
+                else f"no (+{100 * (ours / best_other - 1):.1f} %)"
+            )
+        )
         lines.append("| " + " | ".join(cells) + " |")
-    lines.append(f"CertifiedGCS costs no more than every certified competitor ({', '.join(comp)}) on "
-                 f"{wins} of {len(queries)} queries.")
+    lines.append(
+        f"CertifiedGCS costs no more than every certified competitor ({', '.join(comp)}) on "
+        f"{wins} of {len(queries)} queries."
+    )
     return lines
 
 
@@ -161,17 +205,23 @@ def price_of_certification(records: list[RunRecord]) -> tuple[float, int]:
     return (float(np.median(ratios)) if ratios else math.nan), len(ratios)
 
 
-def first_answer(records: list[RunRecord], rows: dict) -> tuple[float, float, float]:
-    """Medians: CertifiedGCS's time and clearance queries to its first certified path, and
-    RRTConnect+cert's time to its certified answer (inf where it has none)."""
-    ours = [r for r in records if r.arm == OURS]
+def first_answer(res: dict[float, tuple[list[RunRecord], dict]]) -> tuple[float, float, float, int]:
+    """Medians over the queries, in fresh job processes: CertifiedGCS's time and clearance queries
+    to its first certified path (its runs at the shortest limit), RRTConnect+cert's time to its
+    certified answer (its runs at the longest limit; inf where it has none), and the number of
+    queries."""
+    shortest, longest = res[min(res)], res[max(res)]
+    ours = [r for r in shortest[0] if r.arm == OURS]
     t_ours = [r.time_to_first_certified for r in ours]
-    q_ours = [rows.get((r.query, OURS), {}).get("clearance_queries_to_first") for r in ours]
+    q_ours = [shortest[1].get((r.query, OURS), {}).get("clearance_queries_to_first") for r in ours]
     q_ours = [x for x in q_ours if x is not None and x >= 0]
-    rrt = [r.time_to_first_certified if r.certified else math.inf
-           for r in records if r.arm == "RRTConnect+cert"]
+    rrt = [
+        r.time_to_first_certified if r.certified else math.inf
+        for r in longest[0]
+        if r.arm == "RRTConnect+cert"
+    ]
     med = lambda xs: float(np.median(xs)) if xs else math.nan
-    return med(t_ours), med(q_ours), med(rrt)
+    return med(t_ours), med(q_ours), med(rrt), len(ours)
 
 
 # -- the anytime curve ------------------------------------------------------------------------
@@ -186,7 +236,9 @@ def best_by(trace: list[tuple[float, float]], t: float) -> float:
     return c
 
 
-def curves(res: dict[float, tuple[list[RunRecord], dict]], arms: list[str]) -> dict[str, list[tuple[float, float]]]:
+def curves(
+    res: dict[float, tuple[list[RunRecord], dict]], arms: list[str]
+) -> dict[str, list[tuple[float, float]]]:
     """``arm -> [(t, median certified cost by t)]`` over the queries: every arm at the time limits
     (its answer at each limit), and ``CertifiedGCS (anytime)`` on :data:`GRID` from the incumbents
     its runs at the longest limit recorded."""
@@ -204,14 +256,18 @@ def curves(res: dict[float, tuple[list[RunRecord], dict]], arms: list[str]) -> d
     if ours:
         pts = []
         for t in [g for g in GRID if g <= times[-1]]:
-            vals = [best_by(ours[q].anytime, t) if q in ours and ours[q].certified else math.inf
-                    for q in queries]
+            vals = [
+                best_by(ours[q].anytime, t) if q in ours and ours[q].certified else math.inf
+                for q in queries
+            ]
             pts.append((t, float(np.median(vals))))
         out[ANYTIME] = pts
     return out
 
 
-def plot_curves(all_curves: dict[str, dict[str, list[tuple[float, float]]]], stem: str) -> list[Path]:
+def plot_curves(
+    all_curves: dict[str, dict[str, list[tuple[float, float]]]], stem: str
+) -> list[Path]:
     """The anytime curves, one panel per scene, in the project's style (PNG + SVG)."""
     from ompl_gcscert.viz.style import (
         COLORS,
@@ -222,8 +278,13 @@ def plot_curves(all_curves: dict[str, dict[str, list[tuple[float, float]]]], ste
         style_plot_axes,
     )
 
-    colors = {OURS: COLORS["certified"], ANYTIME: COLORS["certified"],
-              "RRTConnect+cert": COLORS["time"], "BITstar+cert": "#9467bd", "AITstar+cert": "#8c564b"}
+    colors = {
+        OURS: COLORS["certified"],
+        ANYTIME: COLORS["certified"],
+        "RRTConnect+cert": COLORS["time"],
+        "BITstar+cert": "#9467bd",
+        "AITstar+cert": "#8c564b",
+    }
     fig, axes = new_figure(len(all_curves), width=4.6, height=3.6)
     handles, labels = {}, {}
     for ax, (scene_name, cs) in zip(axes, all_curves.items()):
@@ -242,8 +303,10 @@ def plot_curves(all_curves: dict[str, dict[str, list[tuple[float, float]]]], ste
             else:
                 (h,) = ax.plot(xs, ys, "o--", ms=4, **style)
             handles[name] = h
-            labels[name] = {OURS: "CertifiedGCS (answer at each limit)",
-                            ANYTIME: "CertifiedGCS (best certified path by time t)"}.get(name, name)
+            labels[name] = {
+                OURS: "CertifiedGCS (answer at each limit)",
+                ANYTIME: "CertifiedGCS (best certified path by time t)",
+            }.get(name, name)
         ax.set_xscale("log")
         ax.set_xlabel("time limit / time since the solve began (s)")
         ax.set_ylabel("median certified cost over the queries (rad)")
@@ -301,8 +364,13 @@ def steps(scene_name: str, limit: int, T: float) -> None:
             if not kw and rep is not None:
                 for k, v in rep.gains.items():
                     gains.setdefault(k, []).append(v)
-        print(f"| {label} | {np.median(costs):.3f} | {np.sum(costs):.3f} | {np.median(firsts):.3f} |", flush=True)
-    print("\nmedian gain by step in the default configuration (rad), and its total over the queries:")
+        print(
+            f"| {label} | {np.median(costs):.3f} | {np.sum(costs):.3f} | {np.median(firsts):.3f} |",
+            flush=True,
+        )
+    print(
+        "\nmedian gain by step in the default configuration (rad), and its total over the queries:"
+    )
     for k, v in gains.items():
         print(f"  {k:12s} median {np.median(v):.3f}, total {np.sum(v):.3f}")
 
@@ -313,16 +381,28 @@ def steps(scene_name: str, limit: int, T: float) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="*", default=["panda_shelf", "bimanual_shelf"])
-    ap.add_argument("--limit", type=int, default=12, help="task queries per scene (spread over the grasp pairs)")
-    ap.add_argument("--times", nargs="*", type=float, default=[1.0, 5.0, 30.0], help="time limits (s)")
+    ap.add_argument(
+        "--limit", type=int, default=12, help="task queries per scene (spread over the grasp pairs)"
+    )
+    ap.add_argument(
+        "--times", nargs="*", type=float, default=[1.0, 5.0, 30.0], help="time limits (s)"
+    )
     ap.add_argument("--arms", nargs="*", default=list(ARMS))
     ap.add_argument("--jobs", type=int, default=2, help="parallel job processes")
     ap.add_argument("--out", type=Path, default=Path("results/anytime"))
     ap.add_argument("--reuse", action="store_true", help="read runs of an earlier call from --out")
-    ap.add_argument("--rerun", nargs="*", default=[], metavar="ARM", help="with --reuse: run these arms again")
-    ap.add_argument("--plot", default=None, metavar="STEM", help="write the curve to STEM.png / STEM.svg")
-    ap.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="CertifiedGCS parameter")
-    ap.add_argument("--steps", action="store_true", help="measure what each post-processing step buys")
+    ap.add_argument(
+        "--rerun", nargs="*", default=[], metavar="ARM", help="with --reuse: run these arms again"
+    )
+    ap.add_argument(
+        "--plot", default=None, metavar="STEM", help="write the curve to STEM.png / STEM.svg"
+    )
+    ap.add_argument(
+        "--param", action="append", default=[], metavar="NAME=VALUE", help="CertifiedGCS parameter"
+    )
+    ap.add_argument(
+        "--steps", action="store_true", help="measure what each post-processing step buys"
+    )
     ap.add_argument("--time", type=float, default=5.0, help="time per query of --steps (s)")
     args = ap.parse_args()
     if args.steps:
@@ -332,28 +412,48 @@ def main() -> None:
     params = dict(p.split("=", 1) for p in args.param)
     all_curves = {}
     for s in args.scenes:
-        res = run_scene(s, args.limit, sorted(args.times), args.arms, args.out, args.jobs, args.reuse, params,
-                        args.rerun)
-        for T, (records, rows) in sorted(res.items()):
+        res = run_scene(
+            s,
+            args.limit,
+            sorted(args.times),
+            args.arms,
+            args.out,
+            args.jobs,
+            args.reuse,
+            params,
+            args.rerun,
+        )
+        for T, (records, _rows) in sorted(res.items()):
             print("\n".join(per_query_table(s, T, records, args.arms)))
             price, n = price_of_certification(records)
-            t1, q1, rrt = first_answer(records, rows)
-            print(f"price of certification (CertifiedGCS / GCS* claimed, median over {n} queries GCS* "
-                  f"answered): {price:.3f}")
-            print(f"first answer: CertifiedGCS {t1:.3f} s median ({q1:.0f} clearance queries); "
-                  f"RRTConnect+cert {fmt(rrt)} s; ratio {rrt / t1 if t1 > 0 else math.nan:.0f}x")
+            print(
+                f"price of certification (CertifiedGCS / GCS* claimed, median over {n} queries GCS* "
+                f"answered): {price:.3f}"
+            )
+        if OURS in args.arms and "RRTConnect+cert" in args.arms:
+            t1, q1, rrt, n = first_answer(res)
+            print(
+                f"\n{s}: first certified answer, median over {n} queries in fresh job processes: "
+                f"CertifiedGCS {t1:.3f} s ({q1:.0f} clearance queries; its runs at {min(res):g} s), "
+                f"RRTConnect+cert {fmt(rrt)} s (its runs at {max(res):g} s); ratio of medians "
+                f"{rrt / t1 if t1 > 0 else math.nan:.0f}x"
+            )
         cs = curves(res, args.arms)
         all_curves[s] = cs
         limits = [t for t, _ in cs[args.arms[0]]]
-        print(f"\n{s}: median certified cost over the queries at each time limit (— : most queries "
-              "have no certified answer)")
+        print(
+            f"\n{s}: median certified cost over the queries at each time limit (— : most queries "
+            "have no certified answer)"
+        )
         print("| arm | " + " | ".join(f"{t:g} s" for t in limits) + " |")
         print("| --- |" + " ---: |" * len(limits))
         for name in args.arms:
             print(f"| {name} | " + " | ".join(fmt(c) for _, c in cs[name]) + " |")
         if ANYTIME in cs:
-            print(f"\n{s}: CertifiedGCS's anytime curve (its runs at {limits[-1]:g} s), median best "
-                  "certified cost by time t")
+            print(
+                f"\n{s}: CertifiedGCS's anytime curve (its runs at {limits[-1]:g} s), median best "
+                "certified cost by time t"
+            )
             print("| t | " + " | ".join(f"{t:g} s" for t, _ in cs[ANYTIME]) + " |")
             print("| --- |" + " ---: |" * len(cs[ANYTIME]))
             print("| cost | " + " | ".join(fmt(c) for _, c in cs[ANYTIME]) + " |")

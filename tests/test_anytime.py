@@ -4,6 +4,7 @@ cannot optimise are refused."""
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 
@@ -55,12 +56,12 @@ def _monotone(scene, lib, pairs, limits=LIMITS, seed=0):
             rep = eng.solve(scene.named(a), scene.named(b), ptc=_timed(T))
             if rep.certified:
                 assert rep.cost == pytest.approx(rep.anytime[-1][1])
-                assert all(x[1] > y[1] for x, y in zip(rep.anytime, rep.anytime[1:]))
+                assert all(x[1] > y[1] for x, y in itertools.pairwise(rep.anytime))
             else:
                 assert rep.status is SolveStatus.TIMEOUT and T < limits[-1], (a, b, T, rep.reason)
             costs.append(rep.cost)
         assert math.isfinite(costs[-1])
-        assert all(later <= earlier + 1e-12 for earlier, later in zip(costs, costs[1:])), (a, b, costs)
+        assert all(later <= earlier + 1e-12 for earlier, later in itertools.pairwise(costs)), (a, b, costs)
 
 
 def test_more_time_never_costs_more_floorplan2d(floorplan):
@@ -91,11 +92,11 @@ def test_every_incumbent_passes_the_judge_segment_by_segment(panda):
 
     scene, lib = panda
     for a, b in (("grasp_low_right_deep", "grasp_mid_right_wall"), ("grasp_low_left_high", "grasp_mid_left_high")):
-        seen = []
+        seen: list[np.ndarray] = []
         eng = CertifiedEngine(lib, scene)
         eng.prepare()
         rep = eng.solve(scene.named(a), scene.named(b), ptc=_timed(20.0),
-                        on_incumbent=lambda W, c: seen.append(W))
+                        on_incumbent=lambda W, c, seen=seen: seen.append(W))
         assert rep.certified and len(seen) > 5
         assert all(certify_path(scene, W).certified for W in seen), (a, b)
 
@@ -278,3 +279,37 @@ def _states(ss, qa, qb):
     for i in range(len(qa)):
         s[i], g[i] = float(qa[i]), float(qb[i])
     return s, g
+
+
+def test_the_first_search_is_weighted_a_star_within_its_bound(panda):
+    """Before the first certified path the search is weighted A* (``first_weight``): its path
+    costs at most the weight times the shortest; with a cost cap the weight is ignored."""
+    from ompl_gcscert.planners.roadmap import GOAL, START
+
+    scene, lib = panda
+    eng = CertifiedEngine(lib, scene)
+    eng.prepare()
+    pairs = named_pairs(scene, lib)
+    detours = 0
+    for a, b in (pairs[18], pairs[54], pairs[90]):
+        qs, qg = scene.named(a), scene.named(b)
+        ids, X_nodes, regions = eng.round_nodes(np.ones(len(lib.interfaces), bool), 1, qs, qg)
+        reg_s = tuple(int(r) for r in lib.regions_containing(qs))
+        reg_g = tuple(int(r) for r in lib.regions_containing(qg))
+        assert reg_s and reg_g
+        X = np.vstack([qs, X_nodes, qg])
+        regs = [reg_s, *regions, reg_g]
+        all_ids = np.concatenate([[START], ids, [GOAL]])
+
+        def cost(weight, cap=math.inf, X=X, regs=regs, all_ids=all_ids):
+            path, _ = eng.roadmap.search(X, regs, len(X) - 1, set(), all_ids, cap, None, weight)
+            return float(np.sum(np.linalg.norm(np.diff(X[path], axis=0), axis=1)))
+
+        shortest = cost(1.0)
+        for w in (1.15, 2.0, 4.0):
+            assert shortest - 1e-9 <= cost(w) <= w * shortest + 1e-9
+        detours += cost(4.0) > shortest + 1e-9  # the weight is used
+        assert cost(4.0, cap=1.01 * shortest) == pytest.approx(shortest)
+    assert detours >= 1
+    with pytest.raises(ValueError, match="first_weight"):
+        PlannerParams(first_weight=0.9)

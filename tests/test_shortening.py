@@ -3,6 +3,7 @@ improvers: certified, never longer, endpoints kept, close to the taut path where
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -25,7 +26,7 @@ def _check(scene):
 
 
 def _certified(scene, W) -> bool:
-    return all(certify_segment(scene, a, b).certified for a, b in zip(W[:-1], W[1:]))
+    return all(certify_segment(scene, a, b).certified for a, b in itertools.pairwise(W))
 
 
 def test_a_zigzag_in_one_room_becomes_the_straight_segment(scene):
@@ -72,7 +73,7 @@ def test_outside_improvers_are_checked_again(scene):
     lib = RegionLibrary.load(scene.default_library, scene)
     eng = CertifiedEngine(lib, scene)
     W = np.array([[1.0, 1.0], [2.0, 2.0], [4.0, 2.55], [6.0, 2.55], [6.5, 1.0]])
-    ptc = lambda: False  # noqa: E731
+    ptc = lambda: False
     # through the wall at x = 5, y < 2: rejected
     through = np.array([W[0], [5.0, 1.0], W[-1]])
     assert eng.accept_improved(W, lambda P, _: through, ptc) is None
@@ -84,7 +85,7 @@ def test_outside_improvers_are_checked_again(scene):
     q0 = scene.counters.clearance_queries
     assert eng.accept_improved(W, lambda P, _: P.copy(), ptc) is not None
     assert scene.counters.clearance_queries == q0
-    halves = np.vstack([np.vstack([a, 0.5 * (a + b)]) for a, b in zip(W[:-1], W[1:])] + [W[-1:]])
+    halves = np.vstack([np.vstack([a, 0.5 * (a + b)]) for a, b in itertools.pairwise(W)] + [W[-1:]])
     out = eng.accept_improved(W, lambda P, _: halves, ptc)
     assert out is not None and len(out) == 2 * len(W) - 1
     assert scene.counters.clearance_queries > q0

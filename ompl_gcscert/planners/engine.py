@@ -484,7 +484,11 @@ class CertifiedEngine:
         stats = q.stats
         while not q.ptc():
             stats.searches += 1
-            found = self.roadmap.search(X, regs, len(X) - 1, blocked, all_ids, q.raw_best, graph)
+            # before the first certified path: weighted A* (a first path sooner); capped: exact
+            weight = self.params.first_weight if not math.isfinite(q.raw_best) else 1.0
+            found = self.roadmap.search(
+                X, regs, len(X) - 1, blocked, all_ids, q.raw_best, graph, weight
+            )
             if found is None:
                 return None
             nodes, edge_regions = found

@@ -68,6 +68,11 @@ class PlannerParams:
         Beyond the paper: before a segment's certificate, boolean checks at this spacing (rad /
         m, at most 64 per segment, bisection order) reject segments through a collision for a
         few cheap checks; 0 turns it off. It only ever rejects (the certificate alone accepts).
+    first_weight : float
+        Beyond the paper: weight of A*'s heuristic in the searches before the query's first
+        certified path (weighted A*: that roadmap path costs at most ``first_weight`` times the
+        round's shortest, found with far fewer expansions); 1 is plain A*. Every later search,
+        which the certified cost caps, is plain A*. The certificate decides as before.
     stop_at_first : bool
         Return the first certified path (skip further rounds; the polish and the vertex shortcuts
         still run, the corner cuts, improvers and re-polish do not).
@@ -111,6 +116,7 @@ class PlannerParams:
     polish_corridors: int = 4
     shortcut: bool = True
     prescreen: float = 0.05
+    first_weight: float = 1.15
     stop_at_first: bool = False
     connect_k: int = 5
     lam: float = 0.1
@@ -146,6 +152,8 @@ class PlannerParams:
             raise ValueError("prescreen must be >= 0 (0 = off)")
         if not self.repair_radius > 0:
             raise ValueError("repair_radius must be > 0")
+        if not (self.first_weight >= 1 and np.isfinite(self.first_weight)):
+            raise ValueError("first_weight must be a finite number >= 1 (1 = plain A*)")
 
     @classmethod
     def from_strings(cls, items: dict[str, str]) -> PlannerParams:

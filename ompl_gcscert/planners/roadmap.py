@@ -441,15 +441,20 @@ class InterfaceRoadmap:
         ids: np.ndarray,
         cost_cap: float,
         graph: tuple[dict, dict, dict] | None = None,
+        weight: float = 1.0,
     ):
         """A* from local node 0 to ``q_g_idx``; nodes sharing a region are joined (Euclidean cost).
 
         ``graph`` is :meth:`round_graph` of ``(X, regions)`` (built here when not given).
+        ``weight > 1`` (only without a ``cost_cap``, which needs exact f-values) runs weighted
+        A*: the path found costs at most ``weight`` times the shortest, for fewer expansions.
         Returns the local node path and the region of each edge, or None.
         """
         members, dist, local = graph if graph is not None else self.round_graph(X, regions, ids)
         goal = X[q_g_idx]
         h = np.linalg.norm(X - goal, axis=1)
+        if weight != 1.0 and not math.isfinite(cost_cap):
+            h = weight * h
         N = len(X)
         g = np.full(N, math.inf)
         parent = np.full(N, -1, dtype=np.int64)
