@@ -7,6 +7,8 @@ Run (from the repository root):
         GCSStar] [--jobs 2] [--out results/anytime] [--reuse [--rerun ARM ...]] [--plot docs/figures/anytime]
     PYTHONPATH=. .venv/bin/python benchmarks/bench_anytime.py --steps [--scenes ...] [--limit 12]
         [--time 5]
+    flock LOCK env PYTHONPATH=. .venv/bin/python benchmarks/bench_anytime.py --first-answer
+        [--scenes ...] [--times 1 30] [--jobs 1] [--out results/anytime_first]
 
 The first form runs, per scene and time limit, OMPL Benchmark jobs (``run_benchmark``: one fresh
 process per query and arm, every delivered path judged by ``verify_path``: the sampling planners'
@@ -26,6 +28,10 @@ the scene's grasp pairs, and prints
 and draws the curve (``--plot STEM``: ``STEM.png`` and ``STEM.svg`` in the project's style).
 ``--reuse`` reads the runs of an earlier call from ``--out`` (one folder per scene, limit and arm)
 instead of running them again; ``--rerun ARM ...`` runs those arms again.
+
+``--first-answer`` runs only what the first answer needs, side by side (CertifiedGCS at the
+shortest limit, RRTConnect+cert at the longest, one job at a time: run it under a lock that keeps
+other timing runs off the machine) and prints that line.
 
 ``--steps`` measures what each post-processing step buys, in this process (CertifiedGCS in a
 ``SimpleSetup``): the median cost at ``--time`` with the steps switched on one after the other,
@@ -328,6 +334,9 @@ STEPS = (
 )
 
 
+_SEEDED: list[bool] = []
+
+
 def steps(scene_name: str, limit: int, T: float) -> None:
     """Median cost at ``T`` with the steps on one after the other; the default's gains by step."""
     from ompl_gcscert.certify.validators import make_setup
@@ -336,6 +345,9 @@ def steps(scene_name: str, limit: int, T: float) -> None:
     from ompl_gcscert.planners.params import PlannerParams
 
     ou.setLogLevel(ou.LOG_WARN)
+    if not _SEEDED:
+        ou.RNG.setSeed(1)
+        _SEEDED.append(True)
     scene = load_scene(scene_name)
     lib = RegionLibrary.load(scene.default_library, scene)
     queries = select_queries(scene, lib, "grasp", limit)
@@ -343,8 +355,7 @@ def steps(scene_name: str, limit: int, T: float) -> None:
     print("| configuration | median cost | cost sum | median time to first (s) |")
     print("| --- | ---: | ---: | ---: |")
     gains: dict[str, list[float]] = {}
-    for label, kw in STEPS:
-        ou.RNG.setSeed(1)
+    for label, kw in STEPS:  # OMPL's RNG (the simplifier's moves): seeded once per process
         ss = make_setup(scene, "certificate")
         planner = CertifiedGCS(ss.getSpaceInformation(), lib, scene, PlannerParams.from_strings(kw))
         ss.setPlanner(planner)
@@ -404,12 +415,33 @@ def main() -> None:
         "--steps", action="store_true", help="measure what each post-processing step buys"
     )
     ap.add_argument("--time", type=float, default=5.0, help="time per query of --steps (s)")
+    ap.add_argument(
+        "--first-answer",
+        action="store_true",
+        help="only the first answer, side by side (run under flock): CertifiedGCS at the shortest "
+        "limit, RRTConnect+cert at the longest",
+    )
     args = ap.parse_args()
     if args.steps:
         for s in args.scenes:
             steps(s, args.limit, args.time)
         return
     params = dict(p.split("=", 1) for p in args.param)
+    if args.first_answer:
+        lo, hi = min(args.times), max(args.times)
+        for s in args.scenes:
+            run = lambda T, arm, s=s: run_scene(
+                s, args.limit, [T], [arm], args.out, args.jobs, args.reuse, params, args.rerun
+            )[T]
+            t1, q1, rrt, n = first_answer({lo: run(lo, OURS), hi: run(hi, "RRTConnect+cert")})
+            print(
+                f"{s}: first certified answer, median over {n} queries in fresh job processes: "
+                f"CertifiedGCS {t1:.3f} s ({q1:.0f} clearance queries; its runs at {lo:g} s), "
+                f"RRTConnect+cert {fmt(rrt)} s (its runs at {hi:g} s); ratio of medians "
+                f"{rrt / t1 if t1 > 0 else math.nan:.0f}x",
+                flush=True,
+            )
+        return
     all_curves = {}
     for s in args.scenes:
         res = run_scene(
