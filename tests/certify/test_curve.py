@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 import pytest
+from disc_judge import DiscJudge
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from test_certificate import DiscJudge
 
 from ompl_gcscert import certify_curve
 from ompl_gcscert.certify.certificate import PHI_MIN, certify_path, certify_segment

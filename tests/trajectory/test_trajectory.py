@@ -16,9 +16,9 @@ import sys
 
 import numpy as np
 import pytest
+from disc_judge import DiscJudge
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from test_certificate import DiscJudge
 
 from ompl_gcscert import Trajectory, certify_curve, load_scene, time_parameterize
 from ompl_gcscert.certify.certificate import certify_path
