@@ -21,14 +21,23 @@ _EXPORTS = {
     "certify_segment": "certify.certificate",
     "certify_path": "certify.certificate",
     "verify_path": "certify.certificate",
+    "certify_curve": "certify.curve",
     "CoalValidityChecker": "certify.validators",
     "CertificateMotionValidator": "certify.validators",
     "make_setup": "certify.validators",
     "HPolytope": "geometry.polytope",
     "RegionLibrary": "regions.library",
     "CertifiedGCS": "planners.certified",
+    "PlannerParams": "planners.params",
     "GCSStar": "planners.reference",
+    "GCSStarParams": "planners.reference",
     "GCSRelaxation": "planners.reference",
+    "GCSRelaxationParams": "planners.reference",
+    "PathFile": "planners.path_file",
+    "read_path": "planners.path_file",
+    "write_path": "planners.path_file",
+    "time_parameterize": "trajectory.timing",
+    "Trajectory": "trajectory.trajectory",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

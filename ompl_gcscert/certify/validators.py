@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from ..ompl import ob, og, ou
 from .certificate import (
     LOOKAHEAD,
     PHI_MIN,
@@ -38,7 +39,6 @@ from .certificate import (
     check_padding,
     resolve_lipschitz,
 )
-from ..ompl import ob, og, ou
 
 if TYPE_CHECKING:
     from ..scene import Scene
@@ -180,6 +180,12 @@ class CertificateMotionValidator(ob.MotionValidator):
         self._kw = {"mode": mode, "phi_min": phi_min, "L": L, "lookahead": lookahead, "padding": self.padding}
         resolve_lipschitz(scene, L, phi_min, mode)  # reject bad settings here, not inside a planner
         self.reset_counters()
+
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The certificate settings every motion is checked with (``mode``, ``phi_min``, ``L``,
+        ``lookahead``, ``padding``)."""
+        return dict(self._kw)
 
     def checkMotion(self, s1: Any, s2: Any, lastValid: Any = None) -> bool:
         """True when the motion ``s1 → s2`` is certified collision-free.

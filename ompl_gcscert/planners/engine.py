@@ -24,7 +24,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -124,12 +124,13 @@ class CertifiedEngine:
         self.library = library
         self.scene = scene
         self.params = params or PlannerParams()
+        if self.params.seed is None:  # the OMPL planner draws one per run; alone: 0
+            self.params = replace(self.params, seed=0)
         self.improvers = list(improvers or [])
         self._recorded: list[tuple[np.ndarray, np.ndarray]] | None = None  # see accept_improved
         self.L = self.params.L or scene.lipschitz
         self.roadmap = InterfaceRoadmap(library, scene, self.params)
         self._if_box = self._interface_boxes()
-        self._prepared: dict[str, Any] | None = None  # the roadmap's checkpoint after prepare()
         self._ell: dict[int, float] = {}
         self._ell_query: tuple[bytes, bytes] | None = None
         self._ptc: Callable[[], bool] | None = None
@@ -151,19 +152,18 @@ class CertifiedEngine:
     def prepare(self) -> None:
         """Setup-time work (:meth:`InterfaceRoadmap.prepare`): round-one samples of every
         interface, their validity checks, and round one's roadmap core, which no query changes.
-        A copy of the prepared roadmap is kept for :meth:`reset`."""
+        :meth:`restart` goes back to it."""
         self.roadmap.prepare()
-        self._prepared = self.roadmap.checkpoint()
 
-    def reset(self) -> None:
-        """Forget every query: the roadmap goes back to what :meth:`prepare` built (round-one
-        samples and core, which depend on library, scene and parameters only), without the
-        certified and blacklisted edges, later rounds' samples and caches the queries added.
-        A reset engine answers exactly as a freshly prepared one (without preparing again)."""
-        if self._prepared is None:
-            self.roadmap = InterfaceRoadmap(self.library, self.scene, self.params)
-        else:
-            self.roadmap.rewind(self._prepared)
+    def restart(self, seed: int | None = None) -> None:
+        """Forget every query's work (:meth:`InterfaceRoadmap.restart`: later rounds' samples, edge
+        verdicts; the informed bounds) and keep what :meth:`prepare` built; with ``seed``, the
+        random choices from now on (samples, repairs, polish) follow it.
+
+        Raises ``ValueError`` for a new seed when round one's samples depend on it.
+        """
+        self.roadmap.restart(seed)
+        self.params = self.roadmap.params
         self._ell, self._ell_query = {}, None
 
     def round_nodes(

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ..certify.certificate import ball_chain, verify_path
+from ..certify.certificate import paper_ball_chain, verify_path
 from ..regions.library import RegionLibrary
 from .draw import (
     GID,
@@ -404,7 +404,7 @@ def figure_failure(
     (:func:`~ompl_gcscert.viz.planar.modeled_optimum`), the answer a GCS planner returns,
     judged by :func:`~ompl_gcscert.certify.certificate.verify_path`; the certified path comes from
     :class:`~ompl_gcscert.planners.engine.CertifiedEngine` and is drawn with its certificate balls
-    (:func:`~ompl_gcscert.certify.certificate.ball_chain`). The legend prints both costs, the
+    (:func:`~ompl_gcscert.certify.certificate.paper_ball_chain`). The legend prints both costs, the
     reference's penetration depth and the ball count; panel (b) zooms on where the reference
     collides (else on the residual).
     """
@@ -422,7 +422,7 @@ def figure_failure(
         library, scene, params if params is not None else PlannerParams(shortcut=False)
     ).solve(qs, qg)
     verdict = verify_path(scene, W_ref, probes=3000, certify=False) if W_ref is not None else None
-    balls, covered = ball_chain(scene, rep.path) if rep.certified else ([], False)
+    balls, covered = paper_ball_chain(scene, rep.path) if rep.certified else ([], False)
     if len(balls) > max_balls:
         balls = balls[:: math.ceil(len(balls) / max_balls)]
     xs, ys, mask = residual_grid(scene, library, resolution)

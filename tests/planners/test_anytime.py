@@ -250,7 +250,8 @@ def test_clear_forgets_the_queries_but_keeps_what_setup_built(panda):
     scene, lib = panda
     pairs = named_pairs(scene, lib)
     (a, b), (c, d) = pairs[18], pairs[54]
-    params = PlannerParams(rounds=2, cut_corners=False)  # runs to its end well within the limit
+    # runs to its end well within the limit; a pinned seed (else every run after clear() draws one)
+    params = PlannerParams(rounds=2, cut_corners=False, seed=0)
     ss, planner = _setup(scene, lib, a, b, params)
     ss.setup()
     engine, setup_time = planner.engine, planner.setup_time
