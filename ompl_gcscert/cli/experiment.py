@@ -5,7 +5,7 @@
     gcscert experiment head-to-head --scene bimanual_shelf --seeds 0 1 2
     gcscert experiment sampling --scene panda_shelf --runs 5 --time 10
     gcscert experiment remedies --scene panda_shelf [--strict-scene klink:k=5 --strict-seeds 20]
-    gcscert experiment aerial [--worlds 0 1 --limit 3 --time 5 --reference-time 30]
+    gcscert experiment aerial [--worlds 0 1 --limit 3 --time 5 --reference-time 30 --jobs 1]
     gcscert experiment sos-regions [--scene klink:k=2 --queries 30 --time 5]
 """
 
@@ -53,6 +53,7 @@ def configure_experiment(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reference-time", type=float, default=30.0,
                    help="aerial: seconds per run of the reference arms (GCS*, Drake; default 30)")
     p.add_argument("--queries", type=int, default=30, help="sos-regions: random queries (default 30)")
+    p.add_argument("--jobs", type=int, default=None, help="aerial: parallel Benchmark jobs (default: one per core)")
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -60,7 +61,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from ..harness import experiments as E
     from ..progress import Progress
 
-    check_positive(args, "runs", "time", "limit", "certified_time", "strict_seeds", "reference_time", "queries")
+    check_positive(args, "runs", "time", "limit", "certified_time", "strict_seeds", "reference_time", "queries",
+                   "jobs")
     check_positive(args, "samples", allow_zero=True)
     out = args.out or Path("results") / args.name.replace("-", "_")
     if args.name == "contamination":
@@ -76,11 +78,19 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         data = E.sampling_planners(args.scene or "panda_shelf", args.library, out, runs=args.runs or 5,
                                    time_limit=args.time or 10.0, limit=args.limit, progress=Progress(1, "jobs"))
     elif args.name == "aerial":
+        from concurrent.futures import ThreadPoolExecutor
+
         from ..harness.aerial import WORLDS
 
-        data = E.aerial(out, worlds=tuple(args.worlds) if args.worlds else WORLDS, samples=args.samples,
-                        limit=args.limit or 3, time_limit=args.time or 5.0, reference_time=args.reference_time,
-                        runs=args.runs or 1, progress=Progress(1, "jobs"))
+        ex = ThreadPoolExecutor(max_workers=args.jobs) if args.jobs else None
+        try:
+            data = E.aerial(out, worlds=tuple(args.worlds) if args.worlds else WORLDS, samples=args.samples,
+                            limit=args.limit or 3, time_limit=args.time or 5.0,
+                            reference_time=args.reference_time, runs=args.runs or 1, executor=ex,
+                            progress=Progress(1, "jobs"))
+        finally:
+            if ex is not None:
+                ex.shutdown()
     elif args.name == "sos-regions":
         data = E.sos_regions(out, scene_name=args.scene or "klink:k=2", samples=args.samples,
                              queries=args.queries, time_limit=args.time or 5.0)
