@@ -55,3 +55,30 @@ def test_short_aerial_experiment(tmp_path):
     assert json.loads((tmp_path / "aerial.json").read_text())["settings"]["reference_time"] == 3.0
     assert (tmp_path / "world0" / "planners" / "benchmark.db").is_file()
     assert (tmp_path / "world0" / "reference" / "runs.json").is_file()
+
+
+def test_cli_jobs_is_the_benchmark_thread_pool(tmp_path, monkeypatch, capsys):
+    import argparse
+
+    from ompl_gcscert.cli.experiment import cmd_experiment, configure_experiment
+    from ompl_gcscert.harness import experiments as E
+
+    seen = {}
+
+    def fake_aerial(out, **kw):
+        seen.update(kw)
+        (out / "x.md").parent.mkdir(parents=True, exist_ok=True)
+        (out / "x.md").write_text("table\n")
+        return {"files": {"markdown": str(out / "x.md"), "json": ""}}
+
+    monkeypatch.setattr(E, "aerial", fake_aerial)
+    p = argparse.ArgumentParser()
+    configure_experiment(p)
+    assert cmd_experiment(p.parse_args(["aerial", "--jobs", "1", "--out", str(tmp_path)])) == 0
+    assert seen["executor"]._max_workers == 1  # one Benchmark job at a time
+    assert cmd_experiment(p.parse_args(["aerial", "--out", str(tmp_path)])) == 0
+    assert seen["executor"] is None  # run_benchmark's own pool: one job per core
+    from ompl_gcscert.cli.common import UserError
+
+    with pytest.raises(UserError, match="--jobs must be > 0"):
+        cmd_experiment(p.parse_args(["aerial", "--jobs", "0", "--out", str(tmp_path)]))
