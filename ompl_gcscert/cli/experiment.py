@@ -7,14 +7,19 @@
     gcscert experiment remedies --scene panda_shelf [--strict-scene klink:k=5 --strict-seeds 20]
     gcscert experiment aerial [--worlds 0 1 --limit 3 --time 5 --reference-time 30 --jobs 1]
     gcscert experiment sos-regions [--scene klink:k=2 --queries 30 --time 5]
+
+Every one takes ``--scheduler ADDRESS`` (run on a dask cluster, docs/cluster.md) and ``--resume``
+(keep what an interrupted run of the same command finished in ``--out``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
+from .benchmark import add_cluster_options, job_executor, resume_hint
 from .common import Command, check_positive
 
 __all__ = ["COMMANDS", "EXPERIMENTS", "cmd_experiment"]
@@ -53,7 +58,9 @@ def configure_experiment(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reference-time", type=float, default=30.0,
                    help="aerial: seconds per run of the reference arms (GCS*, Drake; default 30)")
     p.add_argument("--queries", type=int, default=30, help="sos-regions: random queries (default 30)")
-    p.add_argument("--jobs", type=int, default=None, help="aerial: parallel Benchmark jobs (default: one per core)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="Benchmark jobs at once (default: one per core; not with --scheduler)")
+    add_cluster_options(p)
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -65,39 +72,51 @@ def cmd_experiment(args: argparse.Namespace) -> int:
                    "jobs")
     check_positive(args, "samples", allow_zero=True)
     out = args.out or Path("results") / args.name.replace("-", "_")
-    if args.name == "contamination":
-        data = E.contamination(out, samples=args.samples, answers=not args.no_answers)
-    elif args.name == "answers":
-        data = E.answer_failure(args.scene or "bimanual_shelf", args.library, out, timeout=args.time or 60.0,
-                                limit=args.limit)
-    elif args.name == "head-to-head":
-        data = E.head_to_head(args.scene or "bimanual_shelf", args.library, out, seeds=args.seeds,
-                              time_limit=args.time or 60.0, limit=args.limit, progress=Progress(1, "jobs"),
-                              certified_time=args.certified_time, reuse_reference=args.reuse_reference)
-    elif args.name == "sampling":
-        data = E.sampling_planners(args.scene or "panda_shelf", args.library, out, runs=args.runs or 5,
-                                   time_limit=args.time or 10.0, limit=args.limit, progress=Progress(1, "jobs"))
-    elif args.name == "aerial":
-        from concurrent.futures import ThreadPoolExecutor
+    ex, client = job_executor(args)
+    cluster = {"executor": ex, "resume": args.resume}
+    try:
+        if args.name == "contamination":
+            if client is not None or args.resume:
+                print("contamination: runs here and from the start (its audits take minutes); "
+                      "--scheduler and --resume do not apply")
+            data = E.contamination(out, samples=args.samples, answers=not args.no_answers)
+        elif args.name == "answers":
+            data = E.answer_failure(args.scene or "bimanual_shelf", args.library, out, timeout=args.time or 60.0,
+                                    limit=args.limit, progress=Progress(1, "queries"), **cluster)
+        elif args.name == "head-to-head":
+            data = E.head_to_head(args.scene or "bimanual_shelf", args.library, out, seeds=args.seeds,
+                                  time_limit=args.time or 60.0, limit=args.limit, progress=Progress(1, "jobs"),
+                                  certified_time=args.certified_time, reuse_reference=args.reuse_reference,
+                                  **cluster)
+        elif args.name == "sampling":
+            data = E.sampling_planners(args.scene or "panda_shelf", args.library, out, runs=args.runs or 5,
+                                       time_limit=args.time or 10.0, limit=args.limit, progress=Progress(1, "jobs"),
+                                       **cluster)
+        elif args.name == "aerial":
+            from ..harness.aerial import WORLDS
 
-        from ..harness.aerial import WORLDS
-
-        ex = ThreadPoolExecutor(max_workers=args.jobs) if args.jobs else None
-        try:
             data = E.aerial(out, worlds=tuple(args.worlds) if args.worlds else WORLDS, samples=args.samples,
                             limit=args.limit or 3, time_limit=args.time or 5.0,
-                            reference_time=args.reference_time, runs=args.runs or 1, executor=ex,
-                            progress=Progress(1, "jobs"))
-        finally:
-            if ex is not None:
-                ex.shutdown()
-    elif args.name == "sos-regions":
-        data = E.sos_regions(out, scene_name=args.scene or "klink:k=2", samples=args.samples,
-                             queries=args.queries, time_limit=args.time or 5.0)
-    else:
-        data = E.remedies(args.scene or "panda_shelf", args.library, out, samples=args.samples,
-                          strict_scene=None if args.strict_scene == "none" else args.strict_scene,
-                          strict_seeds=args.strict_seeds)
+                            reference_time=args.reference_time, runs=args.runs or 1,
+                            progress=Progress(1, "jobs"), **cluster)
+        elif args.name == "sos-regions":
+            if client is not None or args.resume:
+                print("sos-regions: runs here and from the start (its region programs run in this "
+                      "process); --scheduler and --resume do not apply")
+            data = E.sos_regions(out, scene_name=args.scene or "klink:k=2", samples=args.samples,
+                                 queries=args.queries, time_limit=args.time or 5.0)
+        else:
+            data = E.remedies(args.scene or "panda_shelf", args.library, out, samples=args.samples,
+                              strict_scene=None if args.strict_scene == "none" else args.strict_scene,
+                              strict_seeds=args.strict_seeds, **cluster)
+    except KeyboardInterrupt:
+        print(resume_hint(out), file=sys.stderr)
+        raise
+    finally:
+        if client is not None:
+            client.close()
+        elif ex is not None:
+            ex.shutdown()
     print(Path(data["files"]["markdown"]).read_text())
     print(json.dumps(data["files"]))
     return 0
