@@ -5,7 +5,7 @@
     gcscert experiment head-to-head --scene bimanual_shelf --seeds 0 1 2
     gcscert experiment sampling --scene panda_shelf --runs 5 --time 10
     gcscert experiment remedies --scene panda_shelf [--strict-scene klink:k=5 --strict-seeds 20]
-    gcscert experiment aerial [--worlds 0 1 --limit 3 --time 5 --reference-time 30]
+    gcscert experiment aerial [--worlds 0 1 --limit 3 --time 5 --reference-time 30 --jobs 1]
     gcscert experiment sos-regions [--scene klink:k=2 --queries 30 --time 5]
 
 Every one takes ``--scheduler ADDRESS`` (run on a dask cluster, docs/cluster.md) and ``--resume``
@@ -58,6 +58,8 @@ def configure_experiment(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reference-time", type=float, default=30.0,
                    help="aerial: seconds per run of the reference arms (GCS*, Drake; default 30)")
     p.add_argument("--queries", type=int, default=30, help="sos-regions: random queries (default 30)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="Benchmark jobs at once (default: one per core; not with --scheduler)")
     add_cluster_options(p)
 
 
@@ -66,7 +68,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     from ..harness import experiments as E
     from ..progress import Progress
 
-    check_positive(args, "runs", "time", "limit", "certified_time", "strict_seeds", "reference_time", "queries")
+    check_positive(args, "runs", "time", "limit", "certified_time", "strict_seeds", "reference_time", "queries",
+                   "jobs")
     check_positive(args, "samples", allow_zero=True)
     out = args.out or Path("results") / args.name.replace("-", "_")
     ex, client = job_executor(args)
@@ -112,6 +115,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
+        elif ex is not None:
+            ex.shutdown()
     print(Path(data["files"]["markdown"]).read_text())
     print(json.dumps(data["files"]))
     return 0

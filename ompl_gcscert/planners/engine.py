@@ -9,7 +9,12 @@ A query (:meth:`CertifiedEngine.solve`) runs rounds: sample the alive interfaces
 ``m0 · 2^r``), search the roadmap (A*, nodes joined when they share a region), certify the one
 candidate with the clearance certificate, repair dirty segments by in-region via points or
 blacklist the edge and search again, let only certified costs prune interfaces (the informed
-ellipse), and finally polish the best path on its corridor (SOCP) and certify the polish again.
+ellipse). Every certified path a round finds in a new corridor is post-processed at once
+(:meth:`CertifiedEngine.solve`): the corridor polish (SOCP, certified again), certified shortcuts,
+the certified local optimiser of :mod:`~ompl_gcscert.planners.shortening` and any improvers the
+caller adds. Each step that beats the incumbent replaces it at once (and is reported through
+``on_incumbent``), so the answer at any moment is the best certified path found by then and a
+time limit never throws finished post-processing away.
 """
 
 from __future__ import annotations
@@ -30,6 +35,18 @@ from ..regions.library import RegionLibrary
 from .checks import check_planner_inputs
 from .params import PlannerParams, SolveReport, SolveStatus
 from .roadmap import GOAL, START, EdgeRecord, InterfaceRoadmap
+from .shortening import PathShortener
+
+#: ``on_incumbent(path, cost)``: a new certified incumbent (waypoints (n, dim), length rad / m).
+IncumbentCallback = Callable[[np.ndarray, float], None]
+#: ``improver(path, ptc) -> path or None``: a certified local optimiser the caller adds (its output
+#: is checked again: every segment certified, or a piece of a segment the query certified).
+Improver = Callable[[np.ndarray, Callable[[], bool]], "np.ndarray | None"]
+#: Floor of the corner cuts' ``t`` (share of the path length) while corridors are processed;
+#: the incumbent's refinement after the rounds halves it down to ``FINE_CUT``.
+COARSE_CUT, FINE_CUT = 2e-3, 2.5e-4
+#: The post-processing steps, in the order they run, as named in ``SolveReport.gains``.
+STEPS = ("rounds", "polish", "shortcut", "cut_corners", "improvers", "repolish")
 
 log = logging.getLogger("ompl_gcscert")
 
@@ -45,6 +62,7 @@ class _QueryStats:
     searches: int = 0
     cached_hits: int = 0
     anytime: list[tuple[float, float]] = field(default_factory=list)
+    queries_to_first: int = -1  # clearance queries until the first certified path
 
 
 @dataclass
@@ -57,15 +75,20 @@ class _Query:
     t0: float
     ptc: Callable[[], bool]
     stats: _QueryStats
-    best_cost: float = math.inf
+    on_incumbent: IncumbentCallback | None = None
+    best_cost: float = math.inf  # the incumbent: the best certified path so far, post-processed
     best_path: np.ndarray | None = None
     best_seq: Any = ()
+    raw_best: float = math.inf  # best certified roadmap path (drives the search and the pruning)
     t_first: float = math.inf
     pol_cost: float = math.inf
     # certified paths by region sequence (corridor): (cost, waypoints, edge regions)
     corridors: dict[tuple, tuple[float, np.ndarray, list]] = field(default_factory=dict)
-    polished_keys: set[tuple] = field(default_factory=set)  # corridors polished in this query
+    polished_keys: set[tuple] = field(default_factory=set)  # corridors post-processed
     blocked_query: set[tuple[int, int]] = field(default_factory=set)  # failed endpoint edges
+    gains: dict[str, float] = field(default_factory=lambda: dict.fromkeys(STEPS, 0.0))
+    refiner: PathShortener | None = None  # the fine corner cuts of the incumbent (_refine)
+    refined: np.ndarray | None = None  # the incumbent they refine
 
 
 class CertifiedEngine:
@@ -79,6 +102,11 @@ class CertifiedEngine:
         The collision oracle of every certificate.
     params : PlannerParams, optional
         Settings (defaults: the paper's benchmark configuration).
+    improvers : sequence of (name, callable), optional
+        Beyond the paper: certified local optimisers run on every post-processed path after the
+        engine's own (``improver(path, ptc) -> path or None``); the engine checks their output
+        again (:meth:`accept_improved`). ``CertifiedGCS`` adds OMPL's ``PathSimplifier`` here
+        when ``params.ompl_simplifier`` is on.
 
     Attributes
     ----------
@@ -89,7 +117,11 @@ class CertifiedEngine:
     """
 
     def __init__(
-        self, library: RegionLibrary, scene: Any, params: PlannerParams | None = None
+        self,
+        library: RegionLibrary,
+        scene: Any,
+        params: PlannerParams | None = None,
+        improvers: list[tuple[str, Improver]] | None = None,
     ) -> None:
         check_planner_inputs("CertifiedGCS", library, scene)
         self.scene = scene
@@ -101,6 +133,8 @@ class CertifiedEngine:
         if self.params.stale_regions == "drop":
             library = self._drop_invaded(library)
         self.library = library
+        self.improvers = list(improvers or [])
+        self._recorded: list[tuple[np.ndarray, np.ndarray]] | None = None  # see accept_improved
         self.L = self.params.L or scene.lipschitz
         self.roadmap = InterfaceRoadmap(library, scene, self.params)
         self._if_box = self._interface_boxes()
@@ -147,7 +181,8 @@ class CertifiedEngine:
 
     def prepare(self) -> None:
         """Setup-time work (:meth:`InterfaceRoadmap.prepare`): round-one samples of every
-        interface, their validity checks, and round one's roadmap core, which no query changes."""
+        interface, their validity checks, and round one's roadmap core, which no query changes.
+        :meth:`restart` goes back to it."""
         self.roadmap.prepare()
 
     def restart(self, seed: int | None = None) -> None:
@@ -170,11 +205,12 @@ class CertifiedEngine:
 
     # -- certificates --------------------------------------------------------------------------
 
-    def certify(self, a: np.ndarray, b: np.ndarray) -> SegmentCertificate:
+    def certify(self, a: np.ndarray, b: np.ndarray, *, screened: bool = False) -> SegmentCertificate:
         """The planner's check of the segment ``a → b`` (rad / m): the prescreen (when
-        ``params.prescreen > 0``), which can only reject, then the clearance certificate."""
+        ``params.prescreen > 0`` and the caller has not run it: ``screened``), which can only
+        reject, then the clearance certificate."""
         p = self.params
-        if p.prescreen > 0:
+        if p.prescreen > 0 and not screened:
             hit = self.prescreen(a, b, p.prescreen)
             if hit is not None:
                 t, q = hit
@@ -191,7 +227,7 @@ class CertifiedEngine:
                     0.0,
                     math.nan,
                 )
-        return certify_segment(
+        cert = certify_segment(
             self.scene,
             a,
             b,
@@ -202,6 +238,9 @@ class CertifiedEngine:
             padding=p.padding,
             check=False,
         )
+        if cert.certified and self._recorded is not None:
+            self._recorded.append((np.array(a, dtype=float), np.array(b, dtype=float)))
+        return cert
 
     def prescreen(
         self, a: np.ndarray, b: np.ndarray, step: float
@@ -219,6 +258,12 @@ class CertifiedEngine:
                 return t, q
         return None
 
+    def _screen(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """False when the prescreen finds a collision on ``a → b`` (True: it found none, or it
+        is off)."""
+        ps = self.params.prescreen
+        return ps <= 0 or self.prescreen(a, b, ps) is None
+
     def _repair(
         self,
         a: np.ndarray,
@@ -230,7 +275,9 @@ class CertifiedEngine:
         """Via point z in ``region`` near the failure with both halves certified, or None."""
         p = self.params
         P = self.library.regions[region]
-        center = np.asarray(P.chebyshev()[0] if P.chebyshev()[0] is not None else fail_q)
+        # a point of the region to pull trials back toward: the segment's midpoint (both ends lie
+        # in the region), which costs no LP, unlike its Chebyshev centre
+        center = 0.5 * (np.asarray(a, dtype=float) + np.asarray(b, dtype=float))
         lo, hi = self.scene.bounds
         radius = max(p.repair_radius * float(np.linalg.norm(b - a)), 1e-3)
         per_round = [
@@ -246,24 +293,41 @@ class CertifiedEngine:
                 z = np.clip(z, lo, hi)
                 if not self.scene.is_valid(z, check=False):
                     continue
-                if self.certify(a, z).certified and self.certify(z, b).certified:
+                if not (self._screen(a, z) and self._screen(z, b)):
+                    continue  # both halves' boolean checks before either half's certificate
+                if (
+                    self.certify(a, z, screened=True).certified
+                    and self.certify(z, b, screened=True).certified
+                ):
                     return z
         return None
 
+    def _known_edge(self, i: int, j: int) -> EdgeRecord | None:
+        """The roadmap's record of edge ``(i, j)`` (None: never checked, or an endpoint edge)."""
+        return self.roadmap.edges.get((min(i, j), max(i, j))) if i >= 0 and j >= 0 else None
+
     def _verify_edge(
-        self, i: int, j: int, a: np.ndarray, b: np.ndarray, region: int, stats: _QueryStats
+        self,
+        i: int,
+        j: int,
+        a: np.ndarray,
+        b: np.ndarray,
+        region: int,
+        stats: _QueryStats,
+        screened: bool = False,
     ):
-        """Certified waypoints strictly between a and b ([] if straight), or None (blacklisted)."""
+        """Certified waypoints strictly between a and b ([] if straight), or None (blacklisted);
+        ``screened``: the prescreen already passed ``a → b``."""
         key = (min(i, j), max(i, j))
         cacheable = i >= 0 and j >= 0
-        known = self.roadmap.edges.get(key) if cacheable else None
+        known = self._known_edge(i, j)
         if known is not None:
             stats.cached_hits += 1
             if not known.certified:
                 return None
             via = list(known.via)
             return via if i < j else via[::-1]
-        cert = self.certify(a, b)
+        cert = self.certify(a, b, screened=screened)
         via: list[np.ndarray] | None = []
         if not cert.certified:
             rng = np.random.default_rng([self.params.seed, 7919, i & 0xFFFFFFFF, j & 0xFFFFFFFF])
@@ -282,8 +346,6 @@ class CertifiedEngine:
             self.roadmap.edges[key] = EdgeRecord(via is not None, stored, cost)
         return via
 
-    # -- search ---------------------------------------------------------------------------------
-
     # -- one query ------------------------------------------------------------------------------
 
     def solve(
@@ -293,10 +355,13 @@ class CertifiedEngine:
         *,
         ptc: Callable[[], bool] | None = None,
         lower_bound: float | None = None,
+        on_incumbent: IncumbentCallback | None = None,
     ) -> SolveReport:
         """Plan ``q_start → q_goal`` (rad / m); never returns an uncertified path.
 
-        ``ptc()`` True stops the query (its best certified path so far, or ``timeout``);
+        ``ptc()`` True stops the query: its incumbent (the best certified path so far, with every
+        post-processing step finished by then), or ``timeout``. ``on_incumbent(path, cost)`` is
+        called with every new incumbent (each certified, each cheaper than the last).
         ``lower_bound`` (rad / m) replaces ``|q_goal − q_start|`` as the bound of ``gamma``.
         """
         t0 = time.perf_counter()
@@ -307,7 +372,7 @@ class CertifiedEngine:
         qs = scene.check_configuration(q_start)
         qg = scene.check_configuration(q_goal)
         lb = float(np.linalg.norm(qg - qs)) if lower_bound is None else float(lower_bound)
-        q = _Query(qs, qg, lb, t0, ptc, stats)
+        q = _Query(qs, qg, lb, t0, ptc, stats, on_incumbent)
 
         if not scene.is_valid(qs, check=False):
             return self._report(
@@ -325,17 +390,16 @@ class CertifiedEngine:
         )
 
         if p.shortcut and self.certify(qs, qg).certified:  # nothing beats the straight segment
-            now = time.perf_counter() - t0
-            stats.anytime.append((now, lb))
+            self._offer(q, np.vstack([qs, qg]), (), "rounds")
             return self._report(
                 q,
                 SolveStatus.CERTIFIED,
                 "certified (straight segment)",
-                np.vstack([qs, qg]),
+                q.best_path,
                 lb,
                 lb,
                 lb,
-                now,
+                q.t_first,
                 0,
             )
         reg_s = tuple(int(r) for r in lib.regions_containing(qs))
@@ -354,17 +418,25 @@ class CertifiedEngine:
         alive = np.ones(len(lib.interfaces), dtype=bool)
         rounds_run = 0
         reason = "no path through the region graph"
+        refine = p.shortcut and p.cut_corners and not p.stop_at_first
         for rnd in range(p.rounds):
             if ptc():
                 reason = "time limit"
                 break
+            if refine and rnd > 0:  # refinement passes between the rounds, doubling as they do
+                self._refine(q, 2 ** (rnd - 1))
+                if ptc():
+                    reason = "time limit"
+                    break
             rounds_run = rnd + 1
             budget = p.m0 * 2**rnd
             if not self.roadmap.ensure_samples(alive, budget, ptc):
                 reason = "time limit"
                 break
-            # roadmap of this round: endpoints + accepted samples of alive interfaces in the ellipse
-            ids, X_nodes, regions = self.roadmap.round_nodes(alive, budget, qs, qg, q.best_cost)
+            # roadmap of this round: endpoints + accepted samples of alive interfaces in the
+            # ellipse of the best certified roadmap path (post-processed paths leave the regions:
+            # their cost bounds no roadmap path)
+            ids, X_nodes, regions = self.roadmap.round_nodes(alive, budget, qs, qg, q.raw_best)
             links = self._endpoint_links(qs, reg_s, X_nodes, regions, START, ids, stats)
             linkg = self._endpoint_links(qg, reg_g, X_nodes, regions, GOAL, ids, stats)
             if links is None or linkg is None:
@@ -381,13 +453,13 @@ class CertifiedEngine:
             regs = self._attach_links(regs, links, linkg, len(all_ids))
             edges = self.roadmap.edges
             blocked = {k for k, e in edges.items() if not e.certified} | q.blocked_query
-            shared = alive.all() and not math.isfinite(q.best_cost) and links == [] and linkg == []
+            shared = alive.all() and not math.isfinite(q.raw_best) and links == [] and linkg == []
             graph = self.roadmap.round_graph(
                 X, regs, all_ids, (budget, self.roadmap.merges, ids.tobytes()) if shared else None
             )
             certified_path = self._certified_path(q, X, regs, all_ids, blocked, graph)
             if certified_path is not None:
-                self._record(q, *certified_path)
+                self._process(q, *certified_path)
                 if p.stop_at_first:
                     break
             if q.best_path is None:
@@ -404,14 +476,28 @@ class CertifiedEngine:
                     break
                 continue
             if p.informed != "off":
-                alive &= self.informed_alive(qs, qg, q.best_cost)
+                alive &= self.informed_alive(qs, qg, q.raw_best)
 
+        if refine:
+            self._refine(q)
         if q.best_path is None:
             status = SolveStatus.TIMEOUT if reason == "time limit" else SolveStatus.REFUSED
             if reason == "no path through the region graph":
                 reason = self._refusal_reason(stats, reason)
             return self._report(q, status, reason, rounds=rounds_run)
-        return self._finish(q, rounds_run)
+        region_seq = [r for r in q.best_seq if isinstance(r, int)]
+        return self._report(
+            q,
+            SolveStatus.CERTIFIED,
+            "certified",
+            q.best_path,
+            q.best_cost,
+            q.raw_best,
+            q.pol_cost,
+            q.t_first,
+            rounds_run,
+            _dedupe(region_seq),
+        )
 
     def _certified_path(
         self,
@@ -428,18 +514,37 @@ class CertifiedEngine:
         stats = q.stats
         while not q.ptc():
             stats.searches += 1
-            found = self.roadmap.search(X, regs, len(X) - 1, blocked, all_ids, q.best_cost, graph)
+            # before the first certified path: weighted A* (a first path sooner); capped: exact
+            weight = self.params.first_weight if not math.isfinite(q.raw_best) else 1.0
+            found = self.roadmap.search(
+                X, regs, len(X) - 1, blocked, all_ids, q.raw_best, graph, weight
+            )
             if found is None:
                 return None
             nodes, edge_regions = found
-            W, ok, seq = [X[nodes[0]]], True, []
-            for e, (a_loc, b_loc) in enumerate(itertools.pairwise(nodes)):
-                i, j = int(all_ids[a_loc]), int(all_ids[b_loc])
+            edges = [
+                (e, int(all_ids[a_loc]), int(all_ids[b_loc]), a_loc, b_loc)
+                for e, (a_loc, b_loc) in enumerate(itertools.pairwise(nodes))
+            ]
+            # every unchecked edge's boolean prescreen first, and the edges it rejects first: a
+            # path that loses one of them to the blacklist spends no certificate on the others
+            passed: set[int] = set()
+            for e, i, j, a_loc, b_loc in edges:
+                if self._is_link(edge_regions[e]) or self._known_edge(i, j) is not None:
+                    continue
+                if self.params.prescreen > 0 and self._screen(X[a_loc], X[b_loc]):
+                    passed.add(e)
+            order = sorted(edges, key=lambda t: t[0] in passed)  # stable: path order otherwise
+            vias: dict[int, list] = {}
+            ok = True
+            for e, i, j, a_loc, b_loc in order:
                 region = edge_regions[e]
                 via = (
                     []
                     if self._is_link(region)
-                    else self._verify_edge(i, j, X[a_loc], X[b_loc], region, stats)
+                    else self._verify_edge(
+                        i, j, X[a_loc], X[b_loc], region, stats, screened=e in passed
+                    )
                 )
                 if via is None:
                     blocked.add((min(i, j), max(i, j)))
@@ -447,37 +552,207 @@ class CertifiedEngine:
                         q.blocked_query.add((min(i, j), max(i, j)))
                     ok = False
                     break
-                W.extend(via)
-                W.append(X[b_loc])
-                seq.append(region)
+                vias[e] = via
             if ok:
-                return np.array(W), seq
+                W = [X[nodes[0]]]
+                for e, _i, _j, _a, b_loc in edges:
+                    W.extend(vias[e])
+                    W.append(X[b_loc])
+                return np.array(W), list(edge_regions)
         return None
 
-    def _record(self, q: _Query, W: np.ndarray, seq: list) -> None:
-        """Keep a round's certified path: the best per corridor, and the incumbent if cheaper
-        (the first incumbent is polished at once)."""
-        p, stats = self.params, q.stats
+    # -- the incumbent and its post-processing ---------------------------------------------------
+
+    def _offer(self, q: _Query, W: np.ndarray, seq: Any, step: str) -> bool:
+        """Make the certified path ``W`` the incumbent if it is cheaper (True then): recorded on the
+        anytime curve, its gain booked to ``step``, reported through ``on_incumbent``."""
+        cost = _length(W)
+        if not cost < q.best_cost - 1e-12:
+            return False
+        if math.isfinite(q.best_cost):
+            q.gains[step] += q.best_cost - cost
+        q.best_cost, q.best_path, q.best_seq = cost, np.asarray(W, dtype=float), seq
+        now = time.perf_counter() - q.t0
+        if not math.isfinite(q.t_first):
+            q.t_first = now
+            q.stats.queries_to_first = self.scene.counters.clearance_queries - q.stats.queries0
+        q.stats.anytime.append((now, cost))
+        if q.on_incumbent is not None:
+            q.on_incumbent(q.best_path, cost)
+        return True
+
+    def _process(self, q: _Query, W: np.ndarray, seq: list) -> None:
+        """A round's certified roadmap path: the incumbent if cheaper, then, in a corridor not
+        post-processed yet (at most ``polish_corridors`` per query), every post-processing step,
+        each result offered as the incumbent as soon as it is certified."""
+        p, ptc = self.params, q.ptc
         cost = _length(W)
         key = tuple(_dedupe([r for r in seq if isinstance(r, int)]))
         if key not in q.corridors or cost < q.corridors[key][0]:
             q.corridors[key] = (cost, W, seq)
-        if cost < q.best_cost - 1e-12:
-            first = q.best_path is None
-            q.best_cost, q.best_path, q.best_seq = cost, W, seq
-            now = time.perf_counter() - q.t0
-            q.t_first = min(q.t_first, now)
-            stats.anytime.append((now, cost))
-            if first and p.polish and not p.stop_at_first and not q.ptc():
-                # polish the first incumbent at once: later rounds can use the whole time
-                # budget, and a time-limited run should still return a polished answer
-                polished = self._polish(W, seq, stats)
-                q.polished_keys.add(key)
-                if polished is not None:
-                    q.pol_cost = min(q.pol_cost, polished[1])  # as for the polishes at the end
-                    if polished[1] < q.best_cost - 1e-12:
-                        q.best_path, q.best_cost = polished
-                        stats.anytime.append((time.perf_counter() - q.t0, q.best_cost))
+        q.raw_best = min(q.raw_best, cost)
+        self._offer(q, W, seq, "rounds")
+        if key in q.polished_keys or len(q.polished_keys) >= p.polish_corridors:
+            return
+        if p.stop_at_first and q.polished_keys:
+            return
+        q.polished_keys.add(key)
+        cur, cur_cost = W, cost
+        if p.polish and not ptc():
+            polished = self._polish(W, seq, q.stats)
+            if polished is not None:
+                q.pol_cost = min(q.pol_cost, polished[1])
+                if polished[1] < cur_cost - 1e-12:
+                    cur, cur_cost = polished
+                    self._offer(q, cur, seq, "polish")
+        if not p.shortcut:
+            return
+        cur, cur_cost = self._post_shorten(q, cur, cur_cost, seq)
+        if p.repolish and not p.stop_at_first and not ptc():
+            again = self._repolish(q, cur)
+            if again is not None and again[1] < cur_cost - 1e-12:
+                self._offer(q, again[0], again[2], "repolish")
+                self._post_shorten(q, again[0], again[1], again[2])
+
+    def _post_shorten(
+        self, q: _Query, W: np.ndarray, cost: float, seq: Any
+    ) -> tuple[np.ndarray, float]:
+        """Certified shortcuts, the corner cuts (``cut_corners``) and the caller's improvers on
+        ``W``: the shortest certified result and its cost."""
+        p, ptc = self.params, q.ptc
+        # coarse here (every corridor gets its turn before the rounds go on); the incumbent is
+        # refined with finer cuts once the rounds are done (:meth:`_refine`)
+        shortener = PathShortener(self._check, first_cut=COARSE_CUT, min_cut=COARSE_CUT, tol=1e-3)
+        if ptc():
+            return W, cost
+        short = shortener.shortcut(W, ptc)
+        c = _length(short)
+        if c < cost - 1e-12:
+            W, cost = short, c
+            self._offer(q, W, seq, "shortcut")
+        if p.stop_at_first:  # the first path, polished and shortcut: nothing slower
+            return W, cost
+        if p.cut_corners and not ptc():
+            state = {"W": W, "cost": cost}
+
+            def better(path: np.ndarray, length: float) -> None:
+                state["W"], state["cost"] = path, length
+                self._offer(q, path, seq, "cut_corners")
+
+            shortener.run(W, ptc, better)
+            W, cost = state["W"], state["cost"]
+        for _name, improve in self.improvers:
+            if ptc():
+                break
+            out = self.accept_improved(W, improve, ptc)
+            if out is not None and _length(out) < cost - 1e-12:
+                W, cost = out, _length(out)
+                self._offer(q, W, seq, "improvers")
+        return W, cost
+
+    def _refine(self, q: _Query, passes: int | None = None) -> None:
+        """Finer corner cuts on the incumbent, at most ``passes`` passes of them (None: until they
+        stop paying), going on where the last call stopped while the incumbent is the one it
+        refined. The rounds and the refinement share the time: :meth:`solve` calls it before round
+        ``r`` with ``2^(r-1)`` passes (as the rounds double) and without a limit once the rounds
+        are done. Counted in passes, not seconds, so the same query always takes the same steps
+        whatever the machine's load: an answer at a later time is never worse."""
+        if q.ptc() or q.best_path is None:
+            return
+        if q.refiner is None or q.refined is not q.best_path:
+            q.refiner = PathShortener(
+                self._check, first_cut=COARSE_CUT / 2, min_cut=FINE_CUT, tol=1e-4
+            )
+            q.refiner.floor = COARSE_CUT / 2  # the coarse passes and long shortcuts are done
+        if q.refiner.converged:
+            return
+        seq = q.best_seq
+
+        def better(W: np.ndarray, c: float) -> None:
+            if self._offer(q, W, seq, "cut_corners"):
+                q.refined = q.best_path
+
+        q.refined = q.best_path
+        q.refiner.run(q.best_path, q.ptc, better, max_passes=passes)
+
+    def _check(self, a: np.ndarray, b: np.ndarray) -> bool:
+        """The segment check of the post-processing: :meth:`certify` (prescreen, certificate)."""
+        return self.certify(a, b).certified
+
+    def accept_improved(
+        self, W: np.ndarray, improve: Improver, ptc: Callable[[], bool]
+    ) -> np.ndarray | None:
+        """Run an outside improver on the certified path ``W`` and check what it returns: kept only
+        when it joins the same endpoints and every segment is one of ``W``'s, was certified while
+        it ran (through :meth:`certify`), or is certified now (a piece of a certified segment is
+        certified again: see :mod:`~ompl_gcscert.planners.shortening`). None otherwise."""
+        self._recorded = []
+        try:
+            out = improve(np.asarray(W, dtype=float), ptc)
+        finally:
+            known, self._recorded = self._recorded, None
+        if out is None:
+            return None
+        out = np.asarray(out, dtype=float)
+        if out.ndim != 2 or len(out) < 2 or not np.all(np.isfinite(out)):
+            return None
+        if not (np.array_equal(out[0], W[0]) and np.array_equal(out[-1], W[-1])):
+            return None
+        known.extend(zip(np.asarray(W[:-1], dtype=float), np.asarray(W[1:], dtype=float)))
+        for a, b in itertools.pairwise(out):
+            if not (_covered(a, b, known) or self.certify(a, b).certified):
+                return None
+        return out
+
+    def _repolish(self, q: _Query, W: np.ndarray) -> tuple[np.ndarray, float, list] | None:
+        """The corridor polish of the region sequence the certified path ``W`` visits (sampled
+        every 0.05 rad / m along it; None when a stretch lies outside every region or the
+        polish does not certify)."""
+        seq = self.visited_regions(W)
+        if seq is None or not seq:
+            return None
+        corridor = tuple(seq)
+        if corridor in q.polished_keys:
+            return None
+        q.polished_keys.add(corridor)
+        polished = self._polish(W, list(seq), q.stats, keep_raw=False)
+        if polished is None:
+            return None
+        return polished[0], polished[1], list(seq)
+
+    def visited_regions(self, W: np.ndarray, step: float = 0.05) -> list[int] | None:
+        """A sequence of regions, consecutive ones intersecting, that contains the polyline ``W``
+        sampled every ``step`` (rad / m), each region held as long as possible; None when a
+        sample lies outside every region or no such sequence is found greedily."""
+        lib = self.library
+        pts = []
+        for a, b in itertools.pairwise(np.asarray(W, dtype=float)):
+            n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step))
+            pts.extend(a + (k / n) * (b - a) for k in range(n))
+        pts.append(np.asarray(W[-1], dtype=float))
+        member = [{int(r) for r in lib.regions_containing(x)} for x in pts]
+        if not member[0] or not all(member):
+            return None
+        seq: list[int] = []
+        i = 0
+        while i < len(pts):
+            # the region of member[i] (neighbouring the last one) that holds the longest run
+            cands = [r for r in member[i] if not seq or r == seq[-1] or r in lib.neighbors(seq[-1])]
+            if not cands:
+                return None
+            runs = {}
+            for r in cands:
+                j = i
+                while j < len(pts) and r in member[j]:
+                    j += 1
+                runs[r] = j
+            r = max(cands, key=lambda c: (runs[c], -c))
+            if not seq or seq[-1] != r:
+                seq.append(r)
+            if runs[r] == i:
+                return None
+            i = runs[r]
+        return seq
 
     def _refusal_reason(self, stats: _QueryStats, reason: str) -> str:
         """Why no roadmap path was found: blacklisted edges, or samples the oracle rejected."""
@@ -493,49 +768,6 @@ class CertifiedEngine:
                 f"({drawn - accepted} of {drawn} interface samples rejected by the oracle)"
             )
         return reason
-
-    def _finish(self, q: _Query, rounds_run: int) -> SolveReport:
-        """Polish the cheapest certified corridors, shortcut the best path, report it."""
-        p, stats, ptc = self.params, q.stats, q.ptc
-        best_cost = q.best_cost
-        raw_cost = min((c for c, _, _ in q.corridors.values()), default=best_cost)
-        final, final_seq = q.best_path, q.best_seq
-        if p.polish:
-            # every corridor a round certified, cheapest first: the best sampled path can lie in a
-            # corridor whose optimum is worse than another corridor's
-            cheapest = sorted(q.corridors.items(), key=lambda kv: kv[1][0])[: p.polish_corridors]
-            for key_c, (_c_raw, W_c, seq_c) in cheapest:
-                if ptc():
-                    break
-                if key_c in q.polished_keys:
-                    continue
-                polished = self._polish(W_c, seq_c, stats)
-                if polished is None:
-                    continue
-                W2, c2 = polished
-                q.pol_cost = min(q.pol_cost, c2)
-                if c2 < best_cost - 1e-12:
-                    final, final_seq, best_cost = W2, seq_c, c2
-                    stats.anytime.append((time.perf_counter() - q.t0, c2))
-        if p.shortcut and not ptc():
-            short = self._shortcut(final, ptc)
-            c3 = _length(short)
-            if c3 < best_cost - 1e-12:
-                final, best_cost = short, c3
-                stats.anytime.append((time.perf_counter() - q.t0, c3))
-        region_seq = [r for r in final_seq if isinstance(r, int)]
-        return self._report(
-            q,
-            SolveStatus.CERTIFIED,
-            "certified",
-            final,
-            best_cost,
-            raw_cost,
-            q.pol_cost,
-            q.t_first,
-            rounds_run,
-            _dedupe(region_seq),
-        )
 
     def _report(
         self,
@@ -575,6 +807,8 @@ class CertifiedEngine:
             reason,
             list(stats.anytime),
             tuple(seq),
+            dict(q.gains),
+            stats.queries_to_first,
         )
         log.info(
             "CertifiedGCS: %s (%s) cost %.4f in %.3f s", status.value, reason, cost, rep.solve_time
@@ -640,63 +874,85 @@ class CertifiedEngine:
                 alive[k] = self._ell[k] <= c + 1e-9
         return alive
 
-    # -- shortcut -----------------------------------------------------------------------------
-
-    def _shortcut(
-        self, W: np.ndarray, ptc: Callable[[], bool], max_certificates: int = 60
-    ) -> np.ndarray:
-        """Greedy certified shortcuts: from each kept waypoint, the farthest one reachable by a
-        certified straight segment (regions do not matter: the certificate is the proof)."""
-        W = np.asarray(W)
-        out, i, spent = [W[0]], 0, 0
-        while i < len(W) - 1:
-            j = len(W) - 1
-            while j > i + 1 and spent < max_certificates and not ptc():
-                spent += 1
-                if self.certify(W[i], W[j]).certified:
-                    break
-                j -= 1
-            else:  # no certified shortcut from W[i] (or out of budget): keep the next waypoint
-                j = i + 1
-            out.append(W[j])
-            i = j
-        return np.array(out)
-
     # -- polish -------------------------------------------------------------------------------
 
-    def _polish(self, W: np.ndarray, seq: list, stats: _QueryStats):
-        """Corridor SOCP on the region sequence of ``W``, then certify (with repair) again."""
+    def _polish(self, W: np.ndarray, seq: list, stats: _QueryStats, *, keep_raw: bool = True):
+        """Corridor SOCP on the region sequence of ``W``, then certify (with repair) again.
+
+        ``seq`` holds the region (or endpoint link) of each edge of ``W``. Where a polished
+        segment fails its certificate and its repair, the polish keeps ``W``'s own crossing at
+        that segment's polished end (``keep_raw``; beyond the paper): segment by segment, the
+        crossings become the raw path's until the segments certify, and a region whose both
+        crossings are raw keeps ``W``'s certified piece in it. So the result is certified, never
+        None when ``keep_raw`` (in the worst case it is ``W``). Without ``keep_raw`` (``seq`` a
+        plain region sequence) a failing segment gives None."""
         corridor = _dedupe([r for r in seq if isinstance(r, int)])
         if not corridor:
             return None
         # endpoints connected by links (outside every region) keep their link segments
         head = 1 if seq and isinstance(seq[0], str) else 0
         tail = 1 if seq and isinstance(seq[-1], str) else 0
-        a, b = W[head], W[len(W) - 1 - tail]
+        ia, ib = head, len(W) - 1 - tail
+        a, b = W[ia], W[ib]
         regions = [self.library.regions[r] for r in corridor]
         res = corridor_polish(regions, a, b)
         if res.status != "optimal":
             return None
         P = res.waypoints
-        out = [W[0]] if head else []
-        out.append(P[0])
-        for s in range(len(P) - 1):
-            x, y = P[s], P[s + 1]
-            cert = self.certify(x, y)
-            if not cert.certified:
-                if cert.failure_q is None:
-                    return None
-                rng = np.random.default_rng([self.params.seed, 104729, s])
-                z = self._repair(x, y, corridor[s], np.asarray(cert.failure_q), rng)
-                if z is None:
-                    return None
-                stats.repairs += 1
-                out.append(z)
-            out.append(y)
-        if tail:
-            out.append(W[-1])
+        k = len(corridor)
+        # W's crossings: the vertex where the region of its edges changes (one per interface)
+        cross = [e + 1 for e in range(len(seq) - 1)
+                 if isinstance(seq[e], int) and isinstance(seq[e + 1], int) and seq[e] != seq[e + 1]]
+        keep_raw = keep_raw and len(seq) == len(W) - 1 and len(cross) == k - 1
+        raw = [False] * (k - 1)  # interface s uses W's crossing instead of the polished one
+        idx = lambda s: ia if s < 0 else ib if s >= k - 1 else cross[s]
+        end = lambda s: W[idx(s)] if (s < 0 or s >= k - 1 or raw[s]) else P[s + 1]
+        pieces: list[list[np.ndarray] | None] = [None] * k
+        s = 0
+        while s < k:
+            left_raw = s == 0 or raw[s - 1]  # the near end is W's vertex (or the start)
+            right_raw = s == k - 1 or raw[s]
+            # both ends W's vertices: W's own certified piece in region s is the fallback
+            own = list(W[idx(s - 1) + 1 : idx(s) + 1]) if keep_raw and left_raw and right_raw else None
+            if own is not None and len(own) == 1:
+                pieces[s] = own
+                s += 1
+                continue
+            piece = self._certified_piece(end(s - 1), end(s), corridor[s], s, stats)
+            piece = piece if piece is not None else own
+            if piece is not None:
+                pieces[s] = piece
+                s += 1
+                continue
+            if not keep_raw:
+                return None
+            if not right_raw:
+                raw[s] = True  # try W's crossing at the far end
+            else:
+                raw[s - 1] = True  # and at the near end: region s - 1 again
+                s -= 1
+        out = list(W[:ia]) + [W[ia]]
+        for piece in pieces:
+            out.extend(piece)
+        out.extend(W[ib + 1 :])
         out = np.array(out)
         return out, _length(out)
+
+    def _certified_piece(
+        self, x: np.ndarray, y: np.ndarray, region: int, s: int, stats: _QueryStats
+    ) -> list[np.ndarray] | None:
+        """``[y]`` when ``x → y`` certifies, ``[z, y]`` with an in-region repair ``z``, or None."""
+        cert = self.certify(x, y)
+        if cert.certified:
+            return [y]
+        if cert.failure_q is None:
+            return None
+        rng = np.random.default_rng([self.params.seed, 104729, s])
+        z = self._repair(x, y, region, np.asarray(cert.failure_q), rng)
+        if z is None:
+            return None
+        stats.repairs += 1
+        return [z, y]
 
 
 def _pull_inside(A: np.ndarray, b: np.ndarray, center: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -715,6 +971,11 @@ def _pull_inside(A: np.ndarray, b: np.ndarray, center: np.ndarray, z: np.ndarray
 def _length(W) -> float:
     W = np.asarray(W, dtype=float)
     return float(np.sum(np.linalg.norm(np.diff(W, axis=0), axis=1))) if len(W) > 1 else 0.0
+
+
+def _covered(a: np.ndarray, b: np.ndarray, segments: list[tuple[np.ndarray, np.ndarray]]) -> bool:
+    """Whether ``a → b`` is exactly one of ``segments`` (same endpoints, same direction)."""
+    return any(np.array_equal(a, u) and np.array_equal(b, v) for u, v in segments)
 
 
 def _dedupe(seq: list) -> list:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 from typing import ClassVar
 
@@ -57,18 +58,26 @@ class PlannerParams:
     polish : bool
         Run the corridor SOCP on certified paths and re-certify the result.
     polish_corridors : int
-        Distinct region sequences (corridors) of the rounds' certified paths that are polished,
-        cheapest first (the paper polishes the best one only: 1).
+        Distinct region sequences (corridors) of the rounds' certified paths that are
+        post-processed (polish, shortcuts, corner cuts, ...), in the order the rounds find them,
+        each cheaper than the last (the paper polishes the best one only: 1).
     shortcut : bool
         Beyond the paper: try the straight segment q_s → q_g first, and after the polish replace
         runs of waypoints by certified straight segments (inside the regions or not: the
-        certificate is the proof). Off reproduces the paper's corridor-bound answers.
+        certificate is the proof). Off (which also turns off ``cut_corners``, the improvers and
+        ``repolish``) reproduces the paper's corridor-bound answers.
     prescreen : float
         Beyond the paper: before a segment's certificate, boolean checks at this spacing (rad /
         m, at most 64 per segment, bisection order) reject segments through a collision for a
         few cheap checks; 0 turns it off. It only ever rejects (the certificate alone accepts).
+    first_weight : float
+        Beyond the paper: weight of A*'s heuristic in the searches before the query's first
+        certified path (weighted A*: that roadmap path costs at most ``first_weight`` times the
+        round's shortest, found with far fewer expansions); 1 is plain A*. Every later search,
+        which the certified cost caps, is plain A*. The certificate decides as before.
     stop_at_first : bool
-        Return the first certified path (skip further rounds; the polish still runs).
+        Return the first certified path (skip further rounds; the polish and the vertex shortcuts
+        still run, the corner cuts, improvers and re-polish do not).
     connect_k : int
         Nearest roadmap nodes tried when the start or goal lies outside every region.
     mixing : int
@@ -86,6 +95,19 @@ class PlannerParams:
         are found lazily, by the oracle and the certificate, as queries meet them), ``drop``
         (found up front at setup by a screen of every region against the change, and not used).
         Either way every answer is certified against the current scene.
+    cut_corners : bool
+        Beyond the paper: the certified local optimiser (:mod:`~ompl_gcscert.planners.shortening`:
+        corner cuts and vertex shortcuts, every new segment certified) on every post-processed
+        path until it stops paying; only with ``shortcut`` on. Default on.
+    repolish : bool
+        Beyond the paper: after the local moves, polish the region sequence the improved path
+        visits (when it stays inside the regions), certify it and improve it again. Default on.
+    ompl_simplifier : bool
+        Beyond the paper, ``CertifiedGCS`` only: after the local optimiser, OMPL's
+        ``og.PathSimplifier`` moves (vertex reduction, shortcuts, collapsing close vertices,
+        B-spline smoothing) through a motion validator that is the planner's certificate, so
+        each move is certified by construction. Default off (it costs more than it gains on the
+        shipped libraries: ``benchmarks/bench_anytime.py --steps``).
 
     Every field is also an OMPL parameter of :class:`CertifiedGCS` (``params().setParam``), with
     the range suggestion in :attr:`RANGES`.
@@ -107,6 +129,7 @@ class PlannerParams:
         "informed": ",".join(INFORMED),
         "polish_corridors": "1:1:32",
         "prescreen": "0.:0.01:0.5",
+        "first_weight": "1.:0.05:3.",
         "connect_k": "1:1:64",
         "lam": "0.01:0.01:1.",
         "mixing": "1:1:200",
@@ -130,12 +153,16 @@ class PlannerParams:
     polish_corridors: int = 4
     shortcut: bool = True
     prescreen: float = 0.05
+    first_weight: float = 1.15
     stop_at_first: bool = False
     connect_k: int = 5
     lam: float = 0.1
     mixing: int = 20
     seed: int | None = None
     stale_regions: str = "keep"
+    cut_corners: bool = True
+    repolish: bool = True
+    ompl_simplifier: bool = False
 
     def __post_init__(self) -> None:
         if self.sampler not in SAMPLERS:
@@ -167,6 +194,8 @@ class PlannerParams:
             raise ValueError("repair_radius must be > 0")
         if self.seed is not None and self.seed < 0:
             raise ValueError("seed must be >= 0 (or None: drawn from OMPL's RNG per run)")
+        if not (self.first_weight >= 1 and np.isfinite(self.first_weight)):
+            raise ValueError("first_weight must be a finite number >= 1 (1 = plain A*)")
 
     @classmethod
     def from_strings(cls, items: dict[str, str]) -> PlannerParams:
@@ -211,11 +240,22 @@ class SolveReport:
     reason: str
     anytime: list[tuple[float, float]] = field(default_factory=list)
     region_sequence: tuple[int, ...] = ()
+    #: cost removed by each step of the post-processing (``engine.STEPS``; rad / m): ``rounds``
+    #: by cheaper roadmap paths, then ``polish``, ``shortcut``, ``cut_corners``, ``improvers``,
+    #: ``repolish`` by their improvements of the incumbent
+    gains: dict[str, float] = field(default_factory=dict)
+    clearance_queries_to_first: int = -1  # spent until the first certified path (-1: none)
 
     @property
     def certified(self) -> bool:
         """Whether a certified path is delivered."""
         return self.status is SolveStatus.CERTIFIED
+
+    @classmethod
+    def without_path(cls, status: SolveStatus, reason: str, solve_time: float = 0.0) -> SolveReport:
+        """The report of a query refused before it ran (no path, nothing spent)."""
+        inf = math.inf
+        return cls(status, None, inf, inf, inf, 0.0, inf, inf, solve_time, 0, 0, 0, 0, 0, 0, reason)
 
     def as_properties(self) -> dict[str, str]:
         """Per-run facts as OMPL benchmark properties (``"name TYPE" -> str``)."""
@@ -229,10 +269,12 @@ class SolveReport:
             "gamma REAL": format_real(self.gamma),
             "lower bound REAL": format_real(self.lower_bound),
             "clearance queries INTEGER": str(self.clearance_queries),
+            "clearance queries to first INTEGER": str(self.clearance_queries_to_first),
             "repairs INTEGER": str(self.repairs),
             "blacklisted edges INTEGER": str(self.blacklisted_edges),
             "rounds INTEGER": str(self.rounds),
             "searches INTEGER": str(self.searches),
             "cached certificates INTEGER": str(self.certified_segments_cached),
             "reason STRING": self.reason.replace(";", ",")[:200],
+            **{f"gain {k.replace('_', ' ')} REAL": format_real(v) for k, v in self.gains.items()},
         }
