@@ -5,6 +5,7 @@ Usage::
     .venv/bin/python scenes/tools/make_grasps.py panda_shelf      # TOML lines on stdout
     .venv/bin/python scenes/tools/make_grasps.py bimanual_shelf
     .venv/bin/python scenes/tools/make_grasps.py --check          # verify the shipped files
+    .venv/bin/python scenes/tools/make_grasps.py --carry panda_bottle  # filter for a carried bottle
 
 A grasp puts the ``panda_hand`` frame inside a shelf compartment, 0.10-0.21 m past the front
 edge, with a horizontal approach (hand z-axis along world +x), and close to a board / wall /
@@ -37,6 +38,11 @@ above either shelf's top board (panda_shelf: about 0.04 m at most; bimanual_shel
 so those places carry no grasps.  panda_shelf's bottom compartment (under board_low, 0.24 m
 high) is reachable only at the minimum depth (0.10 m, hand low); the bimanual shelf's (0.29 m)
 comfortably.
+
+Carried objects (``--carry SCENE``): a scene that carries a bottle (``[[attached]]``) takes its
+base scene's grasps unchanged and keeps a grasp with its pre-grasp only if, with the bottle in the
+collision model, both are free with clearance >= the band's lower end (0.01 m) and the straight
+segment between them is free at all 200 samples; the kept lines are printed as TOML.
 
 Everything is deterministic (``numpy.random.default_rng`` with fixed seeds).  Output values are
 rounded to 5 decimals and re-verified after rounding.
@@ -617,6 +623,50 @@ def gen_bimanual(n_random: int) -> list[str]:
     return lines
 
 
+#: Carried-object scene → the scene whose grasps it filters (``--carry``).
+CARRIED_BASES = {
+    "panda_bottle": "panda_shelf",
+    "bimanual_bottles": "bimanual_shelf",
+    "bimanual_handover": "bimanual_shelf",
+    "bimanual_handover_right": "bimanual_shelf",
+}
+
+
+def carry_filter(name: str) -> list[str]:
+    """The base scene's grasp / pre-grasp pairs that stay free with the carried geometry of
+    scene ``name`` (see the module docstring), as TOML lines with their comments."""
+    import tomllib
+
+    from ompl_gcscert.scene import Scene
+    from ompl_gcscert.scene.spec import find_scene_file
+
+    base = load_scene(CARRIED_BASES[name])
+    path = find_scene_file(name)
+    spec = tomllib.loads(path.read_text())
+    spec["named_configurations"] = {"home": list(base.named("home"))}
+    scene = Scene(spec, source=path)
+    lines = []
+    for gname, q in base.named_configurations.items():
+        if not gname.startswith("grasp_") or f"pre_{gname}" not in base.named_configurations:
+            continue
+        q_pre = base.named(f"pre_{gname}")
+        c, c_pre = scene.clearance(q), scene.clearance(q_pre)
+        frac = line_fraction(scene, q_pre, q)
+        ok = c >= BAND[0] and c_pre >= BAND[0] and frac == 1.0 and in_bounds(scene, q, 0.05)
+        print(
+            f"[{name}] {'keep' if ok else 'drop'} {gname}: c={1e3 * c:.1f} mm pre c={1e3 * c_pre:.1f} mm "
+            f"line={frac:.3f}",
+            file=sys.stderr,
+        )
+        if not ok:
+            continue
+        lines.append(f"# {gname}: {CARRIED_BASES[name]}'s; with the bottle clearance {1e3 * c:.1f} mm ({nearest(scene, q)})")
+        lines.append(f"{gname} = {fmt(q)}")
+        lines.append(f"# pre_{gname}: clearance {1e3 * c_pre:.1f} mm; segment to {gname} {100 * frac:.1f}% free")
+        lines.append(f"pre_{gname} = {fmt(q_pre)}")
+    return lines
+
+
 def check() -> int:
     """Verify every named configuration of the two shipped scenes; print a report."""
     bad = 0
@@ -649,12 +699,16 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("scene", nargs="?", choices=["panda_shelf", "bimanual_shelf"])
     ap.add_argument("--check", action="store_true", help="verify the shipped scene files")
+    ap.add_argument("--carry", choices=sorted(CARRIED_BASES), help="filter grasps for a carried object")
     ap.add_argument(
         "--seeds", type=int, default=30, help="random IK seeds per grasp (besides home)"
     )
     args = ap.parse_args()
     if args.check:
         return check()
+    if args.carry:
+        print("\n".join(carry_filter(args.carry)))
+        return 0
     if not args.scene:
         ap.error("name a scene or pass --check")
     t0 = time.perf_counter()
