@@ -251,8 +251,15 @@ class Scene:
 
         # collision pairs: all, minus SRDF-disabled, adjacent/same-joint robot parts, static-static
         gmodel.addAllCollisionPairs()
+        carried = [(cp.first, cp.second) for cp in gmodel.collisionPairs if "attached" in (kinds[cp.first], kinds[cp.second])]
         for srdf in srdfs:
             pin.removeCollisionPairsFromXML(model, gmodel, srdf, False)
+        # an SRDF disables pairs of the robot's own links (by link name, so also an object attached
+        # to one); a carried object reaches past its link's mesh, so its pairs are kept
+        left = {(cp.first, cp.second) for cp in gmodel.collisionPairs}
+        for a, b in carried:
+            if (a, b) not in left:
+                gmodel.addCollisionPair(pin.CollisionPair(a, b))
         keep = []
         for cp in gmodel.collisionPairs:
             a, b = cp.first, cp.second
