@@ -7,6 +7,7 @@
     gcscert experiment remedies --scene panda_shelf [--strict-scene klink:k=5 --strict-seeds 20]
     gcscert experiment aerial [--worlds 0 1 --limit 3 --time 5 --reference-time 30]
     gcscert experiment sos-regions [--scene klink:k=2 --queries 30 --time 5]
+    gcscert experiment carried [--scene panda_bottle --limit 6 --time 30 --reference-time 30 --no-handover]
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ EXPERIMENTS = {
     "remedies": "library-level remedies: uniform erosion and a stricter acceptance contract",
     "aerial": "the twelve aerial worlds: library audit and every planner arm on each world's queries",
     "sos-regions": "C-IRIS (sums-of-squares certified regions, needs pydrake) against ours, same seeds",
+    "carried": "a carried bottle: reference penetration (bottle / robot) and certified answers, and a handover",
 }
 
 
@@ -51,8 +53,9 @@ def configure_experiment(p: argparse.ArgumentParser) -> None:
     p.add_argument("--strict-seeds", type=int, default=60, help="remedies: random seeds of the stricter rebuild")
     p.add_argument("--worlds", type=int, nargs="*", default=None, help="aerial: worlds to run (default 0..11)")
     p.add_argument("--reference-time", type=float, default=30.0,
-                   help="aerial: seconds per run of the reference arms (GCS*, Drake; default 30)")
+                   help="aerial, carried: seconds per run of the reference arms (GCS*, Drake; default 30)")
     p.add_argument("--queries", type=int, default=30, help="sos-regions: random queries (default 30)")
+    p.add_argument("--no-handover", action="store_true", help="carried: skip the handover task")
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
@@ -84,6 +87,10 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     elif args.name == "sos-regions":
         data = E.sos_regions(out, scene_name=args.scene or "klink:k=2", samples=args.samples,
                              queries=args.queries, time_limit=args.time or 5.0)
+    elif args.name == "carried":
+        data = E.carried(out, scenes=(args.scene or "panda_bottle",), limit=args.limit or 6,
+                         time_limit=args.time or 30.0, reference_time=args.reference_time,
+                         handover=not args.no_handover)
     else:
         data = E.remedies(args.scene or "panda_shelf", args.library, out, samples=args.samples,
                           strict_scene=None if args.strict_scene == "none" else args.strict_scene,

@@ -12,6 +12,8 @@
    the head to head of every arm on each world's queries.
 7. :func:`sos_regions` (``harness/sos_regions.py``): C-IRIS's sums-of-squares certified regions
    against ours from the same seeds on a 2-DOF testbed, and our planner on both (needs pydrake).
+8. :func:`carried` (``harness/carried.py``): a bottle carried between shelves (the reference's
+   penetration, bottle and robot apart, beside the certified answer) and a handover between arms.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from ..regions.library import RegionLibrary
 from ..regions.shipped import scene_library
 from ..scene import load_scene
 from .aerial import aerial  # noqa: F401 - experiment 6, re-exported
+from .carried import carried  # noqa: F401 - experiment 8, re-exported
 from .sos_regions import sos_regions  # noqa: F401 - experiment 7, re-exported
 
 #: Scenes whose default libraries ship with the package (the contamination experiment audits them).

@@ -19,7 +19,10 @@ comparison, and a marker at the body's current position (``trail=`` turns it on 
 scene; it follows the last joint's origin).
 
 :func:`write_replay` is the low-level entry (paths given as waypoints); the ``gcscert replay``
-command (:mod:`ompl_gcscert.cli.visual`) plans the two answers first.
+command (:mod:`ompl_gcscert.cli.visual`) plans the two answers first. A carried object
+(``[[attached]]``) is part of the robot's geometry, so it moves with its hand in any replay;
+:func:`write_legs_replay` plays a motion of several legs, each in its own scene (a handover: the
+object held by one hand, then by the other), one leg after the other.
 """
 
 from __future__ import annotations
@@ -35,7 +38,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["ReplayResult", "frame_poses", "mesh_of_geometry", "translation_only", "write_replay"]
+__all__ = [
+    "ReplayResult",
+    "frame_poses",
+    "mesh_of_geometry",
+    "translation_only",
+    "write_legs_replay",
+    "write_replay",
+]
 
 #: Colours (CSS hex) of robot bodies, obstacles and collisions.
 ROBOT_COLOR = "#d9dde3"
@@ -362,15 +372,154 @@ def write_replay(
         "camera": {"target": [round(float(x), 4) for x in target], "radius": round(radius, 4)},
         "hitColor": HIT_COLOR,
     }
+    out = _write_html(data, out)
+    return ReplayResult(
+        out,
+        frames,
+        tuple(str(k) for k in paths),
+        result_colliding,
+        result_intervals,
+        sum(len(m["t"]) // 3 for m in meshes),
+        out.stat().st_size,
+    )
+
+
+def _write_html(data: dict[str, Any], out: str | os.PathLike) -> Path:
+    """The page with ``data`` embedded, written to ``out``."""
     text = _HTML.replace("__TITLE__", html.escape(data["title"]))
     payload = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
     text = text.replace("__DATA__", payload)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text, encoding="utf-8")
+    return out
+
+
+def write_legs_replay(
+    scenes: Sequence[Any],
+    paths: Mapping[str, Sequence[Any]],
+    out: str | os.PathLike,
+    *,
+    notes: Mapping[str, str] | None = None,
+    frames: int = 100,
+    probes: int = 2000,
+    title: str | None = None,
+) -> ReplayResult:
+    """Write a replay of motions made of legs, each leg in its own scene, played one after another.
+
+    The scenes are one robot among the same obstacles whose carried objects (``[[attached]]``)
+    change hands between legs: they must hold the same geometries in the same order (names
+    checked). A carried object is drawn where its leg's scene puts it (with the hand that holds it
+    in that leg); the rest is drawn from ``scenes[0]``.
+
+    Parameters
+    ----------
+    scenes : sequence of Scene
+        One scene per leg.
+    paths : mapping of str to sequence of array_like
+        Per view (e.g. ``"reference"``, ``"certified"``) the legs' waypoints, one ``(n, dim)``
+        array per scene.
+    out : path
+        The HTML file to write.
+    notes : mapping of str to str, optional
+        One line under each view.
+    frames : int
+        Frames per leg (equally spaced in arc length within the leg).
+    probes : int
+        Dense checks per leg for the colliding stretches (``verify_path`` without certificate).
+    title : str, optional
+        Page title.
+
+    Returns
+    -------
+    ReplayResult
+        ``frames`` counts all legs' frames; collision intervals are in the whole motion's arc
+        length.
+    """
+    import pinocchio as pin
+
+    if not scenes or not paths:
+        raise ValueError("write_legs_replay needs scenes and at least one path")
+    names = [g.name for g in scenes[0].geometries]
+    for s in scenes[1:]:
+        if [g.name for g in s.geometries] != names or s.dim != scenes[0].dim:
+            raise ValueError(f"scene {s.name!r} does not hold {scenes[0].name!r}'s geometries and joints")
+    meshes, joints = _scene_meshes(scenes[0])
+    carried = [g for g, info in enumerate(scenes[0].geometries) if info.kind == "attached"]
+    gm0 = scenes[0].geom_model
+    for k, g in enumerate(carried):  # drawn in their own frame, posed per frame from the leg's scene
+        V, T = mesh_of_geometry(gm0.geometryObjects[g].geometry, np.eye(4))
+        meshes[g]["joint"] = len(joints) + k
+        meshes[g]["v"] = [round(float(x), 5) for x in V.ravel()]
+        meshes[g]["t"] = [int(i) for i in T.ravel()]
+    views, result_colliding, result_intervals = [], {}, {}
+    for label, legs in paths.items():
+        if len(legs) != len(scenes):
+            raise ValueError(f"path {label!r}: {len(legs)} legs for {len(scenes)} scenes")
+        S, bad, hits, poses, intervals, offset = [], [], [], [], [], 0.0
+        for scene, W in zip(scenes, legs):
+            W = np.asarray(W, dtype=float)
+            if W.ndim != 2 or W.shape[1] != scene.dim or not np.all(np.isfinite(W)):
+                raise ValueError(f"path {label!r}: waypoints must be finite, shape (n, {scene.dim})")
+            if len(W) == 1:
+                W = np.vstack([W, W])
+            Q, s, total = _resample(W, frames)
+            leg_intervals, _ = _probe_intervals(scene, W, probes)
+            leg_hits = _colliding_geometries(scene, Q)
+            inside = [any(a - 1e-12 <= x <= b + 1e-12 for a, b in leg_intervals) for x in s]
+            P = frame_poses(scene, Q, joints)
+            extra = np.zeros((len(Q), len(carried), 7))
+            data, gdata = scene.model.createData(), scene.geom_model.createData()
+            for f, q in enumerate(Q):
+                pin.forwardKinematics(scene.model, data, q)
+                pin.updateGeometryPlacements(scene.model, data, scene.geom_model, gdata)
+                for k, g in enumerate(carried):
+                    M = gdata.oMg[g]
+                    quat = pin.Quaternion(M.rotation)
+                    extra[f, k] = [quat.x, quat.y, quat.z, quat.w, *M.translation]
+            S.append(s + offset)
+            bad += [bool(h) or bool(i) for h, i in zip(leg_hits, inside)]
+            hits += leg_hits
+            poses.append(np.concatenate([P, extra], axis=1))
+            intervals += [(a + offset, b + offset) for a, b in leg_intervals]
+            offset += total
+        share = sum(b - a for a, b in intervals) / offset if offset > 0 else 0.0
+        views.append(
+            {
+                "label": str(label),
+                "note": str((notes or {}).get(label, "")),
+                "status": f"collides on {100 * share:.1f}% of its length" if any(bad) else "no collision found",
+                "length": round(offset, 6),
+                "s": [round(float(x), 5) for x in np.concatenate(S)],
+                "intervals": [[round(a, 6), round(b, 6)] for a, b in intervals],
+                "bad": [int(b) for b in bad],
+                "hits": hits,
+                "poses": [round(float(x), 5) for x in np.concatenate(poses).ravel()],
+                "trail": [],
+            }
+        )
+        result_colliding[str(label)] = int(sum(bad))
+        result_intervals[str(label)] = tuple(intervals)
+    allv = np.vstack([np.asarray(m["v"]).reshape(-1, 3) for m in meshes if m["joint"] < 0] or [np.zeros((1, 3))])
+    lo, hi = allv.min(axis=0), allv.max(axis=0)
+    reach = float(np.max(scenes[0].joint_reaches)) if hasattr(scenes[0], "joint_reaches") else 1.0
+    data = {
+        "title": title or " → ".join(s.name for s in scenes),
+        "scene": scenes[0].name,
+        "frames": frames * len(scenes),
+        "meshes": meshes,
+        "njoints": len(joints) + len(carried),
+        "views": views,
+        "camera": {
+            "target": [round(float(x), 4) for x in 0.5 * (lo + hi)],
+            "radius": round(max(float(np.linalg.norm(hi - lo)) / 2, reach, 0.5), 4),
+        },
+        "hitColor": HIT_COLOR,
+    }
+    out = _write_html(data, out)
     return ReplayResult(
         out,
-        frames,
+        frames * len(scenes),
         tuple(str(k) for k in paths),
         result_colliding,
         result_intervals,
