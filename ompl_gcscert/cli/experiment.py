@@ -88,7 +88,9 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         data = E.sos_regions(out, scene_name=args.scene or "klink:k=2", samples=args.samples,
                              queries=args.queries, time_limit=args.time or 5.0)
     elif args.name == "carried":
-        data = E.carried(out, scenes=(args.scene or "panda_bottle",), limit=args.limit or 6,
+        from ..harness.carried import CARRIED_SCENES
+
+        data = E.carried(out, scenes=(args.scene,) if args.scene else CARRIED_SCENES, limit=args.limit or 6,
                          time_limit=args.time or 30.0, reference_time=args.reference_time,
                          handover=not args.no_handover)
     else:

@@ -115,20 +115,27 @@ class QueryFacts:
 # queries and judging
 
 
-def _compartment(name: str) -> str:
-    """``grasp_low_left`` → ``low``; a bimanual grasp keeps both hands' places."""
-    return name.removeprefix("grasp_").split("_")[0]
+def _places(name: str) -> tuple[str, ...]:
+    """Where a grasp puts each hand: ``grasp_low_left`` → ``("low",)`` (the shelf level),
+    ``grasp_left_up_inner_right_low`` → ``("up_inner", "low")`` (each hand's compartment)."""
+    rest = name.removeprefix("grasp_")
+    if rest.startswith("left_") and "_right_" in rest:
+        left, _, right = rest.removeprefix("left_").partition("_right_")
+        return left, right
+    return (rest.split("_")[0],)
 
 
 def carried_queries(scene: Any, library: Any, limit: int | None = None) -> list[tuple[str, str]]:
-    """Pairs of grasps in different compartments (the bottle moves between shelves) that the
-    library connects, by name; the first ``limit``."""
+    """Pairs of grasps that move every hand's bottle to another place (another shelf level; for
+    two hands another compartment each) and that the library connects, by name; the first
+    ``limit``."""
     names = sorted(n for n in scene.named_configurations if n.startswith("grasp_"))
     pairs = [
         (a, b)
         for i, a in enumerate(names)
         for b in names[i + 1 :]
-        if _compartment(a) != _compartment(b) and library.connects(scene.named(a), scene.named(b))
+        if all(x != y for x, y in zip(_places(a), _places(b)))
+        and library.connects(scene.named(a), scene.named(b))
     ]
     return pairs[:limit] if limit else pairs
 
@@ -172,7 +179,9 @@ def path_clearance(scene: Any, W: Any, probes: int = CLEARANCE_PROBES) -> float:
     return float(min(scene.clearance(q) for q in Q))
 
 
-def _judge(scene: Any, facts: AnswerFacts, W: np.ndarray, probes: int, keep_path: bool) -> AnswerFacts:
+def _judge(
+    scene: Any, facts: AnswerFacts, W: np.ndarray, probes: int, keep_path: bool
+) -> AnswerFacts:
     """Fill ``facts`` from ``verify_path`` (and the colliding pairs, or the clearance)."""
     v = verify_path(scene, W, probes)
     facts.certified = bool(v.certified)
@@ -211,7 +220,9 @@ class _Arms:
         self.seed = seed
         self._engine = None
 
-    def run(self, arm: str, qs: np.ndarray, qg: np.ndarray, seconds: float) -> tuple[AnswerFacts, np.ndarray | None]:
+    def run(
+        self, arm: str, qs: np.ndarray, qg: np.ndarray, seconds: float
+    ) -> tuple[AnswerFacts, np.ndarray | None]:
         t = time.perf_counter()
         facts = AnswerFacts(arm)
         if arm == "CertifiedGCS":
@@ -219,7 +230,9 @@ class _Arms:
             from ..planners.params import PlannerParams
 
             if self._engine is None:
-                self._engine = CertifiedEngine(self.library, self.scene, PlannerParams(seed=self.seed))
+                self._engine = CertifiedEngine(
+                    self.library, self.scene, PlannerParams(seed=self.seed)
+                )
                 self._engine.prepare()
             rep = self._engine.solve(qs, qg, ptc=_deadline(seconds))
             facts.status, W = rep.status.value, rep.path if rep.certified else None
@@ -232,7 +245,9 @@ class _Arms:
             from ..planners.arms import drake_params
             from ..planners.drake_gcs import drake_gcs
 
-            res = drake_gcs(self.library, qs, qg, drake_params(arm, seconds), should_stop=_deadline(seconds))
+            res = drake_gcs(
+                self.library, qs, qg, drake_params(arm, seconds), should_stop=_deadline(seconds)
+            )
             facts.status, W = res.status.value, res.waypoints if res.solved else None
         else:
             raise ValueError(f"arm {arm!r} is not one of CertifiedGCS, GCSStar, DrakeGCS")
@@ -244,7 +259,12 @@ class _Arms:
 
 
 def _run_query(
-    arms: _Arms, query: tuple[str, str], time_limit: float, reference_time: float, probes: int, keep_paths: bool
+    arms: _Arms,
+    query: tuple[str, str],
+    time_limit: float,
+    reference_time: float,
+    probes: int,
+    keep_paths: bool,
 ) -> QueryFacts:
     scene = arms.scene
     a, b = query
@@ -302,10 +322,22 @@ def handover_task(
     """
     join = leg_join(task)
     legs = []
-    for scene_name, a, b in ((task.scene, task.start, task.handover), (task.receiver, task.handover, task.goal)):
+    for scene_name, a, b in (
+        (task.scene, task.start, task.handover),
+        (task.receiver, task.handover, task.goal),
+    ):
         scene = load_scene(scene_name)
         lib = scene_library(scene)
-        legs.append(_run_query(_Arms(scene, lib, arms, seed), (a, b), time_limit, reference_time, probes, keep_paths))
+        legs.append(
+            _run_query(
+                _Arms(scene, lib, arms, seed),
+                (a, b),
+                time_limit,
+                reference_time,
+                probes,
+                keep_paths,
+            )
+        )
     whole = {}
     for arm in legs[0].answers:
         both = [leg.answer(arm.arm) for leg in legs]
@@ -315,11 +347,18 @@ def handover_task(
             "solved": all(x.solved for x in both),
             "certified": all(x.certified for x in both),
             "cost": sum(x.cost for x in both),
-            "clearance_mm": min(x.clearance_mm for x in both) if all(x.certified for x in both) else math.nan,
+            "clearance_mm": min(x.clearance_mm for x in both)
+            if all(x.certified for x in both)
+            else math.nan,
             "max_penetration_mm": max(x.max_penetration_mm for x in both),
             "time": sum(x.time for x in both),
         }
-    return {"task": asdict(task), "join": join, "legs": [asdict(leg) for leg in legs], "whole": whole}
+    return {
+        "task": asdict(task),
+        "join": join,
+        "legs": [asdict(leg) for leg in legs],
+        "whole": whole,
+    }
 
 
 # ----------------------------------------------------------------------------------------------
@@ -367,21 +406,45 @@ def carried(
         scene = load_scene(name)
         lib = scene_library(scene)
         pairs = carried_queries(scene, lib, limit)
-        libraries.append({"scene": scene.name, "library": str(lib.path), "regions": lib.num_regions,
-                          "queries": len(pairs)})
+        libraries.append(
+            {
+                "scene": scene.name,
+                "library": str(lib.path),
+                "regions": lib.num_regions,
+                "queries": len(pairs),
+            }
+        )
         planner = _Arms(scene, lib, arms, seed)
         for pair in pairs:
-            queries.append(_run_query(planner, pair, time_limit, reference_time, probes, keep_paths=False))
+            queries.append(
+                _run_query(planner, pair, time_limit, reference_time, probes, keep_paths=False)
+            )
     task = None
     if handover:
-        task = handover_task(arms=arms, time_limit=time_limit, reference_time=reference_time, probes=probes,
-                             seed=seed)
+        task = handover_task(
+            arms=arms,
+            time_limit=time_limit,
+            reference_time=reference_time,
+            probes=probes,
+            seed=seed,
+        )
         if replay:
             task["replay"] = str(_handover_replay(task, out / "handover.html"))
-    settings = {"scenes": list(scenes), "limit": limit, "time_limit": time_limit,
-                "reference_time": reference_time, "probes": probes, "arms": list(arms), "seed": seed}
-    data = {"settings": settings, "libraries": libraries, "queries": [asdict(q) for q in queries],
-            "handover": task}
+    settings = {
+        "scenes": list(scenes),
+        "limit": limit,
+        "time_limit": time_limit,
+        "reference_time": reference_time,
+        "probes": probes,
+        "arms": list(arms),
+        "seed": seed,
+    }
+    data = {
+        "settings": settings,
+        "libraries": libraries,
+        "queries": [asdict(q) for q in queries],
+        "handover": task,
+    }
     data["files"] = write_experiment(out, "carried", data, _markdown(data))
     return data
 
@@ -397,7 +460,9 @@ def _handover_replay(task: dict[str, Any], out: Path) -> Path:
         if all(a is not None and a["waypoints"] for a in legs):
             label = "GCS* (reference)" if arm == "GCSStar" else "CertifiedGCS"
             paths[label] = [np.asarray(a["waypoints"]) for a in legs]
-            notes[label] = " | ".join(f"leg {i + 1}: {a['cost']:.2f} rad" for i, a in enumerate(legs))
+            notes[label] = " | ".join(
+                f"leg {i + 1}: {a['cost']:.2f} rad" for i, a in enumerate(legs)
+            )
     if not paths:
         return out
     write_legs_replay(scenes, paths, out, notes=notes, title="handover: left hand → right hand")
@@ -414,11 +479,19 @@ def _cell(a: dict[str, Any] | None) -> list[str]:
         return ["—"] * 4
     if not a["solved"]:
         return [f"no answer ({a['status']})", "—", "—", "—"]
-    verdict = "certified" if a["certified"] else ("collides" if a["colliding_probes"] else "not certified")
+    verdict = (
+        "certified"
+        if a["certified"]
+        else ("collides" if a["colliding_probes"] else "not certified")
+    )
     if a["certified"]:
         verdict += f", clearance {_mm(a['clearance_mm'])} mm"
-    depth = (f"{a['max_penetration_mm']:.1f} ({a['carried_penetration_mm']:.1f} / {a['robot_penetration_mm']:.1f})"
-             if a["colliding_probes"] else "0")
+    bottle, robot = a["carried_penetration_mm"], a["robot_penetration_mm"]
+    depth = (
+        f"{a['max_penetration_mm']:.1f} ({bottle:.1f} / {robot:.1f})"
+        if a["colliding_probes"]
+        else "0"
+    )
     pairs = ", ".join(f"{k} {v:.0f}" for k, v in list(a["colliding_pairs"].items())[:3]) or "—"
     return [f"{a['cost']:.3f}", verdict, depth, pairs]
 
@@ -428,48 +501,74 @@ def _markdown(data: dict[str, Any]) -> str:
     md = [
         "# Carried objects",
         "",
-        (f"Reference planners {st['reference_time']:g} s per query, CertifiedGCS {st['time_limit']:g} s; every "
-         f"answer judged by verify_path ({st['probes']} probes + the certificate). Penetration: deepest (mm), "
-         "then the deepest of a pair holding the bottle / of the robot's own bodies; pairs: the deepest "
-         "colliding pairs (mm)."),
+        (
+            f"Reference planners {st['reference_time']:g} s per query, CertifiedGCS "
+            f"{st['time_limit']:g} s; every answer judged by verify_path ({st['probes']} probes + "
+            "the certificate). Penetration: deepest (mm), then the deepest of a pair holding the "
+            "bottle / of the robot's own bodies; pairs: the deepest colliding pairs (mm)."
+        ),
         "",
-        "| scene | query | arm | cost (rad) | verdict | penetration mm (bottle / robot) | colliding pairs |",
+        "| scene | query | arm | cost (rad) | verdict | penetration mm (bottle / robot) "
+        "| colliding pairs |",
         "| --- | --- | --- | ---: | --- | ---: | --- |",
     ]
     for q in data["queries"]:
         for a in q["answers"]:
             md.append("| " + " | ".join([q["scene"], q["query"], a["arm"], *_cell(a)]) + " |")
-    refs = [a for q in data["queries"] for a in q["answers"] if a["arm"] != "CertifiedGCS" and a["solved"]]
+    refs = [
+        a
+        for q in data["queries"]
+        for a in q["answers"]
+        if a["arm"] != "CertifiedGCS" and a["solved"]
+    ]
     ours = [a for q in data["queries"] for a in q["answers"] if a["arm"] == "CertifiedGCS"]
     if refs or ours:
         bad = [a for a in refs if a["colliding_probes"]]
-        md += ["", (f"{len(bad)} of {len(refs)} reference answers collide"
-                    + (f", deepest {max(a['max_penetration_mm'] for a in bad):.1f} mm" if bad else "")
-                    + f"; CertifiedGCS certified {sum(a['certified'] for a in ours)} of {len(ours)} queries.")]
+        md += [
+            "",
+            (
+                f"{len(bad)} of {len(refs)} reference answers collide"
+                + (f", deepest {max(a['max_penetration_mm'] for a in bad):.1f} mm" if bad else "")
+                + f"; CertifiedGCS certified {sum(a['certified'] for a in ours)} of "
+                f"{len(ours)} queries."
+            ),
+        ]
     task = data.get("handover")
     if task:
-        j = task["join"]
+        j, t = task["join"], task["task"]
         md += [
             "",
             "## Handover",
             "",
-            (f"Leg 1 in `{task['task']['scene']}` ({task['task']['start']} → {task['task']['handover']}, the "
-             f"bottle in `{j['holders'][0]}`'s hand), leg 2 in `{task['task']['receiver']}` "
-             f"({task['task']['handover']} → {task['task']['goal']}, held by `{j['holders'][1]}`). At the "
-             f"handover the legs' configurations differ by {j['configuration_difference']:.1e} rad and the "
-             f"bottle's placement by {j['placement_difference']:.1e} m (at {j['bottle_position']} m)."),
+            (
+                f"Leg 1 in `{t['scene']}` ({t['start']} → {t['handover']}, the bottle held by "
+                f"`{j['holders'][0]}`), leg 2 in `{t['receiver']}` ({t['handover']} → {t['goal']}, "
+                f"held by `{j['holders'][1]}`). At the handover the legs' configurations differ by "
+                f"{j['configuration_difference']:.1e} rad and the bottle's placement by "
+                f"{j['placement_difference']:.1e} m (at {j['bottle_position']} m)."
+            ),
             "",
-            "| leg | arm | cost (rad) | verdict | penetration mm (bottle / robot) | colliding pairs |",
+            "| leg | arm | cost (rad) | verdict | penetration mm (bottle / robot) "
+            "| colliding pairs |",
             "| --- | --- | ---: | --- | ---: | --- |",
         ]
         for i, leg in enumerate(task["legs"]):
             for a in leg["answers"]:
-                md.append("| " + " | ".join([f"{i + 1} ({leg['scene']})", a["arm"], *_cell(a)]) + " |")
-        md += ["", "| whole motion | solved | certified | cost (rad) | clearance (mm) | deepest penetration (mm) |",
-               "| --- | :---: | :---: | ---: | ---: | ---: |"]
+                md.append(
+                    "| " + " | ".join([f"{i + 1} ({leg['scene']})", a["arm"], *_cell(a)]) + " |"
+                )
+        md += [
+            "",
+            "| whole motion | solved | certified | cost (rad) | clearance (mm) "
+            "| deepest penetration (mm) |",
+            "| --- | :---: | :---: | ---: | ---: | ---: |",
+        ]
         for arm, w in task["whole"].items():
-            md.append(f"| {arm} | {'yes' if w['solved'] else 'no'} | {'yes' if w['certified'] else 'no'} | "
-                      f"{w['cost']:.3f} | {_mm(w['clearance_mm'])} | {w['max_penetration_mm']:.1f} |")
+            yes = ["yes" if w[k] else "no" for k in ("solved", "certified")]
+            md.append(
+                f"| {arm} | {yes[0]} | {yes[1]} | {w['cost']:.3f} | {_mm(w['clearance_mm'])} | "
+                f"{w['max_penetration_mm']:.1f} |"
+            )
         if task.get("replay"):
             md += ["", f"Replay of both legs: `{task['replay']}`."]
     return "\n".join(md)

@@ -78,7 +78,9 @@ def reattach(scene: Scene, q: Any, name: str, link: str) -> dict[str, Any]:
 
     entries = [e for e in scene_spec(scene).get("attached", []) if e.get("name") == name]
     if not entries:
-        raise ValueError(f"scene {scene.name!r} carries no {name!r}: attached are {attached_names(scene)}")
+        raise ValueError(
+            f"scene {scene.name!r} carries no {name!r}: attached are {attached_names(scene)}"
+        )
     if not scene.model.existFrame(link):
         raise ValueError(f"scene {scene.name!r} has no link {link!r}")
     q = np.asarray(q, dtype=float)

@@ -43,7 +43,9 @@ GRIP = 0.02
 #: panda_hand origin → centre of the fingertips along the approach axis (m).
 TCP = 0.1034
 LIMIT_MARGIN = 0.05
-MIN_CLEARANCE = 0.004  # required in both legs' scenes (m): the open fingers clear the bottle by 5 mm
+MIN_CLEARANCE = (
+    0.004  # required in both legs' scenes (m): the open fingers clear the bottle by 5 mm
+)
 DECIMALS = 5
 
 
@@ -59,7 +61,9 @@ def targets() -> tuple[pin.SE3, pin.SE3]:
     return left, right
 
 
-def solve_pose(scene, frame: str, idx: np.ndarray, target: pin.SE3, q0: np.ndarray, iters: int = 500):
+def solve_pose(
+    scene, frame: str, idx: np.ndarray, target: pin.SE3, q0: np.ndarray, iters: int = 500
+):
     """CLIK of ``frame`` to ``target`` over the joints ``idx``; (q, converged)."""
     model = scene.model
     data = model.createData()
@@ -87,11 +91,16 @@ def solve_pose(scene, frame: str, idx: np.ndarray, target: pin.SE3, q0: np.ndarr
     return q, bool(ok)
 
 
-def solutions(scene, frame: str, idx: np.ndarray, target: pin.SE3, rng, n_random: int) -> list[np.ndarray]:
+def solutions(
+    scene, frame: str, idx: np.ndarray, target: pin.SE3, rng, n_random: int
+) -> list[np.ndarray]:
     """Distinct IK solutions of one arm (from home and ``n_random`` random postures)."""
     lo, hi = scene.bounds
     home = scene.named("home")
-    seeds = [home] + [np.where(np.isin(np.arange(scene.dim), idx), rng.uniform(lo, hi), home) for _ in range(n_random)]
+    seeds = [home] + [
+        np.where(np.isin(np.arange(scene.dim), idx), rng.uniform(lo, hi), home)
+        for _ in range(n_random)
+    ]
     out: list[np.ndarray] = []
     for s in seeds:
         q, ok = solve_pose(scene, frame, idx, target, s)
@@ -133,12 +142,16 @@ def check() -> int:
     leg1, leg2 = load_scene("bimanual_handover"), load_scene("bimanual_handover_right")
     q1, q2 = leg1.named("handover"), leg2.named("handover")
     same = np.array_equal(q1, q2)
-    d = np.abs(geometry_placement(leg1, q1, "bottle") - geometry_placement(leg2, q2, "bottle")).max()
+    d = np.abs(
+        geometry_placement(leg1, q1, "bottle") - geometry_placement(leg2, q2, "bottle")
+    ).max()
     want = reattach(leg1, q1, "bottle", "right_panda_hand")
     c1, c2 = leg1.clearance(q1), leg2.clearance(q2)
     ok = same and d < 1e-6 and c1 >= MIN_CLEARANCE and c2 >= MIN_CLEARANCE
-    print(f"{'ok ' if ok else 'BAD'} handover: clearance leg 1 {1e3 * c1:.1f} mm, leg 2 {1e3 * c2:.1f} mm, "
-          f"bottle placement differs by {d:.2e} m; right hold xyz {want['xyz']} rpy {want['rpy']}")
+    print(
+        f"{'ok ' if ok else 'BAD'} handover: clearance leg 1 {1e3 * c1:.1f} mm, leg 2 {1e3 * c2:.1f} mm, "
+        f"bottle placement differs by {d:.2e} m; right hold xyz {want['xyz']} rpy {want['rpy']}"
+    )
     return 0 if ok else 1
 
 
@@ -150,8 +163,10 @@ def main() -> int:
     if args.check:
         return check()
     q, entry, c1, c2 = handover(args.seeds)
-    print(f"# handover: left hand at {LEFT_HAND.tolist()} (approach +x), right hand from below (approach +z) "
-          f"around the bottle's lowest {1e3 * GRIP:.0f} mm; clearance leg 1 {1e3 * c1:.1f} mm, leg 2 {1e3 * c2:.1f} mm")
+    print(
+        f"# handover: left hand at {LEFT_HAND.tolist()} (approach +x), right hand from below (approach +z) "
+        f"around the bottle's lowest {1e3 * GRIP:.0f} mm; clearance leg 1 {1e3 * c1:.1f} mm, leg 2 {1e3 * c2:.1f} mm"
+    )
     print(f"handover = {fmt(q)}")
     print("# the right hand's hold (bimanual_handover_right.toml):")
     print(f"# xyz = {entry['xyz']}")
