@@ -53,7 +53,7 @@ __all__ = [
 ]
 
 #: Scenes of the experiment's queries (a bottle in the hand; their shipped libraries).
-CARRIED_SCENES = ("panda_bottle",)
+CARRIED_SCENES = ("panda_bottle", "bimanual_bottles")
 #: Probes of the clearance of a certified answer.
 CLEARANCE_PROBES = 200
 
