@@ -48,7 +48,9 @@ def test_the_hand_holding_the_bottle_is_not_checked_against_it(scenes):
     b = names.index("bottle")
     partners = {names[int(x if y == b else y)] for x, y in s.pairs if b in (x, y)}
     assert not any(
-        n.startswith(("panda_hand", "panda_leftfinger", "panda_rightfinger", "panda_link7", "panda_link6"))
+        n.startswith(
+            ("panda_hand", "panda_leftfinger", "panda_rightfinger", "panda_link7", "panda_link6")
+        )
         for n in partners
     )
     # the SRDF's hand-forearm exclusions are not the bottle's: it reaches past the hand
@@ -107,7 +109,9 @@ def test_handover_reattachment_joins_the_legs(scenes):
     re = reattached_scene(leg1, q, "bottle", "right_panda_hand")
     assert re.name == "bimanual_handover@right_panda_hand"
     for other in (re, leg2):
-        np.testing.assert_allclose(geometry_placement(other, q, "bottle"), geometry_placement(leg1, q, "bottle"), atol=1e-6)
+        np.testing.assert_allclose(
+            geometry_placement(other, q, "bottle"), geometry_placement(leg1, q, "bottle"), atol=1e-6
+        )
     q2 = q.copy()
     q2[7] += 0.3  # the right arm moves: now the bottle goes with it in leg 2 only
     P1, P2 = geometry_placement(leg1, q2, "bottle"), geometry_placement(re, q2, "bottle")
