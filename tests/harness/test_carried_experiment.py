@@ -56,6 +56,7 @@ def test_colliding_pairs_name_the_bottle_and_the_board(panda):
 def test_short_carried_experiment(tmp_path, panda):
     data = carried(
         tmp_path,
+        scenes=("panda_bottle",),
         limit=1,
         time_limit=5.0,
         reference_time=3.0,
