@@ -13,7 +13,6 @@ success, beside the certified answer to the same query.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import asdict
@@ -25,7 +24,7 @@ import numpy as np
 from ..regions.audit import audit_library
 from ..regions.shipped import scene_library
 from ..scene import load_scene
-from .records import Query, RunRecord
+from .records import Query, RunRecord, write_experiment
 
 __all__ = [
     "AERIAL_ARMS",
@@ -33,7 +32,6 @@ __all__ = [
     "WORLDS",
     "aerial",
     "aerial_queries",
-    "write_experiment",
 ]
 
 #: The worlds of the family (``aerial:world=K``).
@@ -77,23 +75,6 @@ def aerial_queries(
     return out[:limit] if limit else out
 
 
-def _json_default(o: Any) -> Any:
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(type(o).__name__)
-
-
-def write_experiment(out: Path, stem: str, data: dict[str, Any], markdown: str) -> dict[str, str]:
-    """Write ``out/<stem>.json`` and ``out/<stem>.md``; their paths."""
-    out.mkdir(parents=True, exist_ok=True)
-    j, m = out / f"{stem}.json", out / f"{stem}.md"
-    j.write_text(json.dumps(data, indent=1, default=_json_default) + "\n")
-    m.write_text(markdown.rstrip() + "\n")
-    return {"json": str(j), "markdown": str(m)}
-
-
 def _pct(x: float) -> str:
     return "—" if not math.isfinite(x) else f"{100 * x:.2f} %"
 
@@ -111,6 +92,7 @@ def aerial(
     arms: Sequence[str] = AERIAL_ARMS,
     seed: int = 0,
     executor=None,
+    resume: bool = False,
     progress=None,
 ) -> dict[str, Any]:
     """Audit the twelve aerial libraries and run the head to head on each world's queries.
@@ -134,6 +116,9 @@ def aerial(
         Runs per query of the non-reference arms.
     arms : sequence of str
         Planner arms (:data:`AERIAL_ARMS`; Drake arms are dropped without pydrake).
+    executor, resume
+        As for :func:`~ompl_gcscert.harness.benchmark.run_benchmark` (a dask ``Client`` runs the
+        jobs on a cluster; ``resume`` keeps the jobs an interrupted run finished).
     """
     from ..planners.arms import available_arms
     from .benchmark import run_benchmark
@@ -184,6 +169,7 @@ def aerial(
                 out_dir=out / f"world{k}" / sub,
                 experiment=f"aerial-world{k}",
                 executor=executor,
+                resume=resume,
                 progress=progress,
             )
             world_records += res.records

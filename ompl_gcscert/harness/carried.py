@@ -36,7 +36,7 @@ from ..certify.certificate import verify_path
 from ..regions.shipped import scene_library
 from ..scene import load_scene
 from ..scene.attached import attached_names, geometry_placement
-from .aerial import write_experiment
+from .records import write_experiment
 
 __all__ = [
     "CARRIED_SCENES",

@@ -13,15 +13,16 @@ import math
 
 import numpy as np
 import pytest
+from disc_judge import DiscJudge
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from ompl_gcscert.certify.certificate import (
     PHI_MIN,
     binding_stride,
-    ball_chain,
     certify_path,
     certify_segment,
+    paper_ball_chain,
     verify_path,
 )
 from ompl_gcscert.scene import DISTANCE_MARGIN, Scene, load_scene
@@ -47,28 +48,6 @@ def panda() -> Scene:
 
 # ----------------------------------------------------------------------------------------------
 # helpers: an analytic judge for the disc scene, segment generators, dense probes
-
-
-class DiscJudge:
-    """Exact clearance of the floor-plan disc from the box footprints, without coal."""
-
-    def __init__(self, scene: Scene) -> None:
-        obstacles = [g for g in scene.geometries if g.kind == "obstacle"]
-        self.lo = np.array([g.points[:, :2].min(axis=0) for g in obstacles])
-        self.hi = np.array([g.points[:, :2].max(axis=0) for g in obstacles])
-        (robot,) = [g for g in scene.geometries if g.kind == "robot"]
-        self.radius = robot.pad  # a cylinder's support points are its axis, padded by the radius
-
-    def clearance(self, Q: np.ndarray) -> np.ndarray:
-        x, y = Q[:, 0], Q[:, 1]
-        best = np.full(len(Q), np.inf)
-        for (x0, y0), (x1, y1) in zip(self.lo, self.hi):
-            dx = np.maximum(np.maximum(x0 - x, x - x1), 0.0)
-            dy = np.maximum(np.maximum(y0 - y, y - y1), 0.0)
-            inside = np.minimum(np.minimum(x - x0, x1 - x), np.minimum(y - y0, y1 - y))
-            d = np.where((dx > 0) | (dy > 0), np.hypot(dx, dy), -inside)
-            np.minimum(best, d, out=best)
-        return best - self.radius
 
 
 def probe_points(a: np.ndarray, b: np.ndarray, n: int = PROBES) -> np.ndarray:
@@ -516,7 +495,7 @@ def test_ball_chain_hand_checked(floor):
     # at (2.5, 2.5) the nearest walls are mid_v_south (x = 4.9) and mid_h_west (y = 4.9):
     # clearance 4.9 - 2.5 - 0.2 = 2.2 m, L = sqrt(2), so the first ball has radius 2.2 / sqrt(2)
     W = np.array([[2.5, 2.5], [2.5, 0.6]])
-    balls, covered = ball_chain(floor, W)
+    balls, covered = paper_ball_chain(floor, W)
     assert floor.lipschitz == pytest.approx(math.sqrt(2))
     assert balls[0].clearance == pytest.approx(2.2, abs=1e-4)
     assert balls[0].radius == pytest.approx(2.2 / math.sqrt(2), abs=1e-4)
@@ -542,26 +521,26 @@ def test_ball_chain_stalls_below_phi_min(floor):
     # y = 2.5 the chain queries y = 2.5, 0.944, 0.418, 0.264; with a floor of 0.2 m the last
     # query (φ = 0.064 m) stalls before the chain reaches y = 0.22
     W = np.array([[2.5, 2.5], [2.5, 0.22]])
-    balls, covered = ball_chain(floor, W, phi_min=0.2)
+    balls, covered = paper_ball_chain(floor, W, phi_min=0.2)
     assert not covered
     assert [bl.center[1] for bl in balls] == pytest.approx([2.5, 0.9444, 0.4180, 0.2639], abs=1e-4)
     assert [bl.clearance for bl in balls] == pytest.approx([2.2, 0.7444, 0.2180, 0.0639], abs=1e-4)
-    assert ball_chain(floor, W)[1]  # with the default floor (2 mm) the same segment is covered
+    assert paper_ball_chain(floor, W)[1]  # with the default floor (2 mm) the same segment is covered
     # through the wall at y = 5: the first segment stalls (φ < PHI_MIN) before the wall; the
     # second, free one is still walked and covered by the balls after the stall
     W = np.array([[1.5, 4.0], [1.5, 6.0], [2.5, 6.0]])
-    assert not ball_chain(floor, W[:2])[1]
-    balls, covered = ball_chain(floor, W)
+    assert not paper_ball_chain(floor, W[:2])[1]
+    balls, covered = paper_ball_chain(floor, W)
     stall = next(i for i, bl in enumerate(balls) if bl.clearance < PHI_MIN)
     assert not covered and balls[stall].center[1] < 4.7
     assert all(bl.clearance >= PHI_MIN for k, bl in enumerate(balls) if k != stall)
     assert np.allclose(balls[stall + 1].center, W[1])
     assert np.linalg.norm(W[2] - balls[-1].center) <= balls[-1].radius + 1e-12
     # a single waypoint is one ball; an L below the scene's proven bound is refused
-    one, ok = ball_chain(floor, W[0])
+    one, ok = paper_ball_chain(floor, W[0])
     assert ok and len(one) == 1 and one[0].radius == pytest.approx(0.7 / math.sqrt(2), abs=1e-4)
     with pytest.raises(ValueError, match="Lipschitz"):
-        ball_chain(floor, W, L=1.0)
+        paper_ball_chain(floor, W, L=1.0)
 
 
 def test_verify_path_depth_profile(floor):
