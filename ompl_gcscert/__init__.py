@@ -27,6 +27,7 @@ _EXPORTS = {
     "make_setup": "certify.validators",
     "HPolytope": "geometry.polytope",
     "RegionLibrary": "regions.library",
+    "refine_library": "regions.refine",
     "CertifiedGCS": "planners.certified",
     "PlannerParams": "planners.params",
     "GCSStar": "planners.reference",

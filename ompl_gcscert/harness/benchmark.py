@@ -107,6 +107,8 @@ class JobSpec:
     scene_hash: str = ""
     library_hash: str = ""
     code: str = ""
+    scene_changes: list = field(default_factory=list)  # Scene.changes applied to the loaded scene
+    stale_library: bool = False  # use the library with the changed scene on purpose (used_with)
 
     @property
     def stem(self) -> str:
@@ -198,10 +200,15 @@ def run_job(spec: JobSpec) -> list[RunRecord]:
             "install the same version of the package on every worker"
         )
     if spec.scene_hash:  # found by path or shipped name, checked against the client's geometry
-        scene = SceneIdentity(spec.scene, spec.scene_hash).load()
+        base = SceneIdentity(spec.scene, spec.scene_hash).load()
     else:
-        scene = load_scene(spec.scene)
-    library = RegionLibrary.load(job_library(spec, scene), scene) if spec.library else None
+        base = load_scene(spec.scene)
+    scene = base.apply_changes(spec.scene_changes)
+    library = None
+    if spec.library:  # a stale library is loaded for the scene it was built for, then used_with
+        library = RegionLibrary.load(job_library(spec, base), None if spec.stale_library else scene)
+        if spec.stale_library:
+            library = library.used_with(scene)
     ou.RNG.setSeed(spec.seed)
     ou.setLogLevel(ou.LOG_WARN)
     ss = make_setup(scene, validator=validator, resolution=EDGE_RESOLUTION, padding=spec.padding)
@@ -501,6 +508,8 @@ def run_benchmark(
     padding: float = 0.0,
     resume: bool = False,
     retries: int = 2,
+    scene_changes: Sequence[dict[str, Any]] = (),
+    stale_library: bool = False,
 ) -> BenchmarkResult:
     """Run every (query, arm) job, merge logs into SQLite, write report and plots.
 
@@ -519,6 +528,11 @@ def run_benchmark(
         code version) and run only the others.
     retries : int
         Times a job is submitted again after its executor failed it (a lost worker).
+    scene_changes : sequence of dict
+        A changed scene's ``Scene.changes``, applied to ``scene`` in every job.
+    stale_library : bool
+        Use the library with that changed scene on purpose (``RegionLibrary.used_with``)
+        instead of requiring it to be built for it.
     """
     from ..scene import load_scene
 
@@ -540,7 +554,7 @@ def run_benchmark(
     specs = [
         JobSpec(scene, str(library) if library else None, q, arm, runs, time_limit, seed, "",
                 experiment, probes, _arm_params(arm, planner_params, padding), padding,
-                scene_hash, lib_hash, code)
+                scene_hash, lib_hash, code, list(scene_changes), stale_library)
         for q in queries
         for arm in arms
     ]

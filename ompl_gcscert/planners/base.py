@@ -51,7 +51,7 @@ from ..ompl import ob, ou, param_set
 from ..options import field_kinds, settings_from_strings
 from .checks import check_planner_inputs
 from .ompl_io import PlannerDataWriter, goal_states, path_from_waypoints, read_state, space_bounds
-from .properties import param_properties, param_text
+from .properties import library_properties, param_properties, param_text
 
 __all__ = ["PlannerBase", "PlannerParam", "VertexTag", "ompl_params"]
 
@@ -378,11 +378,12 @@ class PlannerBase(ob.Planner):
     # -- reporting ------------------------------------------------------------------------------
 
     def run_properties(self) -> dict[str, str]:
-        """Parameters, the run's seed, planner facts and the last solve's facts as
-        ``"name TYPE" -> str``."""
+        """Parameters, the run's seed, the library's provenance, planner facts and the last
+        solve's facts as ``"name TYPE" -> str``."""
         out = param_properties(self._config)
         if self.run_seed is not None:
             out["seed INTEGER"] = str(self.run_seed)
+        out.update(library_properties(self.library, self.scene))
         out.update(self.planner_properties())
         if self.last_result is not None:
             out.update(self.last_result.as_properties())

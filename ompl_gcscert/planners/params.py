@@ -15,6 +15,7 @@ from .properties import format_real, param_properties
 
 SAMPLERS = ("center", "area", "contour", "contour_in")
 INFORMED = ("exact", "box", "off")
+STALE_REGIONS = ("keep", "drop")
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,12 @@ class PlannerParams:
         Seed of every random choice (interface samples, repair via points); ``None`` (default):
         the OMPL planner draws one from OMPL's RNG for each run (``ou.RNG.setSeed`` makes runs
         reproducible), the OMPL-free engine uses 0.
+    stale_regions : str
+        What a library used with a changed scene (``RegionLibrary.used_with``) does with the
+        regions the change invades: ``keep`` (default: invalidated interface samples and edges
+        are found lazily, by the oracle and the certificate, as queries meet them), ``drop``
+        (found up front at setup by a screen of every region against the change, and not used).
+        Either way every answer is certified against the current scene.
     cut_corners : bool
         Beyond the paper: the certified local optimiser (:mod:`~ompl_gcscert.planners.shortening`:
         corner cuts and vertex shortcuts, every new segment certified) on every post-processed
@@ -127,6 +134,7 @@ class PlannerParams:
         "lam": "0.01:0.01:1.",
         "mixing": "1:1:200",
         "seed": "1:1:2147483647",
+        "stale_regions": ",".join(STALE_REGIONS),
     }
 
     sampler: str = "center"
@@ -151,6 +159,7 @@ class PlannerParams:
     lam: float = 0.1
     mixing: int = 20
     seed: int | None = None
+    stale_regions: str = "keep"
     cut_corners: bool = True
     repolish: bool = True
     ompl_simplifier: bool = False
@@ -158,6 +167,8 @@ class PlannerParams:
     def __post_init__(self) -> None:
         if self.sampler not in SAMPLERS:
             raise ValueError(f"sampler must be one of {SAMPLERS}, got {self.sampler!r}")
+        if self.stale_regions not in STALE_REGIONS:
+            raise ValueError(f"stale_regions must be one of {STALE_REGIONS}, got {self.stale_regions!r}")
         if self.informed not in INFORMED:
             raise ValueError(f"informed must be one of {INFORMED}, got {self.informed!r}")
         if self.certificate not in ("directional", "global"):

@@ -1,0 +1,633 @@
+"""Refining a region library for a changed world: cut the regions new obstacles invade.
+
+A library takes minutes to hours to grow; a box left on a shelf invades a few of its regions.
+:func:`refine_library` keeps every region the change leaves alone (array for array) and cuts the
+invaded ones with the generator's own separating-planes step (:class:`RegionGrower`), warm-started
+from the old polytope and its maximum-volume inscribed ellipsoid instead of the joint-limit box,
+with the generator's acceptance test. Only the collisions the change *added* count
+(:class:`ChangeChecker`: in collision in the new scene, free in the one the library was built
+for), so a region keeps what its growth accepted and loses only the new obstacles. A region the
+cut leaves too small is grown again from its seed (``region_meta`` holds it) by the generator's
+outer loop inside its old polytope; interfaces are recomputed only for the pairs of changed
+regions (:meth:`RegionLibrary.replace_regions`).
+
+Beyond the IRIS papers: IRIS-NP (Petersen & Tedrake 2023, §III.E) suggests warm-starting from
+the old polytope; the screen and the change-only oracle are this package's.
+
+Units: configurations in rad / m; times in seconds.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..geometry.polytope import HPolytope
+from .generator import (
+    FastChecker,
+    GeneratorParams,
+    RegionGrower,
+    grow_from,
+    limit_worker_threads,
+    scene_from_token,
+    scene_token,
+    test_samples,
+)
+from .library import RegionLibrary
+
+log = logging.getLogger("ompl_gcscert")
+
+__all__ = [
+    "ChangeChecker",
+    "RegionScreen",
+    "audit_change",
+    "built_for_scene",
+    "library_params",
+    "refine_library",
+    "screen_regions",
+    "screen_samples",
+]
+
+
+class ChangeChecker:
+    """Batched collision checks that count only the collisions a change of the scene added.
+
+    A configuration is in collision when ``scene``'s oracle says so and ``before``'s does not
+    (the old oracle is asked only about the new collisions). Same interface as
+    :class:`~ompl_gcscert.regions.generator.FastChecker` (``free``, ``checks``, ``time``), so the
+    generator's steps run on it unchanged.
+    """
+
+    def __init__(self, scene: Any, before: Any, threads: int = 1) -> None:
+        self.scene, self.before = scene, before
+        self.new = FastChecker(scene, threads)
+        self.old = FastChecker(before, threads)
+        self.checks = 0
+        self.time = 0.0
+
+    def free(self, Q: np.ndarray) -> np.ndarray:
+        """False where a row of ``Q`` (n, dim) collides in the new scene but not in the old one."""
+        t0 = time.perf_counter()
+        Q = np.atleast_2d(np.asarray(Q, dtype=float))
+        free = self.new.free(Q)
+        hit = np.flatnonzero(~free)
+        if hit.size:
+            free[hit[~self.old.free(Q[hit])]] = True  # colliding before the change: not its doing
+        self.checks += len(Q)
+        self.time += time.perf_counter() - t0
+        return free
+
+
+@dataclass(frozen=True)
+class RegionScreen:
+    """What the screen of one region found: uniform samples and which of them the change hit.
+
+    ``samples`` are uniform in the region (rad / m); ``hit`` flags those in collision in the new
+    scene and free in the old one.
+    """
+
+    samples: np.ndarray
+    hit: np.ndarray
+
+    @property
+    def invaded(self) -> bool:
+        """Whether any sample collides because of the change."""
+        return bool(self.hit.any())
+
+
+def screen_samples(params: GeneratorParams) -> int:
+    """Samples per region of the screen: the generator's first test, N₁ = ⌈2 ln(1/δ₁)/(τ²ε)⌉."""
+    return max(test_samples(params.epsilon, params.test_delta(0, 1), params.tau), 1)
+
+
+def screen_regions(
+    library: RegionLibrary,
+    scene: Any,
+    before: Any,
+    *,
+    samples: int | None = None,
+    params: GeneratorParams | None = None,
+    seed: int = 0,
+    regions: Sequence[int] | None = None,
+) -> dict[int, RegionScreen]:
+    """Which regions a change of the scene invades: uniform samples per region, checked.
+
+    Parameters
+    ----------
+    library : RegionLibrary
+        Regions grown for ``before``.
+    scene, before : Scene
+        The changed scene and the one the library was built for.
+    samples : int, optional
+        Uniform samples per region (the generator's hit-and-run chains, after one burn-in
+        draw); default
+        :func:`screen_samples` of ``params`` (3191 at the generator's defaults).
+    params : GeneratorParams, optional
+        Whose test decides the default sample count.
+    seed : int
+        Region ``i`` samples from child ``i`` of ``SeedSequence([seed, 1])``.
+    regions : sequence of int, optional
+        Screen only these (default: all).
+
+    Returns
+    -------
+    dict
+        Region index → :class:`RegionScreen`.
+    """
+    params = params or GeneratorParams()
+    n = screen_samples(params) if samples is None else int(samples)
+    checker = ChangeChecker(scene, before, params.check_threads)
+    children = np.random.SeedSequence([int(seed), 1]).spawn(len(library.regions))
+    return {
+        int(i): _screen_one(
+            library.regions[i], scene, checker, params, np.random.default_rng(children[i]), n
+        )
+        for i in (range(len(library.regions)) if regions is None else regions)
+    }
+
+
+def _screen_one(
+    P: HPolytope,
+    scene: Any,
+    checker: ChangeChecker,
+    params: GeneratorParams,
+    rng: np.random.Generator,
+    n: int,
+) -> RegionScreen:
+    grower = RegionGrower(scene, P.chebyshev()[0], params, rng, checker=checker)
+    grower.draw(P, params.sampling_chains)  # burn-in: the chains leave the centre
+    X = grower.draw(P, n)
+    return RegionScreen(X, ~checker.free(X))
+
+
+def built_for_scene(library: RegionLibrary, scene: Any) -> Any:
+    """The scene ``library`` was built for: ``scene`` itself or one it was changed from, else the
+    scene its header names (its ``scene_source`` with its ``scene_changes``), when that one has
+    the recorded geometry hash. ``ValueError`` otherwise."""
+    want = library.meta.get("scene_hash")
+    if want is None:
+        raise ValueError("the library records no geometry hash: pass the scene it was built for")
+    found = scene.ancestor(want)
+    if found is not None:
+        return found
+    source = library.meta.get("scene_source")
+    if source:
+        from ..scene import load_scene
+
+        try:
+            cand = load_scene(source).apply_changes(library.meta.get("scene_changes") or [])
+        except (OSError, ValueError):
+            cand = None
+        if cand is not None and cand.geometry_hash == want:
+            return cand
+    raise ValueError(
+        f"the library was built for scene {library.meta.get('scene')!r} with geometry hash "
+        f"{str(want)[:12]}…, which is neither scene {scene.name!r} nor one it was changed from; "
+        "pass built_for=<that scene>"
+    )
+
+
+def refine_library(
+    library: RegionLibrary,
+    scene: Any,
+    params: GeneratorParams | None = None,
+    *,
+    built_for: Any = None,
+    samples: int | None = None,
+    keep_fraction: float = 0.5,
+    regrow: bool = True,
+    seed: int = 0,
+    fill: bool = True,
+    jobs: int | None = 1,
+    progress: bool = False,
+) -> RegionLibrary:
+    """The library refined for ``scene``: invaded regions cut, the rest kept as they are.
+
+    For each region, :func:`screen_regions` draws uniform samples and checks them with
+    :class:`ChangeChecker` (new collisions only). A region without a hit is kept unchanged. An
+    invaded region is cut by one separating-planes step of the generator
+    (:func:`~ompl_gcscert.regions.generator.grow_from` with one outer iteration), started from the
+    old polytope with its maximum-volume inscribed ellipsoid, rounds and acceptance test as in
+    growth; every plane keeps the region's seed (or, when the change covers it, the ellipsoid's
+    centre, or the free sample nearest to it) strictly inside. When the cut keeps less than
+    ``keep_fraction`` of the screen's samples, ``regrow`` is on and the seed is free, the region
+    is grown again from its seed by the generator's outer loop inside the old polytope (from the
+    old ellipsoid's shape shrunk to fit at the seed: a cut, an ellipsoid step, a cut), on the
+    same change-only oracle, and kept when it holds more of the old volume than the cut. Either way the result is the old
+    polytope with planes added. A region with no free point left is dropped. Interfaces are
+    classified again only for pairs of changed regions.
+
+    Parameters
+    ----------
+    library : RegionLibrary
+        A library built for ``built_for``.
+    scene : Scene
+        The changed scene (e.g. ``built_for.with_obstacles(...)``).
+    params : GeneratorParams, optional
+        The generator's settings; default the ones the library's header records (else defaults).
+    built_for : Scene, optional
+        The scene the library was built for; default :func:`built_for_scene`.
+    samples : int, optional
+        Screen samples per region (default: the generator's first test, :func:`screen_samples`).
+    keep_fraction : float
+        Regrow a cut region that keeps less than this share of its old volume (estimated by the
+        screen's uniform samples), in [0, 1]; 0 never regrows.
+    regrow : bool
+        Allow regrowing (and filling).
+    fill : bool
+        When a region keeps less than ``keep_fraction`` even so, add a region for what it lost:
+        grown inside the old polytope (as a regrowth) from the free screen sample outside the
+        kept part that lies deepest in the old one; kept when it holds at least
+        ``FILL_MIN_SHARE`` of the old region's samples. Added regions are appended, with
+        ``region_meta`` ``{"refined": "added", "from_region": i, "seed": ...}``.
+    seed : int
+        Root of the screen's and the cuts' random streams (region ``i`` uses child ``i`` of
+        each, so the result does not depend on ``jobs``).
+    jobs : int, optional
+        Worker processes (spawned; the scenes go to them as their recipes); 1: this process;
+        None: one per core.
+    progress : bool
+        Log one line per invaded region.
+
+    Returns
+    -------
+    RegionLibrary
+        For ``scene`` (its geometry hash); ``meta["refined_for"]`` says what was refined, from
+        which hash, how many regions were invaded, cut, regrown, added and dropped, and how long
+        it took; ``region_meta[i]["refined"]`` is ``"cut"`` / ``"regrown"`` / ``"added"``.
+
+    Raises
+    ------
+    ValueError
+        If the dimensions differ, ``keep_fraction`` is outside [0, 1], or the scene the library
+        was built for cannot be found.
+    """
+    t0 = time.perf_counter()
+    if int(scene.dim) != library.dim:
+        raise ValueError(
+            f"the library has dimension {library.dim}, the scene {scene.name!r} has {scene.dim}"
+        )
+    if not 0.0 <= float(keep_fraction) <= 1.0:
+        raise ValueError(f"keep_fraction must lie in [0, 1], got {keep_fraction!r}")
+    before = built_for if built_for is not None else built_for_scene(library, scene)
+    if library.meta.get("scene_hash") not in (None, before.geometry_hash):
+        raise ValueError(
+            f"built_for has geometry hash {before.geometry_hash[:12]}…, the library was built for "
+            f"{str(library.meta.get('scene_hash'))[:12]}…"
+        )
+    params = params or library_params(library)
+    n = screen_samples(params) if samples is None else int(samples)
+    screen_ss = np.random.SeedSequence([int(seed), 1]).spawn(len(library.regions))
+    cut_ss = np.random.SeedSequence([int(seed), 2]).spawn(len(library.regions))
+    keep = float(keep_fraction) if regrow else 0.0
+    tasks = [
+        (
+            scene,
+            before,
+            i,
+            P,
+            library.region_meta[i].get("seed"),
+            params,
+            n,
+            screen_ss[i],
+            cut_ss[i],
+            keep,
+            fill,
+        )
+        for i, P in enumerate(library.regions)
+    ]
+    results = _run_tasks(tasks, scene, before, jobs)
+    invaded = [r["i"] for r in results if r["outcome"] != "untouched"]
+    changed: dict[int, HPolytope] = {}
+    records: dict[int, dict[str, Any]] = {}
+    dropped = [r["i"] for r in results if r["outcome"] == "dropped"]
+    clean = [r["i"] for r in results if r["outcome"] == "clean"]
+    for r in results:
+        if r["outcome"] == "changed":
+            changed[r["i"]], records[r["i"]] = r["polytope"], r["record"]
+            if progress:
+                log.info(
+                    "refine: region %d %s (kept %.0f %%)",
+                    r["i"],
+                    r["record"]["refined"],
+                    100 * r["record"]["kept_fraction"],
+                )
+    for i in dropped:
+        log.info("refine: region %d has no free point left: dropped", i)
+    fills = [r["fill"] for r in results if r.get("fill") is not None]
+    t_screen = sum(r["screen_time"] for r in results)
+    t_cut = sum(r["cut_time"] for r in results)
+    t_graph = time.perf_counter()
+    meta = {
+        "scene": scene.name,
+        "scene_hash": scene.geometry_hash,
+        "scene_source": scene.reference,
+        "scene_changes": scene.changes,
+    }
+    out = library.replace_regions(
+        changed,
+        region_meta=records,
+        meta=meta,
+        shrunk=list(changed),
+        added=[F for F, _ in fills],
+        added_meta=[m for _, m in fills],
+    )
+    if dropped:
+        out = out.subset([i for i in range(len(out.regions)) if i not in set(dropped)])
+        out.meta.pop("subset_of", None)
+    t_graph = time.perf_counter() - t_graph
+    out.meta["refined_for"] = {
+        "scene": scene.name,
+        "scene_hash": scene.geometry_hash,
+        "from_scene_hash": before.geometry_hash,
+        "changes": _changes_since(scene, before),
+        "regions": len(library.regions),
+        "invaded": len(invaded),
+        "uncut": len(clean),
+        "cut": sum(r["refined"] == "cut" for r in records.values()),
+        "regrown": sum(r["refined"] == "regrown" for r in records.values()),
+        "added": len(fills),
+        "dropped": dropped,
+        "screen_samples": n,
+        "keep_fraction": float(keep_fraction),
+        "seed": int(seed),
+        "screen_time": round(t_screen, 3),  # summed over regions (over workers with jobs > 1)
+        "cut_time": round(t_cut, 3),
+        "jobs": _workers(jobs, len(library.regions)),
+        "graph_time": round(t_graph, 3),
+        "time": round(time.perf_counter() - t0, 3),
+    }
+    log.info(
+        "refined %d regions for %s: %d invaded, %d cut, %d regrown, %d dropped in %.1f s",
+        len(library.regions),
+        scene.name,
+        len(invaded),
+        out.meta["refined_for"]["cut"],
+        out.meta["refined_for"]["regrown"],
+        len(dropped),
+        out.meta["refined_for"]["time"],
+    )
+    return out
+
+
+def _refine_region(task: tuple) -> dict[str, Any]:
+    """One region's screen and, when the change invades it, its cut (an executor task)."""
+    scene, before, i, P, seed, params, n, screen_ss, cut_ss, keep, fill = task
+    if isinstance(scene, tuple):  # in a worker process: the scenes come as their recipes
+        limit_worker_threads()
+        scene, before = scene_from_token(scene), scene_from_token(before)
+    checker = _checker(scene, before, params.check_threads)
+    t0 = time.perf_counter()
+    screen = _screen_one(P, scene, checker, params, np.random.default_rng(screen_ss), n)
+    out: dict[str, Any] = {
+        "i": i,
+        "outcome": "untouched",
+        "screen_time": time.perf_counter() - t0,
+        "cut_time": 0.0,
+    }
+    if not screen.invaded:
+        return out
+    t1 = time.perf_counter()
+    rng = np.random.default_rng(cut_ss)
+    cut = _cut_region(P, seed, scene, checker, params, rng, screen, keep)
+    if cut is None:
+        out["outcome"] = "dropped"
+    elif cut[0] is P:  # the cut's own samples found nothing: the region stays as it is
+        out["outcome"] = "clean"
+    else:
+        P_new, C, rec = cut
+        out.update(
+            outcome="changed",
+            polytope=P_new,
+            record={**rec, "screen_colliding": int(screen.hit.sum())},
+        )
+        if fill and rec["kept_fraction"] < keep:
+            out["fill"] = _fill(P, P_new, C, i, scene, checker, params, rng, screen)
+    out["cut_time"] = time.perf_counter() - t1
+    return out
+
+
+#: A filling region is kept when it holds at least this share of the old region's samples.
+FILL_MIN_SHARE = 0.05
+
+
+def _fill(
+    P: HPolytope,
+    P_new: HPolytope,
+    C: np.ndarray,
+    i: int,
+    scene: Any,
+    checker: ChangeChecker,
+    params: GeneratorParams,
+    rng: np.random.Generator,
+    screen: RegionScreen,
+) -> tuple[HPolytope, dict[str, Any]] | None:
+    """A region for what the cut of ``P`` lost: grown inside ``P`` (as a regrowth) from the free
+    screen sample outside ``P_new`` deepest in ``P``; None when too little is lost or found."""
+    X = screen.samples[~screen.hit & ~P_new.contains(screen.samples)]
+    if len(X) < FILL_MIN_SHARE * len(screen.samples):
+        return None
+    z = X[int(np.argmax(np.min(P.b - X @ P.A.T, axis=1)))]
+    fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
+    checks0 = checker.checks
+    grower = RegionGrower(scene, z, params, rng, checker=checker)
+    got = grow_from(
+        grower, z.copy(), _metric(max(fit, 1e-3) * C), start=P, iterations=REGROW_ITERATIONS
+    )
+    share = float(np.mean(got.polytope.contains(screen.samples)))
+    if share < FILL_MIN_SHARE:
+        return None
+    return got.polytope, {
+        "seed": [float(x) for x in z],
+        "name": f"fill of region {i}",
+        "refined": "added",
+        "from_region": int(i),
+        "refine_planes": int(got.polytope.num_rows - P.num_rows),
+        "refine_rounds": int(got.rounds),
+        "refine_status": "accepted" if got.tests[-1] else "unfinished",
+        "refine_last_fraction": float(got.last_fraction),
+        "refine_checks": int(checker.checks - checks0),
+        "kept_fraction": share,
+    }
+
+
+#: Outer iterations of a regrowth inside the old polytope (cut, ellipsoid step, cut).
+REGROW_ITERATIONS = 2
+
+
+def _metric(C: np.ndarray) -> np.ndarray:
+    """``AᵀA`` of the ellipsoid ``{C u + c : |u| <= 1}`` (the generator's metric)."""
+    Cinv = np.linalg.inv(C)
+    ATA = Cinv.T @ Cinv
+    return 0.5 * (ATA + ATA.T)
+
+
+_CHECKERS: dict[tuple[str, str], ChangeChecker] = {}
+
+
+def _checker(scene: Any, before: Any, threads: int) -> ChangeChecker:
+    """One change checker per (scene, before) and process (pinocchio pools are not shared)."""
+    key = (scene.geometry_hash, before.geometry_hash)
+    hit = _CHECKERS.get(key)
+    if hit is None or hit.scene is not scene or hit.before is not before:
+        hit = _CHECKERS[key] = ChangeChecker(scene, before, threads)
+    return hit
+
+
+def _workers(jobs: int | None, n: int) -> int:
+    return max(1, min(n, int(jobs) if jobs else (os.cpu_count() or 1)))
+
+
+def _run_tasks(
+    tasks: list[tuple], scene: Any, before: Any, jobs: int | None
+) -> list[dict[str, Any]]:
+    """The tasks in this process (one worker) or over spawned processes, in task order."""
+    workers = _workers(jobs, len(tasks))
+    if workers == 1:
+        return [_refine_region(t) for t in tasks]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    tokens = (scene_token(scene), scene_token(before))
+    remote = [(*tokens, *t[2:]) for t in tasks]
+    with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+        return list(
+            pool.map(_refine_region, remote, chunksize=max(1, len(remote) // (4 * workers)))
+        )
+
+
+def _cut_region(
+    P: HPolytope,
+    seed: Any,
+    scene: Any,
+    checker: ChangeChecker,
+    params: GeneratorParams,
+    rng: np.random.Generator,
+    screen: RegionScreen,
+    keep_fraction: float,
+) -> tuple[HPolytope, np.ndarray, dict[str, Any]] | None:
+    """``P`` cut from itself, or regrown in it from its ``seed`` (see refine_library), with the
+    shape ``C`` of P's maximum-volume inscribed ellipsoid; None when no point of P is free of the
+    change."""
+    from ..geometry.convex import max_volume_inscribed_ellipsoid
+
+    dim = P.dim
+    try:
+        C, c = max_volume_inscribed_ellipsoid(P.A, P.b)
+        ATA = _metric(C)
+    except (ValueError, RuntimeError, np.linalg.LinAlgError):
+        c, r = P.chebyshev()
+        if c is None or not r > 0:
+            return None
+        C = float(r) * np.eye(dim)
+        ATA = np.eye(dim) / float(r) ** 2
+    c = np.asarray(c, dtype=float)
+    # the point every plane keeps inside: the seed if the change leaves it free, else the
+    # ellipsoid's centre, else the free screen sample nearest to it (in the ellipsoid's metric)
+    cands: list[tuple[str, np.ndarray]] = []
+    seed = np.asarray(seed if seed is not None else [], dtype=float)
+    if seed.shape == (dim,) and P.contains(seed):
+        cands.append(("seed", seed))
+    cands.append(("centre", c))
+    free_X = screen.samples[~screen.hit]
+    if len(free_X):
+        D = free_X - c
+        cands.append(("sample", free_X[int(np.argmin(np.einsum("ij,jk,ik->i", D, ATA, D)))]))
+    ok = checker.free(np.array([q for _, q in cands]))
+    if not ok.any():
+        return None
+    label, z = cands[int(np.argmax(ok))]
+    t = np.linspace(0.0, 1.0, 33)[:, None]
+    if not checker.free(c + t * (z - c)).all():
+        # the change lies between the centre and the point kept inside (or covers the centre):
+        # the planes are placed from that point, in the ellipsoid's metric
+        c = z
+
+    def kept(Q: HPolytope) -> float:
+        return float(np.mean(Q.contains(screen.samples))) if len(screen.samples) else 1.0
+
+    checks0 = checker.checks
+    grower = RegionGrower(scene, z, params, rng, checker=checker)
+    got = grow_from(grower, c, ATA, start=P, iterations=1)
+    how, share = "cut", kept(got.polytope)
+    if share < keep_fraction and label == "seed" and got.polytope is not P:
+        # too little kept: grow the region again from its seed inside the old polytope, from the
+        # old ellipsoid's shape shrunk to fit there, with an ellipsoid step between two cuts
+        fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
+        again = grow_from(
+            RegionGrower(scene, z, params, rng, checker=checker),
+            z.copy(),
+            _metric(max(fit, 1e-3) * C),
+            start=P,
+            iterations=REGROW_ITERATIONS,
+        )
+        if kept(again.polytope) > share:
+            got, how, share = again, "regrown", kept(again.polytope)
+    return (
+        got.polytope,
+        C,
+        {
+            "refined": how,
+            "refine_planes": int(got.polytope.num_rows - P.num_rows),
+            "refine_rounds": int(got.rounds),
+            "refine_status": "accepted" if got.tests[-1] else "unfinished",
+            "refine_last_fraction": float(got.last_fraction),
+            "refine_checks": int(checker.checks - checks0),
+            "kept_fraction": share,
+            "containment": label,
+        },
+    )
+
+
+def library_params(library: RegionLibrary) -> GeneratorParams:
+    """The generator settings a library's header records (``generator_params``; the defaults for
+    a setting it does not record)."""
+    raw = library.meta.get("generator_params")
+    if not isinstance(raw, dict):
+        return GeneratorParams()
+    known = set(GeneratorParams.names())
+    return GeneratorParams().replace(**{k: v for k, v in raw.items() if k in known})
+
+
+def _changes_since(scene: Any, before: Any) -> list[dict[str, list]]:
+    """The changes that lead from ``before`` to ``scene`` when ``scene`` was made from it, else
+    the obstacles of ``scene`` that ``before`` lacks, by their tables."""
+    ours = scene.changes
+    theirs = before.changes
+    if ours[: len(theirs)] == theirs and scene.ancestor(before.geometry_hash) is not None:
+        return ours[len(theirs) :]
+    old = {json.dumps(e, sort_keys=True) for e in before.world_tables}
+    return [{"add": [e for e in scene.world_tables if json.dumps(e, sort_keys=True) not in old]}]
+
+
+def audit_change(
+    library: RegionLibrary,
+    scene: Any,
+    before: Any,
+    regions: Sequence[int],
+    *,
+    samples: int = 2000,
+    seed: int = 0,
+) -> tuple[int, int]:
+    """Uniform samples in ``regions`` that collide because of the change: ``(colliding, drawn)``.
+
+    The audit's sampler (:meth:`HPolytope.sample`, ``"area"``; independent of the generator's
+    chains), ``samples`` per region, checked by :class:`ChangeChecker` (``scene`` against
+    ``before``). Measures what a refinement leaves of the new obstacles, or what a stale
+    library holds of them.
+    """
+    checker = ChangeChecker(scene, before)
+    rng = np.random.default_rng([int(seed), 3])
+    hit = drawn = 0
+    for i in regions:
+        X = library.regions[int(i)].sample("area", int(samples), rng)
+        hit += int(np.count_nonzero(~checker.free(X)))
+        drawn += len(X)
+    return hit, drawn
