@@ -117,22 +117,22 @@ def run_scene(
                     flush=True,
                 )
             records.extend(record_from_json(r) for r in json.loads(runs.read_text()))
-            rows.update(run_rows(where / "benchmark.db"))
+            rows.update(run_rows(where / "benchmark.db", arm))
         res[T] = (records, rows)
     return res
 
 
-def run_rows(db: Path) -> dict[tuple[str, str], dict]:
-    """``(query, arm) -> run row`` (every run property, by column name) of a benchmark database."""
+def run_rows(db: Path, arm: str) -> dict[tuple[str, str], dict]:
+    """``(query, arm) -> run row`` (every run property, by column name) of the benchmark database
+    of one arm's folder (its Planner Arena database: one experiment per query)."""
     if not db.is_file():
         return {}
     with sqlite3.connect(db) as con:
         con.row_factory = sqlite3.Row
         rows = con.execute(
-            "SELECT e.query AS q, e.arm AS a, r.* FROM runs r "
-            "JOIN experiments e ON r.experimentid = e.id"
+            "SELECT e.query AS q, r.* FROM runs r JOIN experiments e ON r.experimentid = e.id"
         ).fetchall()
-    return {(r["q"], r["a"]): dict(r) for r in rows}
+    return {(r["q"], arm): dict(r) for r in rows}
 
 
 # -- tables -----------------------------------------------------------------------------------

@@ -449,12 +449,7 @@ def _fill(
         "name": f"fill of region {i}",
         "refined": "added",
         "from_region": int(i),
-        "refine_planes": int(got.polytope.num_rows - P.num_rows),
-        "refine_rounds": int(got.rounds),
-        "refine_status": "accepted" if got.tests[-1] else "unfinished",
-        "refine_last_fraction": float(got.last_fraction),
-        "refine_checks": int(checker.checks - checks0),
-        "kept_fraction": share,
+        **_growth_meta(got, P, checker.checks - checks0, share),
     }
 
 
@@ -575,12 +570,7 @@ def _cut_region(
         C,
         {
             "refined": how,
-            "refine_planes": int(got.polytope.num_rows - P.num_rows),
-            "refine_rounds": int(got.rounds),
-            "refine_status": "accepted" if got.tests[-1] else "unfinished",
-            "refine_last_fraction": float(got.last_fraction),
-            "refine_checks": int(checker.checks - checks0),
-            "kept_fraction": share,
+            **_growth_meta(got, P, checker.checks - checks0, share),
             "containment": label,
         },
     )
@@ -631,3 +621,15 @@ def audit_change(
         hit += int(np.count_nonzero(~checker.free(X)))
         drawn += len(X)
     return hit, drawn
+
+
+def _growth_meta(got, start: HPolytope, checks: int, share: float) -> dict:
+    """The region_meta entries of a cut or regrown region (``got``: a generator ``Growth``)."""
+    return {
+        "refine_planes": int(got.polytope.num_rows - start.num_rows),
+        "refine_rounds": int(got.rounds),
+        "refine_status": "accepted" if got.tests[-1] else "unfinished",
+        "refine_last_fraction": float(got.last_fraction),
+        "refine_checks": int(checks),
+        "kept_fraction": share,
+    }
