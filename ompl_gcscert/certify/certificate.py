@@ -304,6 +304,14 @@ def check_padding(padding: float) -> float:
     return value
 
 
+def check_lookahead(lookahead: float) -> float:
+    """The chain's look-ahead (share of a stride) as a float; ``ValueError`` unless finite and ``>= 0``."""
+    value = float(lookahead)
+    if not (value >= 0 and math.isfinite(value)):
+        raise ValueError(f"lookahead must be a finite number >= 0, got {lookahead!r}")
+    return value
+
+
 def resolve_lipschitz(scene: Scene, L: float | None, phi_min: float, mode: str) -> float:
     """The Lipschitz constant of clearance a certificate uses (m per rad), settings checked.
 
@@ -553,8 +561,7 @@ def certify_segment(
     padding = check_padding(padding)
     if ends not in _ENDS:
         raise ValueError(f"ends must be one of {_ENDS}, got {ends!r}")
-    if not (lookahead >= 0 and math.isfinite(lookahead)):
-        raise ValueError(f"lookahead must be a finite number >= 0, got {lookahead!r}")
+    check_lookahead(lookahead)
     if check:
         a = scene.check_configuration(a, bounds=False)
         b = scene.check_configuration(b, bounds=False)

@@ -33,6 +33,7 @@ from .certificate import (
     Mode,
     SegmentCertificate,
     ball_chain,
+    check_lookahead,
     check_padding,
     out_of_bounds_certificate,
     pair_rates,
@@ -137,12 +138,6 @@ class CurveCertificate:
         )
 
 
-def _check_settings(lookahead: float, padding: float) -> None:
-    if not (lookahead >= 0 and math.isfinite(lookahead)):
-        raise ValueError(f"lookahead must be a finite number >= 0, got {lookahead!r}")
-    check_padding(padding)
-
-
 def certify_piece(
     scene: Scene,
     piece: CurvePiece,
@@ -155,7 +150,8 @@ def certify_piece(
 ) -> SegmentCertificate:
     """Prove one curve piece collision-free (see :func:`certify_curve` for the parameters)."""
     L = resolve_lipschitz(scene, L, phi_min, mode)
-    _check_settings(lookahead, padding)
+    check_lookahead(lookahead)
+    check_padding(padding)
     length = float(piece.length)
     if not (length >= 0 and math.isfinite(length)):
         raise ValueError(f"piece length must be a finite number >= 0, got {length!r}")
@@ -234,7 +230,8 @@ def certify_curve(
     CurveCertificate
     """
     resolve_lipschitz(scene, L, phi_min, mode)
-    _check_settings(lookahead, padding)
+    check_lookahead(lookahead)
+    check_padding(padding)
     pieces = _pieces_of(curve)
     out = []
     for piece in pieces:

@@ -36,6 +36,7 @@ from .certificate import (
     Mode,
     SegmentCertificate,
     certify_segment,
+    check_lookahead,
     check_padding,
     resolve_lipschitz,
 )
@@ -174,8 +175,7 @@ class CertificateMotionValidator(ob.MotionValidator):
         self.scene = scene
         self._space = _check_dims(si, scene)
         self._read = _StateReader(self._space, scene.dim)
-        if not (lookahead >= 0 and math.isfinite(lookahead)):
-            raise ValueError(f"lookahead must be a finite number >= 0, got {lookahead!r}")
+        check_lookahead(lookahead)
         self.padding = check_padding(padding)
         self._kw = {"mode": mode, "phi_min": phi_min, "L": L, "lookahead": lookahead, "padding": self.padding}
         resolve_lipschitz(scene, L, phi_min, mode)  # reject bad settings here, not inside a planner
