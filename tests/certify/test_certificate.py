@@ -31,21 +31,6 @@ MODES = ("global", "directional")
 PROBES = 10_000
 
 
-@pytest.fixture(scope="module")
-def floor() -> Scene:
-    return load_scene("floorplan2d")
-
-
-@pytest.fixture(scope="module")
-def klink() -> Scene:
-    return load_scene("klink", k=7)
-
-
-@pytest.fixture(scope="module")
-def panda() -> Scene:
-    return load_scene("panda_shelf")
-
-
 # ----------------------------------------------------------------------------------------------
 # helpers: an analytic judge for the disc scene, segment generators, dense probes
 

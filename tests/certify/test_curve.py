@@ -27,21 +27,6 @@ MODES = ("global", "directional")
 PROBES = 10_000
 
 
-@pytest.fixture(scope="module")
-def floor() -> Scene:
-    return load_scene("floorplan2d")
-
-
-@pytest.fixture(scope="module")
-def klink() -> Scene:
-    return load_scene("klink", k=7)
-
-
-@pytest.fixture(scope="module")
-def panda() -> Scene:
-    return load_scene("panda_shelf")
-
-
 def dense(piece, n: int = PROBES) -> np.ndarray:
     return piece.evaluate(np.linspace(0.0, piece.length, n + 1))
 

@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 
 from ompl_gcscert.certify.certificate import certify_segment, verify_path
-from ompl_gcscert.ompl import ob, og, ou
-from ompl_gcscert.scene import Scene, load_scene
 from ompl_gcscert.certify.validators import (
     CertificateMotionValidator,
     CoalValidityChecker,
     SetupObjects,
     make_setup,
 )
+from ompl_gcscert.ompl import ob, og, ou
+from ompl_gcscert.scene import Scene, load_scene
 
 ou.setLogLevel(ou.LOG_WARN)
 
@@ -40,16 +40,6 @@ shape = "box"
 size = [0.005, 10.0, 0.5]
 xyz = [5.0, 5.0, 0.0]
 """
-
-
-@pytest.fixture(scope="module")
-def floor() -> Scene:
-    return load_scene("floorplan2d")
-
-
-@pytest.fixture(scope="module")
-def panda() -> Scene:
-    return load_scene("panda_shelf")
 
 
 def state(space, q) -> ob.State:

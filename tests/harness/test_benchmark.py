@@ -7,31 +7,18 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from floor_library import QUERIES, free_library
 
 from ompl_gcscert.harness.benchmark import JobSpec, launch_job, run_benchmark
 from ompl_gcscert.harness.records import Query
 from ompl_gcscert.harness.report import summarize
-from ompl_gcscert.regions.library import RegionLibrary
-from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene
-
-FREE = [
-    ([0.25, 0.25], [4.65, 4.65]),
-    ([4.05, 2.25], [5.95, 2.85]),
-    ([5.35, 0.25], [6.75, 4.65]),
-    ([5.35, 3.25], [9.75, 4.65]),
-    ([8.25, 0.25], [9.75, 4.65]),
-    ([5.35, 0.25], [9.75, 1.75]),
-]
-QUERIES = [Query("a", (1.0, 1.0), (8.8, 1.0)), Query("b", (1.0, 4.4), (9.5, 4.4))]
 
 
 @pytest.fixture(scope="module")
 def library_file(tmp_path_factory):
     scene = load_scene("floorplan2d")
-    regions = [HPolytope.from_box(lo, hi) for lo, hi in FREE]
-    lib = RegionLibrary.from_arrays([P.A for P in regions], [P.b for P in regions], scene=scene, executor=None)
-    return str(lib.save(tmp_path_factory.mktemp("lib") / "free.npz"))
+    return str(free_library(scene).save(tmp_path_factory.mktemp("lib") / "free.npz"))
 
 
 def test_benchmark_judges_every_run_and_writes_arena_db(library_file, tmp_path):

@@ -15,32 +15,20 @@ import math
 import numpy as np
 import pytest
 from arena_tools import assert_same_db, db_rows, dump_db, run_ompl_script
+from floor_library import QUERIES, free_library
 
 from ompl_gcscert.certify.validators import make_setup
-from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.harness.arena import logs_to_sqlite, merge_logs, read_log
 from ompl_gcscert.harness.benchmark import run_benchmark
-from ompl_gcscert.harness.records import Query
 from ompl_gcscert.ompl import forward_log_to_ompl, ob, og, ot, ou
 from ompl_gcscert.planners.base import VertexTag
 from ompl_gcscert.planners.certified import CertifiedGCS
 from ompl_gcscert.planners.path_file import path_geometric, read_path, write_path
 from ompl_gcscert.planners.properties import param_text
 from ompl_gcscert.planners.reference import DrakeGCS, GCSRelaxation, GCSStar
-from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.scene import load_scene
 
 PLANNERS = (CertifiedGCS, GCSStar, GCSRelaxation, DrakeGCS)
-#: floorplan2d's free space as six boxes (5 cm clear of the walls)
-FREE = [
-    ([0.25, 0.25], [4.65, 4.65]),
-    ([4.05, 2.25], [5.95, 2.85]),
-    ([5.35, 0.25], [6.75, 4.65]),
-    ([5.35, 3.25], [9.75, 4.65]),
-    ([8.25, 0.25], [9.75, 4.65]),
-    ([5.35, 0.25], [9.75, 1.75]),
-]
-QUERIES = [Query("a", (1.0, 1.0), (8.8, 1.0)), Query("b", (1.0, 4.4), (9.5, 4.4))]
 #: (parameter, text, value it sets) per planner, and a text the planner refuses
 EXAMPLES = {
     CertifiedGCS: ([("rounds", "3", 3), ("polish", "off", False), ("sampler", "area", "area"),
@@ -59,10 +47,7 @@ def scene():
 
 @pytest.fixture(scope="module")
 def library(scene):
-    polys = [HPolytope.from_box(lo, hi) for lo, hi in FREE]
-    return RegionLibrary.from_arrays(
-        [P.A for P in polys], [P.b for P in polys], scene=scene, executor=None
-    )
+    return free_library(scene)
 
 
 @pytest.fixture(scope="module")
