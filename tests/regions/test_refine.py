@@ -138,3 +138,40 @@ def test_refine_needs_the_scene_it_was_built_for(world):
         refine_library(lib, other)
     with pytest.raises(ValueError, match="keep_fraction"):
         refine_library(lib, scene.with_obstacles(CRATE), keep_fraction=2.0)
+
+
+def _full_change_check(changed, scene, Q):
+    """The change-only oracle by two whole-scene checks (what ChangeChecker must equal)."""
+    return ~(~changed.is_valid_batch(Q, check=False) & scene.is_valid_batch(Q, check=False))
+
+
+@pytest.mark.parametrize(
+    "tables",
+    [
+        [{"name": "ball", "shape": "sphere", "radius": 0.12, "xyz": [0.45, 0.0, 0.45]}],
+        [
+            {"name": "ball", "shape": "sphere", "radius": 0.12, "xyz": [0.45, 0.0, 0.45]},
+            {"name": "tool", "shape": "box", "size": [0.04, 0.04, 0.2], "link": "panda_hand"},
+        ],
+    ],
+    ids=["obstacle", "obstacle+attached"],
+)
+def test_change_checker_asks_only_the_new_pairs_and_agrees_with_whole_scene_checks(tables):
+    scene = load_scene("panda_shelf")
+    changed = scene.with_obstacles(tables)
+    checker = ChangeChecker(changed, scene)
+    assert 0 < len(checker.delta.collisionPairs) < len(changed.geom_model.collisionPairs)
+    lo, hi = scene.bounds
+    Q = np.random.default_rng(3).uniform(lo, hi, (3000, scene.dim))
+    want = _full_change_check(changed, scene, Q)
+    assert (~want).sum() > 20  # the change hits some of them
+    assert np.array_equal(checker.free(Q), want)
+    assert checker.checks == len(Q)
+
+
+def test_change_checker_of_a_removal_finds_nothing():
+    scene = load_scene("panda_shelf")
+    fewer = scene.without_obstacles(scene.obstacle_names[0])
+    checker = ChangeChecker(fewer, scene)
+    Q = np.random.default_rng(4).uniform(*scene.bounds, (500, scene.dim))
+    assert checker.free(Q).all() and _full_change_check(fewer, scene, Q).all()
