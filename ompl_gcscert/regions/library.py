@@ -200,16 +200,22 @@ class RegionLibrary:
         shrunk: Sequence[int] = (),
         added: Sequence[HPolytope] = (),
         added_meta: Sequence[dict[str, Any]] | None = None,
+        added_within: Sequence[int | None] | None = None,
         executor: Any = "auto",
     ) -> RegionLibrary:
         """A library with the regions ``changed`` (index → polytope) replaced, the others kept,
         and the regions ``added`` appended (with their records ``added_meta``).
 
-        Only pairs that involve a changed region are classified again (their boxes first); the
-        interfaces between unchanged regions are kept as they are. For a region in ``shrunk``
-        (its new polytope is the old one with rows added) only its old interfaces and contacts
-        can remain, and an old volume overlap whose Chebyshev ball satisfies every added row keeps
-        its centre and radius without a solve (the ball is still the largest: the set only shrank).
+        Only pairs that involve a changed or added region are classified again; the interfaces
+        between unchanged regions are kept as they are. For a region in ``shrunk`` (its new
+        polytope is the old one with rows added) only its old interfaces and contacts can
+        remain, its old bounding box still bounds it (no box LPs), and an old volume overlap
+        whose Chebyshev ball satisfies every added row keeps its centre and radius without a
+        solve (the ball is still the largest: the set only shrank). An added region ``k`` with
+        ``added_within[k] = i`` is region ``i``'s old polytope with rows added: it can meet only
+        region ``i``, ``i``'s old partners (interfaces and contacts) and the regions added within
+        those, it takes ``i``'s old box, and the Chebyshev ball of ``i``'s old interface with a
+        partner is kept in the same way.
 
         Parameters
         ----------
@@ -219,8 +225,11 @@ class RegionLibrary:
             Updates of the per-region records (index → fields) and of the library's metadata.
         shrunk : sequence of int
             Changed regions whose new polytope is the old one plus rows.
+        added_within : sequence of int or None, optional
+            Per added region, the old region whose polytope it is with rows added (its first
+            rows are that region's), or None (then every region is a possible partner).
         executor : Executor, "auto" or None
-            Where the boxes and classifications run (as the constructor's).
+            Where the boxes and classifications run (as the constructor's); None: this process.
         """
         changed = {int(i): P for i, P in changed.items()}
         for i, P in changed.items():
@@ -234,12 +243,34 @@ class RegionLibrary:
             if not isinstance(P, HPolytope) or P.dim != self.dim:
                 raise ValueError(f"an added region must be an HPolytope of dimension {self.dim}")
         n_old = len(self.regions)
+        within = list(added_within) if added_within is not None else [None] * len(added)
+        if len(within) != len(added):
+            raise ValueError(f"{len(within)} added_within entries for {len(added)} added regions")
+        # origin[w]: the old region whose polytope region w is with rows added (w itself when
+        # unchanged or shrunk; the region it was added within)
+        origin: dict[int, int] = {i: i for i in range(n_old) if i not in changed or i in shrunk}
+        for k, (P, i) in enumerate(zip(added, within)):
+            if i is None:
+                continue
+            i = int(i)
+            if not 0 <= i < n_old:
+                raise ValueError(f"added region {k}: region {i} does not exist ({n_old} regions)")
+            P0 = self.regions[i]
+            if P.num_rows < P0.num_rows or not (
+                np.array_equal(P.A[: P0.num_rows], P0.A) and np.array_equal(P.b[: P0.num_rows], P0.b)
+            ):
+                raise ValueError(f"added region {k} is not region {i}'s polytope with rows added")
+            origin[n_old + k] = i
         changed.update({n_old + k: P for k, P in enumerate(added)})  # new regions: every pair looked at
         regions = [changed.get(i, P) for i, P in enumerate(self.regions)] + added
         lo, hi = (np.vstack([np.array(x), np.zeros((len(added), self.dim))]) for x in self.region_boxes())
         order = sorted(changed)
-        boxes = _fan_out(outer_box, [(changed[i].A, changed[i].b) for i in order], executor, None)
-        for i, (blo, bhi) in zip(order, boxes):
+        for w in order:  # a subset of an old polytope lies in its old box
+            if w >= n_old and w in origin:
+                lo[w], hi[w] = lo[origin[w]], hi[origin[w]]
+        solve_box = [i for i in order if i not in origin]
+        boxes = _fan_out(outer_box, [(changed[i].A, changed[i].b) for i in solve_box], executor, None)
+        for i, (blo, bhi) in zip(solve_box, boxes):
             lo[i], hi[i] = blo, bhi
         rm = [dict(m) for m in self.region_meta] + [dict(m) for m in (added_meta or [{} for _ in added])]
         if len(rm) != len(regions):
@@ -255,25 +286,35 @@ class RegionLibrary:
         lo.setflags(write=False)
         hi.setflags(write=False)
         out._boxes = (lo, hi)
-        # the pairs to look at again: old partners of shrunk regions, box partners of the others
+        # the pairs to look at again: old partners of shrunk regions and of the regions added
+        # within old ones (and what was added within those), box partners of the others
         old = {(F.u, F.v): F for F in self.interfaces}
+        old_partners: dict[int, set[int]] = {i: set() for i in range(n_old)}
+        for u, v in [*old, *((c.u, c.v) for c in self.contacts)]:
+            old_partners[u].add(v)
+            old_partners[v].add(u)
+        added_in: dict[int, list[int]] = {}
+        for w in range(n_old, len(regions)):
+            if w in origin:
+                added_in.setdefault(origin[w], []).append(w)
         pairs: set[tuple[int, int]] = set()
         n = len(regions)
         for i in order:
-            if i in shrunk:
-                partners = self.neighbors(i) + [c.u + c.v - i for c in self.contacts if i in (c.u, c.v)]
-                partners = out._box_partners(i, np.array(sorted(set(partners)), dtype=np.int64), lo, hi)
+            if i in origin:  # shrunk, or added within an old region
+                near = old_partners[origin[i]] | {origin[i]}
+                cand = (near | {w for j in near for w in added_in.get(j, ())}) - {i}
+                partners = out._box_partners(i, np.array(sorted(cand), dtype=np.int64), lo, hi)
             else:
                 partners = out._box_partners(i, np.delete(np.arange(n), i), lo, hi)
             pairs.update((min(i, v), max(i, v)) for v in partners)
         interfaces = [F for F in self.interfaces if F.u not in changed and F.v not in changed]
         contacts = [c for c in self.contacts if c.u not in changed and c.v not in changed]
         todo = []
-        solid = shrunk | (set(range(n)) - set(changed))  # regions that only lost volume, or none
         for u, v in sorted(pairs):
-            F = old.get((u, v))
-            if F is not None and F.kind == "overlap" and u in solid and v in solid:
-                if _ball_kept(F, [self.regions[w] for w in (u, v)], [regions[w] for w in (u, v)]):
+            ou, ov = origin.get(u), origin.get(v)
+            F = old.get((min(ou, ov), max(ou, ov))) if None not in (ou, ov) and ou != ov else None
+            if F is not None and F.kind == "overlap":
+                if _ball_kept(F, [self.regions[ou], self.regions[ov]], [regions[u], regions[v]]):
                     P = regions[u].intersect(regions[v])
                     interfaces.append(Interface(u, v, P, F.dim, F.kind, F.center, F.radius))
                     continue

@@ -52,6 +52,7 @@ __all__ = [
     "built_for_scene",
     "delta_geometry",
     "library_params",
+    "reconnect_regions",
     "refine_library",
     "screen_regions",
     "screen_samples",
@@ -404,11 +405,25 @@ def refine_library(
         shrunk=list(changed),
         added=[F for F, _ in fills],
         added_meta=[m for _, m in fills],
+        added_within=[m["from_region"] for _, m in fills],  # a fill is its old region plus rows
+        executor=None if _workers(jobs, len(library.regions)) == 1 else "auto",
     )
+    t_graph = time.perf_counter() - t_graph
+    t_rec = time.perf_counter()
+    repairs: list[tuple[HPolytope, dict[str, Any]]] = []
+    if regrow and fill:
+        repairs = reconnect_regions(library, out, scene, before, params, seed, dropped)
+        if repairs:
+            out = out.replace_regions(
+                {},
+                added=[F for F, _ in repairs],
+                added_meta=[m for _, m in repairs],
+                executor=None if _workers(jobs, len(library.regions)) == 1 else "auto",
+            )
+    t_rec = time.perf_counter() - t_rec
     if dropped:
         out = out.subset([i for i in range(len(out.regions)) if i not in set(dropped)])
         out.meta.pop("subset_of", None)
-    t_graph = time.perf_counter() - t_graph
     out.meta["refined_for"] = {
         "scene": scene.name,
         "scene_hash": scene.geometry_hash,
@@ -419,7 +434,8 @@ def refine_library(
         "uncut": len(clean),
         "cut": sum(r["refined"] == "cut" for r in records.values()),
         "regrown": sum(r["refined"] == "regrown" for r in records.values()),
-        "added": len(fills),
+        "added": len(fills) + len(repairs),
+        "reconnected": len(repairs),
         "dropped": dropped,
         "screen_samples": n,
         "keep_fraction": float(keep_fraction),
@@ -428,6 +444,7 @@ def refine_library(
         "cut_time": round(t_cut, 3),
         "jobs": _workers(jobs, len(library.regions)),
         "graph_time": round(t_graph, 3),
+        "reconnect_time": round(t_rec, 3),
         "time": round(time.perf_counter() - t0, 3),
     }
     log.info(
@@ -517,6 +534,103 @@ def _fill(
         "from_region": int(i),
         **_growth_meta(got, P, checker.checks - checks0, share),
     }
+
+
+def reconnect_regions(
+    library: RegionLibrary,
+    out: RegionLibrary,
+    scene: Any,
+    before: Any,
+    params: GeneratorParams,
+    seed: int,
+    dropped: Sequence[int],
+) -> list[tuple[HPolytope, dict[str, Any]]]:
+    """Regions that give back what the cuts took from the graph: grown (as a fill, inside the
+    old polytope) from a named configuration that is free in ``scene`` and lay in an old region
+    but lies in no refined one, and from the centre of an old interface that joined two
+    components ``out`` splits, when that centre is free in ``scene`` (the largest lost
+    interface first, one per pair of components). Each is kept when it contains its seed."""
+    gone = {int(i) for i in dropped}
+    rng_ss = np.random.SeedSequence([int(seed), 4])
+    checker = _checker(scene, before, params.check_threads)
+    got: list[tuple[HPolytope, dict[str, Any]]] = []
+
+    def grow(z: np.ndarray, w: int, r: float, why: str, name: str) -> HPolytope | None:
+        P = library.regions[w]
+        if not (P.contains(z) and scene.is_valid(z) and scene.clearance(z) > 0):
+            return None
+        rng = np.random.default_rng(rng_ss.spawn(1)[0])
+        fit = max(min(float(r), float(np.min(P.b - P.A @ z))), 1e-3)
+        checks0 = checker.checks
+        grown = grow_from(
+            RegionGrower(scene, z, params, rng, checker=checker),
+            z.copy(),
+            np.eye(len(z)) / fit**2,
+            start=P,
+            iterations=REGROW_ITERATIONS,
+        )
+        if not grown.polytope.contains(z):
+            return None
+        got.append(
+            (
+                grown.polytope,
+                {
+                    "seed": [float(x) for x in z],
+                    "name": name,
+                    "refined": "added",
+                    "from_region": int(w),
+                    "reconnects": why,
+                    **{
+                        k: v
+                        for k, v in _growth_meta(grown, P, checker.checks - checks0, 0.0).items()
+                        if k != "kept_fraction"
+                    },
+                },
+            )
+        )
+        return grown.polytope
+
+    # named configurations the refinement left outside every region
+    for name, q in sorted(scene.named_configurations.items()):
+        q = np.asarray(q, dtype=float)
+        old_in = [int(i) for i in library.regions_containing(q) if int(i) not in gone]
+        new_in = [int(i) for i in out.regions_containing(q) if int(i) not in gone]
+        if old_in and not new_in:
+            grow(q, old_in[0], 0.05, "named", f"refill of {name}")
+    # components the old graph joined and the refined one splits
+    comp = out.components
+    parent = {int(c): int(c) for c in comp}
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    old_comp = library.components
+    lost = [
+        F
+        for F in library.interfaces
+        if F.u not in gone
+        and F.v not in gone
+        and old_comp[F.u] == old_comp[F.v]
+        and comp[F.u] != comp[F.v]
+    ]
+    for F in sorted(lost, key=lambda F: -float(F.radius)):
+        a, b = find(int(comp[F.u])), find(int(comp[F.v]))
+        if a == b:
+            continue
+        z = np.asarray(F.center, dtype=float)
+        # grow inside the region that lost the centre (a refined one)
+        w = next(
+            (x for x in (F.u, F.v) if not out.regions[x].contains(z)),
+            F.u,
+        )
+        if grow(z, int(w), float(F.radius), "interface", f"bridge of {F.u}-{F.v}") is not None:
+            parent[a] = b
+    if got:
+        log.info("refine: %d regions added to reconnect the graph", len(got))
+    return got
 
 
 #: Outer iterations of a regrowth inside the old polytope (cut, ellipsoid step, cut).

@@ -287,3 +287,27 @@ def test_subset_reindexes_interfaces_without_solving(floor):
     assert all(np.array_equal(a.A, lib.regions[i].A) for a, i in zip(sub.regions, [2, 3, 4]))
     with pytest.raises(ValueError, match="at least one region"):
         lib.subset([])
+
+
+def test_replace_regions_reuses_old_boxes_and_looks_only_near_where_a_region_was_added(floor):
+    lib = RegionLibrary.load(floor.default_library, floor)
+    P3, P32 = lib.regions[3], lib.regions[32]
+    c3, _ = P3.chebyshev()
+    c32, _ = P32.chebyshev()
+    half = HPolytope(np.array([[1.0, 0.0]]), np.array([float(c3[0])]))
+    fill = HPolytope(np.vstack([P3.A, half.A]), np.concatenate([P3.b, half.b]))  # P3 plus a row
+    cut = HPolytope(np.vstack([P32.A, [[0.0, 1.0]]]), np.concatenate([P32.b, [float(c32[1])]]))
+    kw = dict(shrunk=[32], added=[fill], added_meta=[{"refined": "added"}])
+    near = lib.replace_regions({32: cut}, added_within=[3], executor=None, **kw)
+    every = lib.replace_regions({32: cut}, added_within=[None], executor=None, **kw)
+    assert _graph(near) == _graph(every) == _graph(RegionLibrary(near.regions, executor=None))
+    assert any(42 in (F.u, F.v) for F in near.interfaces)
+    lo, hi = near.region_boxes()
+    lo0, hi0 = lib.region_boxes()
+    # the old boxes still bound a shrunk region and one added within an old region: no LPs
+    assert np.array_equal(lo[32], lo0[32]) and np.array_equal(hi[32], hi0[32])
+    assert np.array_equal(lo[42], lo0[3]) and np.array_equal(hi[42], hi0[3])
+    lo1, hi1 = every.region_boxes()
+    assert np.all(hi1[42] <= hi0[3] + 1e-9) and hi1[42][0] < hi0[3][0] - 1e-3  # solved: tighter
+    with pytest.raises(ValueError, match="not region 5's polytope"):
+        lib.replace_regions({}, added=[fill], added_within=[5])

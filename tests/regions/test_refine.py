@@ -9,7 +9,14 @@ from ompl_gcscert import refine_library
 from ompl_gcscert.planners.checks import check_planner_inputs
 from ompl_gcscert.regions.generator import GeneratorParams
 from ompl_gcscert.regions.library import RegionLibrary
-from ompl_gcscert.regions.refine import ChangeChecker, audit_change, built_for_scene, screen_regions
+from ompl_gcscert.geometry.polytope import HPolytope
+from ompl_gcscert.regions.refine import (
+    ChangeChecker,
+    audit_change,
+    built_for_scene,
+    reconnect_regions,
+    screen_regions,
+)
 from ompl_gcscert.regions.shipped import load_library
 from ompl_gcscert.scene import load_scene
 
@@ -175,3 +182,30 @@ def test_change_checker_of_a_removal_finds_nothing():
     checker = ChangeChecker(fewer, scene)
     Q = np.random.default_rng(4).uniform(*scene.bounds, (500, scene.dim))
     assert checker.free(Q).all() and _full_change_check(fewer, scene, Q).all()
+
+
+def test_reconnect_gives_back_lost_named_configurations_and_lost_links():
+    scene = load_scene("floorplan2d")
+    lib = RegionLibrary.load(scene.default_library, scene)
+    q = scene.named("room_se")
+    holders = [int(i) for i in lib.regions_containing(q)]
+    assert holders and lib.components.max() == 0
+
+    def tiny(P):  # the region cut down to a small box at its centre: P plus four rows
+        c, _ = P.chebyshev()
+        box = HPolytope.from_box(c - 0.05, c + 0.05)
+        return HPolytope(np.vstack([P.A, box.A]), np.concatenate([P.b, box.b]))
+
+    cut = lib.replace_regions(
+        {i: tiny(lib.regions[i]) for i in holders}, shrunk=holders, executor=None
+    )
+    assert not cut.regions_containing(q).size  # the grasp is in no region
+    assert cut.components.max() > 0  # and the graph fell apart
+    got = reconnect_regions(lib, cut, scene, scene, FAST, 0, ())
+    assert got and {m["reconnects"] for _, m in got} == {"named", "interface"}
+    for P, m in got:
+        assert lib.regions[m["from_region"]].contains(np.array(P.chebyshev()[0]))
+    out = cut.replace_regions({}, added=[P for P, _ in got], added_meta=[m for _, m in got])
+    assert out.regions_containing(q).size
+    assert out.components.max() == 0
+    assert out.connects(q, scene.named("start"))
