@@ -237,7 +237,7 @@ class RegionLibrary:
                 raise ValueError(f"region {i} does not exist ({len(self.regions)} regions)")
             if not isinstance(P, HPolytope) or P.dim != self.dim:
                 raise ValueError(f"region {i}: a replacement must be an HPolytope of dimension {self.dim}")
-        shrunk = set(int(i) for i in shrunk) & set(changed)
+        shrunk = {int(i) for i in shrunk} & set(changed)
         added = list(added)
         for P in added:
             if not isinstance(P, HPolytope) or P.dim != self.dim:

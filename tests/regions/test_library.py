@@ -297,7 +297,7 @@ def test_replace_regions_reuses_old_boxes_and_looks_only_near_where_a_region_was
     half = HPolytope(np.array([[1.0, 0.0]]), np.array([float(c3[0])]))
     fill = HPolytope(np.vstack([P3.A, half.A]), np.concatenate([P3.b, half.b]))  # P3 plus a row
     cut = HPolytope(np.vstack([P32.A, [[0.0, 1.0]]]), np.concatenate([P32.b, [float(c32[1])]]))
-    kw = dict(shrunk=[32], added=[fill], added_meta=[{"refined": "added"}])
+    kw = {"shrunk": [32], "added": [fill], "added_meta": [{"refined": "added"}]}
     near = lib.replace_regions({32: cut}, added_within=[3], executor=None, **kw)
     every = lib.replace_regions({32: cut}, added_within=[None], executor=None, **kw)
     assert _graph(near) == _graph(every) == _graph(RegionLibrary(near.regions, executor=None))

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from ompl_gcscert import refine_library
+from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.planners.checks import check_planner_inputs
 from ompl_gcscert.regions.generator import GeneratorParams
 from ompl_gcscert.regions.library import RegionLibrary
-from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.regions.refine import (
     ChangeChecker,
     audit_change,
