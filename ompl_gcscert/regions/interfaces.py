@@ -19,6 +19,7 @@ from ..geometry.polytope import HPolytope
 log = logging.getLogger("ompl_gcscert")
 
 __all__ = [
+    "ACTIVE_ROWS",
     "BOX_CAP",
     "BOX_SLACK",
     "CLEARLY_EMPTY",
@@ -26,6 +27,7 @@ __all__ = [
     "Contact",
     "Interface",
     "chebyshev_ipm",
+    "chebyshev_rows",
     "classify_intersection",
     "classify_pair",
     "outer_box",
@@ -101,9 +103,53 @@ def chebyshev_ipm(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, floa
     return x[:d], float(x[d])
 
 
-def classify_intersection(P: HPolytope, d: int) -> tuple[str, int, np.ndarray | None, float]:
-    """('overlap'|'face'|'contact'|'empty', intrinsic dim, centre, radius) of an intersection."""
-    center, radius = chebyshev_ipm(P.A, P.b)
+#: Rows of the first LP of :func:`chebyshev_rows`, and rows added per round.
+ACTIVE_ROWS = 60
+
+
+def chebyshev_rows(
+    A: np.ndarray, b: np.ndarray, near: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray | None, float]:
+    """:func:`chebyshev_ipm` of ``{A x <= b}`` (unit rows) inside the outer box ``[lo, hi]``, by
+    constraint generation: the LP of the box and the ``ACTIVE_ROWS`` rows tightest at ``near``
+    (a point near the answer: an old interface's centre), then again with the rows its ball
+    crosses, until it crosses none. The radius is the full LP's (fewer rows only enlarge it,
+    and a ball inside every row is feasible for all of them); on a tie the centre may be
+    another point of the optimal face. A radius below ``-CLEARLY_EMPTY`` is returned as soon as
+    one round finds it (the full set is emptier still). ``(None, nan)`` when a solve fails.
+    """
+    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    d = A.shape[1]
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+        return chebyshev_ipm(A, b)
+    box_A = np.vstack([np.eye(d), -np.eye(d)])
+    box_b = np.concatenate([hi, -lo])
+    rows = np.argsort(b - A @ np.asarray(near, dtype=float))[:ACTIVE_ROWS]
+    while True:
+        x, r = chebyshev_ipm(np.vstack([A[rows], box_A]), np.concatenate([b[rows], box_b]))
+        if x is None or r < -CLEARLY_EMPTY:
+            return x, r
+        over = A @ x + r - b
+        out = np.setdiff1d(np.flatnonzero(over > 1e-9), rows)
+        if not out.size:
+            return x, r
+        rows = np.union1d(rows, out[np.argsort(-over[out])][:ACTIVE_ROWS])
+
+
+def classify_intersection(
+    P: HPolytope, d: int, hint: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+) -> tuple[str, int, np.ndarray | None, float]:
+    """('overlap'|'face'|'contact'|'empty', intrinsic dim, centre, radius) of an intersection.
+
+    ``hint = (near, lo, hi)``: a point near the Chebyshev centre and an outer box of ``P``; the
+    first LP is then :func:`chebyshev_rows` (the same radius, a few small LPs instead of one
+    large one)."""
+    if hint is not None:
+        center, radius = chebyshev_rows(P.A, P.b, *hint)
+        if center is None:
+            center, radius = chebyshev_ipm(P.A, P.b)
+    else:
+        center, radius = chebyshev_ipm(P.A, P.b)
     if center is not None and radius > 10 * OVERLAP_RADIUS:
         return "overlap", d, center, radius  # clearly a volume: one LP decides it
     if center is not None and radius < -CLEARLY_EMPTY:
@@ -126,12 +172,14 @@ def classify_intersection(P: HPolytope, d: int) -> tuple[str, int, np.ndarray | 
     return "contact", hull.dim, None, 0.0
 
 
-def classify_pair(args: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]) -> tuple:
-    """:func:`classify_intersection` of ``{Au x <= bu} ∩ {Av x <= bv}`` in ``d`` dimensions (a job)."""
-    Au, bu, Av, bv, d = args
+def classify_pair(args: tuple) -> tuple:
+    """:func:`classify_intersection` of ``{Au x <= bu} ∩ {Av x <= bv}`` in ``d`` dimensions (a job:
+    ``(Au, bu, Av, bv, d)``, or with a sixth element, the ``hint`` of classify_intersection)."""
+    Au, bu, Av, bv, d = args[:5]
+    hint = args[5] if len(args) > 5 else None
     P = HPolytope(np.vstack([Au, Av]), np.concatenate([bu, bv]))
     try:
-        return classify_intersection(P, d)
+        return classify_intersection(P, d, hint)
     except RuntimeError as exc:  # an LP the solvers could not settle: no interface, said so
         log.warning("interface classification failed (%s); the pair is left out", exc)
         return "failed", -1, None, float("nan")

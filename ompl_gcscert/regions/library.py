@@ -318,8 +318,16 @@ class RegionLibrary:
                     P = regions[u].intersect(regions[v])
                     interfaces.append(Interface(u, v, P, F.dim, F.kind, F.center, F.radius))
                     continue
-            todo.append((u, v))
-        jobs = [(regions[u].A, regions[u].b, regions[v].A, regions[v].b, self.dim) for u, v in todo]
+            todo.append((u, v, None if F is None else F.center))
+        # a pair that had an interface starts its Chebyshev LP from the rows tightest at the old
+        # centre, inside the two boxes (chebyshev_rows: the same radius, ~2x faster in 14-D)
+        jobs = []
+        for u, v, near in todo:
+            job = (regions[u].A, regions[u].b, regions[v].A, regions[v].b, self.dim)
+            if near is not None:
+                job += ((near, np.maximum(lo[u], lo[v]), np.minimum(hi[u], hi[v])),)
+            jobs.append(job)
+        todo = [(u, v) for u, v, _ in todo]
         for (u, v), (kind, dim, c, r) in zip(todo, _fan_out(classify_pair, jobs, executor, None)):
             if kind in ("overlap", "face"):
                 c.setflags(write=False)

@@ -311,3 +311,24 @@ def test_replace_regions_reuses_old_boxes_and_looks_only_near_where_a_region_was
     assert np.all(hi1[42] <= hi0[3] + 1e-9) and hi1[42][0] < hi0[3][0] - 1e-3  # solved: tighter
     with pytest.raises(ValueError, match="not region 5's polytope"):
         lib.replace_regions({}, added=[fill], added_within=[5])
+
+
+def test_chebyshev_by_constraint_generation_has_the_full_lps_radius():
+    from ompl_gcscert.regions.interfaces import ACTIVE_ROWS, chebyshev_ipm, chebyshev_rows
+
+    rng = np.random.default_rng(7)
+    d, m = 6, 4 * ACTIVE_ROWS  # many more rows than the first round takes
+    rounds = []
+    for shift in (0.0, 0.3, 2.5):  # a fat polytope, a thinner one, an empty one
+        A = rng.normal(size=(m, d))
+        A /= np.linalg.norm(A, axis=1)[:, None]
+        b = rng.uniform(0.5, 1.5, m) - shift * (A @ np.ones(d) > 0.5)
+        x_full, r_full = chebyshev_ipm(A, b)
+        x, r = chebyshev_rows(A, b, rng.normal(size=d), -5 * np.ones(d), 5 * np.ones(d))
+        if r_full > 0:
+            assert r == pytest.approx(r_full, abs=1e-7)
+            assert np.all(A @ x + r <= b + 1e-7)  # the ball lies inside every row
+        else:
+            assert r < 0
+        rounds.append(r)
+    assert rounds[-1] < 0 < rounds[0]
