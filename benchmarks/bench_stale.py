@@ -334,7 +334,9 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> dict:
         }
         print(
             f"{name} k={k}: refine {refine_s:.1f} s: {info['invaded']} invaded, {info['cut']} cut, "
-            f"{info['regrown']} regrown, {info['added']} added, {len(info['dropped'])} dropped; new-obstacle samples "
+            f"{info['regrown']} regrown, {info['added']} added ({info.get('reconnected', 0)} reconnecting), "
+            f"{len(info['dropped'])} dropped (screen {info['screen_time']:.0f} s, cuts {info['cut_time']:.0f} s, "
+            f"graph {info['graph_time']:.0f} s, reconnect {info.get('reconnect_time', 0):.0f} s); new-obstacle samples "
             f"{stale_hit[0]}/{stale_hit[1]} stale -> {ref_hit[0]}/{ref_hit[1]} refined; grasp pairs connected "
             f"{row['connected'][0]} -> {row['connected'][1]}",
             flush=True,

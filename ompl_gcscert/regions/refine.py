@@ -287,9 +287,27 @@ def refine_library(
     ``keep_fraction`` of the screen's samples, ``regrow`` is on and the seed is free, the region
     is grown again from its seed by the generator's outer loop inside the old polytope (from the
     old ellipsoid's shape shrunk to fit at the seed: a cut, an ellipsoid step, a cut), on the
-    same change-only oracle, and kept when it holds more of the old volume than the cut. Either way the result is the old
-    polytope with planes added. A region with no free point left is dropped. Interfaces are
-    classified again only for pairs of changed regions.
+    same change-only oracle, and kept when it holds more of the old volume than the cut. Either
+    way the result is the old polytope with planes added. A region with no free point left is
+    dropped.
+
+    The change-only oracle asks the new scene only about the collision pairs of the objects the
+    change added (:func:`delta_geometry`), and the old scene only about those hits: the answers
+    of two whole-scene checks at a fraction of the cost.
+
+    Interfaces are classified again only for pairs of changed regions
+    (:meth:`RegionLibrary.replace_regions`): a cut or regrown region keeps its old bounding box
+    and meets only its old partners; a filling region is its old region plus rows, so it meets
+    only that region, its old partners and what was added within them, and takes its box; an
+    old overlap whose Chebyshev ball survives the new rows is kept without a solve, and the
+    other pairs that had an interface solve their Chebyshev LP by constraint generation from
+    the old centre (:func:`~ompl_gcscert.regions.interfaces.chebyshev_rows`).
+
+    Cuts can leave a named configuration outside every region, or break the only link between
+    two parts of the graph. With ``regrow`` and ``fill`` on, :func:`reconnect_regions` then
+    adds regions (grown inside an old region as a fill is, from the named configuration or the
+    centre of the lost interface, when that point is free in ``scene``), so the refined graph
+    joins what the old one joined wherever the new obstacles leave room.
 
     Parameters
     ----------
@@ -313,7 +331,8 @@ def refine_library(
         grown inside the old polytope (as a regrowth) from the free screen sample outside the
         kept part that lies deepest in the old one; kept when it holds at least
         ``FILL_MIN_SHARE`` of the old region's samples. Added regions are appended, with
-        ``region_meta`` ``{"refined": "added", "from_region": i, "seed": ...}``.
+        ``region_meta`` ``{"refined": "added", "from_region": i, "seed": ...}``. Also turns
+        the reconnection on (:func:`reconnect_regions`; its regions have ``"reconnects"``).
     seed : int
         Root of the screen's and the cuts' random streams (region ``i`` uses child ``i`` of
         each, so the result does not depend on ``jobs``).
@@ -327,8 +346,9 @@ def refine_library(
     -------
     RegionLibrary
         For ``scene`` (its geometry hash); ``meta["refined_for"]`` says what was refined, from
-        which hash, how many regions were invaded, cut, regrown, added and dropped, and how long
-        it took; ``region_meta[i]["refined"]`` is ``"cut"`` / ``"regrown"`` / ``"added"``.
+        which hash, how many regions were invaded, cut, regrown, added (of them
+        ``reconnected``) and dropped, and how long it took (``screen_time``, ``cut_time``,
+        ``graph_time``, ``reconnect_time``, ``time``); ``region_meta[i]["refined"]`` is ``"cut"`` / ``"regrown"`` / ``"added"``.
 
     Raises
     ------
@@ -536,6 +556,12 @@ def _fill(
     }
 
 
+#: Old interfaces whose blocked centre :func:`reconnect_regions` replaces by a free sample of
+#: the old interface (at most), and the samples drawn in each.
+RECONNECT_SAMPLED = 100
+RECONNECT_SAMPLES = 16
+
+
 def reconnect_regions(
     library: RegionLibrary,
     out: RegionLibrary,
@@ -548,8 +574,10 @@ def reconnect_regions(
     """Regions that give back what the cuts took from the graph: grown (as a fill, inside the
     old polytope) from a named configuration that is free in ``scene`` and lay in an old region
     but lies in no refined one, and from the centre of an old interface that joined two
-    components ``out`` splits, when that centre is free in ``scene`` (the largest lost
-    interface first, one per pair of components). Each is kept when it contains its seed."""
+    components ``out`` splits, when that centre is free in ``scene``, else from the first free
+    one of ``RECONNECT_SAMPLES`` uniform samples of the old interface (the largest lost
+    interface first, one per pair of components, samples for at most ``RECONNECT_SAMPLED``
+    interfaces). Each is kept when it contains its seed."""
     gone = {int(i) for i in dropped}
     rng_ss = np.random.SeedSequence([int(seed), 4])
     checker = _checker(scene, before, params.check_threads)
@@ -616,11 +644,23 @@ def reconnect_regions(
         and old_comp[F.u] == old_comp[F.v]
         and comp[F.u] != comp[F.v]
     ]
+    sampled = 0
     for F in sorted(lost, key=lambda F: -float(F.radius)):
         a, b = find(int(comp[F.u])), find(int(comp[F.v]))
         if a == b:
             continue
         z = np.asarray(F.center, dtype=float)
+        if not scene.is_valid(z) and sampled < RECONNECT_SAMPLED:
+            # the centre is blocked now: a free point elsewhere in the old interface
+            sampled += 1
+            rng = np.random.default_rng(rng_ss.spawn(1)[0])
+            try:
+                Z = F.polytope.sample("area", RECONNECT_SAMPLES, rng)
+            except (ValueError, RuntimeError):
+                Z = np.zeros((0, len(z)))
+            ok = np.flatnonzero(scene.is_valid_batch(Z, check=False)) if len(Z) else []
+            if len(ok):
+                z = Z[ok[0]]
         # grow inside the region that lost the centre (a refined one)
         w = next(
             (x for x in (F.u, F.v) if not out.regions[x].contains(z)),
