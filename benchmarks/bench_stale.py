@@ -341,7 +341,9 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> dict:
             f"{row['connected'][0]} -> {row['connected'][1]}",
             flush=True,
         )
-        base = {"runs": 1, "seed": args.seed, "scene_changes": changed.changes, "probes": 2000}
+        # OMPL ignores seed 0 (each job then draws a time seed and the per-query logs of one
+        # experiment no longer merge): the runs use seed + 1
+        base = {"runs": 1, "seed": args.seed + 1, "scene_changes": changed.changes, "probes": 2000}
         folder = out / f"{name}_k{k}"
         groups = [
             (

@@ -209,3 +209,31 @@ def test_reconnect_gives_back_lost_named_configurations_and_lost_links():
     assert out.regions_containing(q).size
     assert out.components.max() == 0
     assert out.connects(q, scene.named("start"))
+
+
+def test_reconnect_seeds_a_bridge_off_a_blocked_interface_centre():
+    scene = load_scene("floorplan2d")
+    lib = RegionLibrary.load(scene.default_library, scene)
+    w = int(lib.regions_containing(scene.named("room_se"))[0])
+    c, _ = lib.regions[w].chebyshev()
+    box = HPolytope.from_box(c - 0.05, c + 0.05)
+    cut = lib.replace_regions(
+        {w: HPolytope(np.vstack([lib.regions[w].A, box.A]), np.concatenate([lib.regions[w].b, box.b]))},
+        shrunk=[w],
+        executor=None,
+    )
+    lost = [F for F in lib.interfaces if w in (F.u, F.v) and not cut.regions[w].contains(F.center)]
+    assert lost
+    pegs = [  # a small post on every lost interface's centre
+        {"name": f"post{k}", "shape": "box", "size": [0.04, 0.04, 0.5], "xyz": [*F.center, 0.0]}
+        for k, F in enumerate(lost)
+    ]
+    changed = scene.with_obstacles(pegs)
+    assert not any(changed.is_valid(F.center) for F in lost)
+    got = reconnect_regions(lib, cut, changed, scene, FAST, 0, ())
+    bridges = [(P, m) for P, m in got if m["reconnects"] == "interface"]
+    assert bridges
+    for P, m in bridges:
+        z = np.array(m["seed"])
+        assert changed.is_valid(z) and P.contains(z)
+        assert not any(np.allclose(z, F.center) for F in lost)  # a sample, not the centre
