@@ -214,16 +214,22 @@ def test_reconnect_gives_back_lost_named_configurations_and_lost_links():
 def test_reconnect_seeds_a_bridge_off_a_blocked_interface_centre():
     scene = load_scene("floorplan2d")
     lib = RegionLibrary.load(scene.default_library, scene)
-    w = int(lib.regions_containing(scene.named("room_se"))[0])
-    c, _ = lib.regions[w].chebyshev()
-    box = HPolytope.from_box(c - 0.05, c + 0.05)
+    # a region cut down to a small box where no other region reaches: it loses every link
+    rng = np.random.default_rng(5)
+    for w in range(len(lib.regions)):
+        X = lib.regions[w].sample("area", 200, rng)
+        alone = X[lib.memberships_batch(X).sum(axis=1) == 1]
+        if len(alone):
+            c = alone[0]
+            break
+    box = HPolytope.from_box(c - 0.01, c + 0.01)
     cut = lib.replace_regions(
         {w: HPolytope(np.vstack([lib.regions[w].A, box.A]), np.concatenate([lib.regions[w].b, box.b]))},
         shrunk=[w],
         executor=None,
     )
     lost = [F for F in lib.interfaces if w in (F.u, F.v) and not cut.regions[w].contains(F.center)]
-    assert lost
+    assert lost and cut.components.max() > 0
     pegs = [  # a small post on every lost interface's centre
         {"name": f"post{k}", "shape": "box", "size": [0.04, 0.04, 0.5], "xyz": [*F.center, 0.0]}
         for k, F in enumerate(lost)
