@@ -7,6 +7,9 @@ On each scene, random valid segments (valid endpoints, direction uniform, length
 [0.02, 1] x OMPL's default planner range, 20 % of the space's extent) are certified in both modes.
 Printed from one run:
 
+0. directional mode with each pair's rate bounded at every query's configuration (the default)
+   against the constant rates only (``local_rates=False``): segments certified, queries per
+   segment certified by both;
 1. queries per certified segment (global, the paper's φ/L chain) against the prediction
    length x L / mean clearance (mean of φ at 16 points along the segment), by quartile of the
    prediction, and the directional / global query ratio on the same segments (goal: ≥ 2x fewer);
@@ -101,6 +104,8 @@ def run_scene(name: str, n: int, seed: int) -> dict:
                 kw = {"ends": "anchored", "lookahead": 0.0} if order == "plain" else {"ends": order}
                 c = certify_segment(scene, a, b, mode=mode, **kw)
                 row[f"{mode}/{order}"] = (c.certified, c.queries)
+        c = certify_segment(scene, a, b, mode="directional", local_rates=False)
+        row["directional/constant"] = (c.certified, c.queries)
         t = np.linspace(0.0, 1.0, 16)
         phi = np.array([scene.clearance(a + ti * (b - a), check=False) for ti in t])
         row["mean_clearance"] = float(phi.mean())
@@ -128,6 +133,12 @@ def run_scene(name: str, n: int, seed: int) -> dict:
             res[f"{key}/certified"] = sum(r[key][0] for r in rows)
             res[f"{key}/q_cert"] = float(np.mean([r[key][1] for r in cert])) if cert else math.nan
             res[f"{key}/q_fail"] = float(np.mean([r[key][1] for r in fail])) if fail else math.nan
+    # the rates at the query against the constant rates (directional, anchored, look-ahead)
+    pair = [r for r in rows if r["directional/anchored"][0] and r["directional/constant"][0]]
+    res["constant/q_cert"] = float(np.mean([r["directional/constant"][1] for r in pair])) if pair else math.nan
+    res["local/q_cert"] = float(np.mean([r["directional/anchored"][1] for r in pair])) if pair else math.nan
+    res["local/certified"] = sum(r["directional/anchored"][0] for r in rows)
+    res["constant/certified"] = sum(r["directional/constant"][0] for r in rows)
     qg = sum(r["global/anchored"][1] for r in both)
     qd = sum(r["directional/anchored"][1] for r in both)
     res["directional_ratio"] = qg / qd if qd else math.nan
@@ -181,6 +192,14 @@ def main() -> None:
     ou.setLogLevel(ou.LOG_WARN)
     results = [run_scene(name, args.n, args.seed) for name in args.scenes]
 
+    print("\n0. directional: rates bounded at each query (default) against the constant rates")
+    print(f"{'scene':16s} {'certified: at q / constant':>27s} {'queries per certified: at q':>28s} {'constant':>9s} {'fewer':>6s}")
+    for r in results:
+        print(
+            f"{r['scene']:16s} {r['local/certified']:13d} / {r['constant/certified']:<11d} "
+            f"{r['local/q_cert']:28.1f} {r['constant/q_cert']:9.1f} "
+            f"{1 - r['local/q_cert'] / r['constant/q_cert']:6.0%}"
+        )
     print("\n1. clearance queries per certified segment (segments certified by both modes)")
     print(
         f"{'scene':16s} {'dim':>3s} {'L':>5s} {'segs':>5s} {'both':>5s} {'len·L/φ̄':>9s} {'global':>7s} "

@@ -7,7 +7,10 @@ A clearance query at ``q`` proves a whole neighbourhood free (paper, Lemma "cert
   body moves at most at ``Σ_i r_i |u_i|`` and each pair only feels the joints that move one of its
   bodies and not the other, so each pair distance falls at most at
   ``w_p = Σ_i r^p_i |u_i| ≤ L`` and the stride ``s(q) = min_p d_p(q) / w_p ≥ φ(q) / L`` is proven
-  free along ``u`` (in both senses: ``|u|`` is symmetric).
+  free along ``u`` (in both senses: ``|u|`` is symmetric). The segment certificate also bounds
+  each pair's rate *at* the query's configuration (the bodies' distances from the joint axes
+  there, and how fast they can grow along the stride: :mod:`ompl_gcscert.scene.rates`), which
+  proves a longer stride (``Scene.min_stride``), never a shorter one.
 
 :func:`certify_segment` chains such strides from ``a`` until they reach ``b``'s own ball;
 :func:`certify_path` does it for every segment of a polyline; :func:`verify_path` is the independent judge used on
@@ -61,6 +64,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
+
+from ..scene.rates import PairRates
 
 if TYPE_CHECKING:
     from ..scene import Scene
@@ -283,13 +288,20 @@ class PathVerdict:
 # the ball chain
 
 
-def binding_stride(scene: Scene, q: np.ndarray, w: np.ndarray, padding: float = 0.0) -> tuple[float, float]:
-    """Directional stride ``min_p (d_p − padding) / w_p`` at ``q`` and the binding pair's distance
-    beyond ``padding`` (m).
+def binding_stride(
+    scene: Scene, q: np.ndarray, w: np.ndarray | PairRates, padding: float = 0.0
+) -> tuple[float, float]:
+    """Directional stride at ``q`` and the binding pair's distance beyond ``padding`` (m).
 
-    Same computation (and counters) as ``Scene.directional_stride``, with the rates computed once
-    per segment and the binding pair reported (``Scene.min_distance_ratio``).
+    ``w`` is either constant per-pair rates (:func:`pair_rates`): the stride is
+    ``min_p (d_p − padding) / w_p``, the same computation (and counters) as
+    ``Scene.directional_stride`` (``Scene.min_distance_ratio``); or a segment's
+    :class:`~ompl_gcscert.scene.rates.PairRates` (``Scene.piece_rates``): each pair's rate is
+    bounded at ``q`` as well (``Scene.min_stride``), which proves a longer stride.
     """
+    if isinstance(w, PairRates):
+        s, _k, d = scene.min_stride(q, w, offset=padding, check=False)
+        return (s, d) if s > 0 else (s, s)
     s, k = scene.min_distance_ratio(q, w, offset=padding, check=False)
     if s <= 0 or k < 0:
         return s, s
@@ -517,6 +529,7 @@ def certify_segment(
     lookahead: float = LOOKAHEAD,
     padding: float = 0.0,
     check: bool = True,
+    local_rates: bool = True,
 ) -> SegmentCertificate:
     """Prove the straight segment ``a → b`` collision-free, or report where the proof stalls.
 
@@ -552,6 +565,10 @@ def certify_segment(
     check : bool
         Validate the inputs (shape, finiteness; ``ValueError`` otherwise). Pass ``False`` on hot
         paths with arrays already checked.
+    local_rates : bool
+        Directional mode: bound each pair's rate at every query's configuration as well
+        (``Scene.piece_rates``; default) or use the constant rates only (the measurement in
+        ``benchmarks/bench_certificate.py``). Equally sound; only the strides differ.
 
     Returns
     -------
@@ -577,7 +594,10 @@ def certify_segment(
             return out_of_bounds_certificate(t_end, q_end, length, mode)
 
     directional = mode == "directional" and length > 0
-    w = pair_rates(scene, np.abs(delta) / length, L) if directional else None
+    w = None
+    if directional:
+        speeds = np.abs(delta) / length
+        w = scene.piece_rates(speeds, L / scene.lipschitz) if local_rates else pair_rates(scene, speeds, L)
     return ball_chain(
         scene, a, b, lambda t: a + t * delta, length, w,
         L=L, phi_min=phi_min, mode=mode, ends=ends, lookahead=lookahead, padding=padding,

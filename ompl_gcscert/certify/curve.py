@@ -8,7 +8,9 @@ too: if ``|c_i'(σ)| ≤ m_i`` along the whole piece (unit speed), each pair dis
 at ``w_p = Σ_i r^p_i m_i`` along it (the rate bound of a straight segment holds pointwise, with
 ``|c'|`` in place of ``|u|``), and never faster than ``|r^p|₂`` since ``|c'| = 1``; so
 ``min_p d_p / min(w_p, |r^p|₂)`` is a proven stride in arc length, never shorter than ``φ/L``.
-For a straight piece ``m = |u|`` and the rates are the segment certificate's.
+The rates bounded at the query's configuration (:mod:`ompl_gcscert.scene.rates`) carry over in
+the same way, with ``m`` in place of ``|u|``. For a straight piece ``m = |u|`` and the rates are
+the segment certificate's.
 
 :func:`certify_curve` runs the segment certificate's chain
 (:func:`~ompl_gcscert.certify.certificate.ball_chain`: same query order, look-ahead, stall rule
@@ -22,7 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -36,7 +38,6 @@ from .certificate import (
     check_lookahead,
     check_padding,
     out_of_bounds_certificate,
-    pair_rates,
     resolve_lipschitz,
 )
 
@@ -170,11 +171,11 @@ def certify_piece(
         return out_of_bounds_certificate(0.0, a, length, mode)
     w = None
     if mode == "directional" and length > 0:
-        w = pair_rates(scene, np.asarray(piece.speed_bounds(), dtype=float), L)
+        rates = scene.piece_rates(np.asarray(piece.speed_bounds(), dtype=float), L / scene.lipschitz)
         # a unit-speed curve moves pair p's distance at most at |r^p|₂ (Cauchy-Schwarz), which
         # the sum of per-joint maxima can exceed on a turning piece: keep the smaller bound
         cap = np.linalg.norm(scene.pair_reaches, axis=1) * (L / scene.lipschitz)
-        w = np.minimum(w, np.maximum(cap, 1e-12))
+        w = replace(rates, const=np.minimum(rates.const, np.maximum(cap, 1e-12)))
     return ball_chain(
         scene, a, b, piece.point, length, w,
         L=L, phi_min=phi_min, mode=mode, lookahead=lookahead, padding=padding,

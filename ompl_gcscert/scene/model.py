@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import robots as _robots
+from .rates import PairRates, strides
 from .spec import check_keys, check_obstacle_tables, find_scene_file, parse_scene_name, resolve_path, robot_data_share, scene_error, substitute, typed_parameter, vector
 from .worlds import generate_obstacles
 
@@ -491,6 +492,84 @@ class Scene:
         moves_a, moves_b = R[a] > 0, R[b] > 0
         self.pair_reaches = np.where(moves_a & ~moves_b, R[a], 0.0) + np.where(moves_b & ~moves_a, R[b], 0.0)
         self.lipschitz = float(np.sqrt(np.sum(self.joint_reaches**2)))
+        self._prepare_rates(axes, prismatic, moves_a & ~moves_b, moves_b & ~moves_a, reach_pad)
+
+    def _prepare_rates(self, axes, prismatic, only_a, only_b, reach_pad: float) -> None:
+        """Static tables of :meth:`piece_rates` and :meth:`min_stride` (see :mod:`.rates`): one
+        entry per (moving geometry, revolute joint before its own), the joints' local axes, which
+        joints come after which (in configuration indices), and the pairs' one-side masks."""
+        model = self.model
+        geoms, joints, iqs, pads = [], [], [], []
+        after = np.zeros((self.dim, self.dim))  # after[k, k'] = 1: joint k' lies after joint k
+        for j in range(1, model.njoints):
+            k = model.parents[j]
+            while k != 0:
+                after[model.joints[k].idx_q, model.joints[j].idx_q] = 1.0
+                k = model.parents[k]
+        for gid, info in enumerate(self._geometry):
+            k = model.parents[info.joint] if info.joint != 0 else 0
+            while k != 0:
+                if not prismatic[k]:
+                    geoms.append(gid)
+                    joints.append(k)
+                    iqs.append(model.joints[k].idx_q)
+                    pads.append(info.radius + reach_pad)
+                k = model.parents[k]
+        for k in range(1, model.njoints):
+            if prismatic[k]:  # a prismatic joint moves every point at rate 1 wherever it is
+                after[model.joints[k].idx_q] = 0.0
+        self._rate_after = after
+        self._rate_joints = sorted(set(joints))
+        slot = {k: n for n, k in enumerate(self._rate_joints)}
+        self._rate_geom = np.array(geoms, dtype=np.int64)
+        self._rate_jslot = np.array([slot[k] for k in joints], dtype=np.int64)
+        self._rate_iq = np.array(iqs, dtype=np.int64)
+        self._rate_pad = np.array(pads, dtype=float)
+        self._rate_axes = np.array([axes[k] for k in self._rate_joints]).reshape(-1, 3)
+        self._rate_only_a, self._rate_only_b = only_a, only_b
+        # entries' geometries among the moving ones, whose centres the culling computes
+        ginfo = self._geometry
+        moving = [g for g, info in enumerate(ginfo) if info.joint != 0]
+        mslot = {g: n for n, g in enumerate(moving)}
+        self._rate_cslot = np.array([mslot[g] for g in geoms], dtype=np.int64)
+
+    def piece_rates(self, speeds: Any, scale: float = 1.0) -> PairRates:
+        """The per-pair rates of a piece traversed at unit speed with ``|dq_i/ds| ≤ speeds_i``
+        (for a segment of unit direction ``u``: ``|u|``), scaled by ``scale`` ≥ 1 (a padded
+        Lipschitz constant); see :mod:`ompl_gcscert.scene.rates`."""
+        speeds = np.asarray(speeds, dtype=float)
+        if speeds.shape != (self.dim,) or not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
+            raise ValueError(f"speeds must be {self.dim} finite non-negative bounds")
+        R = self.geometry_reaches
+        const = np.maximum((self.pair_reaches @ speeds) * scale, 1e-12)
+        V = (R * speeds) @ self._rate_after.T  # V[g, k]: how fast g's distance from axis k can grow
+        a, b = self.pairs[:, 0], self.pairs[:, 1]
+        VS = V * speeds
+        growth = (np.where(self._rate_only_a, VS[a], 0.0).sum(axis=1)
+                  + np.where(self._rate_only_b, VS[b], 0.0).sum(axis=1)) * scale
+        return PairRates(speeds, float(scale), const, growth)
+
+    def _rates_at(self, rates: PairRates, C: np.ndarray | None) -> np.ndarray:
+        """``w0`` (n_pairs,): each pair's rate bound at the configuration of the last forward
+        kinematics (``C``: the moving geometries' centres, as the culling computes them)."""
+        R = self.geometry_reaches
+        if len(self._rate_geom):
+            oMi = self.data.oMi
+            H = np.array([oMi[k].homogeneous for k in self._rate_joints])
+            ax = np.einsum("nij,nj->ni", H[:, :3, :3], self._rate_axes)[self._rate_jslot]
+            if C is None:
+                C = self._moving_centres()
+            v = C[self._rate_cslot] - H[self._rate_jslot, :3, 3]
+            along = np.einsum("ij,ij->i", v, ax)
+            perp = v - along[:, None] * ax
+            rho = np.sqrt(np.einsum("ij,ij->i", perp, perp)) + self._rate_pad
+            R = R.copy()
+            g, iq = self._rate_geom, self._rate_iq
+            R[g, iq] = np.minimum(R[g, iq], rho)
+        Y = R * rates.speeds
+        a, b = self.pairs[:, 0], self.pairs[:, 1]
+        w0 = np.where(self._rate_only_a, Y[a], 0.0).sum(axis=1) + np.where(self._rate_only_b, Y[b], 0.0).sum(axis=1)
+        return np.maximum(w0 * rates.scale, 1e-12)
 
     def _prepare_culling(self) -> None:
         ginfo = self._geometry
@@ -523,20 +602,26 @@ class Scene:
         self._cull_r = np.where(static_b, radius[a], radius[a] + radius[b])
 
     def _sphere_bounds(self, q: np.ndarray) -> np.ndarray:
-        """Lower bounds (m) of each pair's distance from bounding spheres and static AABBs.
+        """Lower bounds (m) of each pair's distance from bounding spheres and static AABBs, and the
+        moving geometries' world centres.
 
         Valid only where positive: a non-positive bound says nothing about penetration depth.
         """
         import pinocchio as pin
 
         pin.forwardKinematics(self.model, self.data, q)
-        oMi = self.data.oMi
-        H = np.array([oMi[j].homogeneous for j in self._cull_joints])
-        C = np.einsum("nij,nj->ni", H[self._gj, :3, :], self._gc1)
+        C = self._moving_centres()
         diff = C[self._cull_ia] - np.clip(C[self._cull_iz], self._cull_lo, self._cull_hi)
         lb = np.sqrt(np.einsum("ij,ij->i", diff, diff))
         lb -= self._cull_r
-        return lb
+        return lb, C
+
+    def _moving_centres(self) -> np.ndarray:
+        """World bounding-sphere centres of the moving geometries (m), from the last forward
+        kinematics."""
+        oMi = self.data.oMi
+        H = np.array([oMi[j].homogeneous for j in self._cull_joints])
+        return np.einsum("nij,nj->ni", H[self._gj, :3, :], self._gc1)
 
     # -- changing the world at run time ----------------------------------------------------------
 
@@ -911,7 +996,7 @@ class Scene:
             val = d if weights is None else np.where(d > 0, d / weights, d)
             k = int(np.argmin(val))
             return float(val[k]), k
-        lb = self._sphere_bounds(q) - offset
+        lb = self._sphere_bounds(q)[0] - offset
         # a non-positive bound says nothing about how deep a pair penetrates: compute those always
         keys = lb if weights is None else lb / weights
         keys[lb <= 0] = -np.inf
@@ -955,6 +1040,69 @@ class Scene:
             if weights.shape != (self.num_pairs,) or not np.all(weights > 0):
                 raise ValueError(f"weights must be {self.num_pairs} positive rates")
         return self._min_ratio(q, weights, float(offset))
+
+    def pair_strides(
+        self, q: Any, rates: PairRates, *, offset: float = 0.0, check: bool = True
+    ) -> np.ndarray:
+        """Every pair's proven stride from ``q`` along a piece with ``rates`` (configuration units;
+        the distance beyond ``offset`` where it is not positive), every pair computed: the naive
+        reference of :meth:`min_stride`."""
+        d = self.pair_distances(q, check=check) - offset  # its kinematics serve the rates
+        return strides(d, self._rates_at(rates, None), rates.growth, rates.const)
+
+    def min_stride(
+        self, q: Any, rates: PairRates, *, offset: float = 0.0, check: bool = True
+    ) -> tuple[float, int, float]:
+        """The stride (configuration units) proven free from ``q`` along a piece with ``rates``
+        (:meth:`piece_rates`), every pair kept ``offset`` (m) apart: ``(stride, binding pair,
+        its distance beyond offset)``; ``stride ≤ 0`` (the distance) in collision.
+
+        Each pair's stride is :func:`~ompl_gcscert.scene.rates.strides` of its distance, with its
+        rate at ``q``; exact, with the culling of :meth:`clearance` (a pair is computed only when
+        its bounding-sphere stride can be the smallest). Never shorter than the stride of the
+        constant rates (``min_distance_ratio(q, rates.const)``).
+        """
+        import pinocchio as pin
+
+        if check:
+            q = self.check_configuration(q, bounds=True)
+        wc, w1 = rates.const, rates.growth
+        if self.num_pairs < ALL_PAIRS_BELOW:
+            d = self.pair_distances(q, check=False) - offset  # its kinematics serve the rates
+            val = strides(d, self._rates_at(rates, None), w1, wc)
+            k = int(np.argmin(val))
+            return float(val[k]), k, float(d[k])
+        lb, C = self._sphere_bounds(q)
+        lb -= offset
+        w0 = self._rates_at(rates, C)
+        keys = strides(lb, w0, w1, wc)
+        keys[lb <= 0] = -np.inf
+        pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
+        gm, gd = self.geom_model, self.geom_data
+
+        def stride(k: int, d: float) -> float:
+            if d <= 0:
+                return d
+            quad = 2.0 * d / (w0[k] + math.sqrt(w0[k] * w0[k] + 2.0 * w1[k] * d))
+            return max(quad, d / wc[k])
+
+        k0 = int(np.argmin(keys))
+        d0 = pin.computeDistance(gm, gd, k0).min_distance - DISTANCE_MARGIN - offset
+        best, best_k, best_d, n = stride(k0, d0), k0, d0, 1
+        cand = np.flatnonzero(keys < best)
+        for k in cand[np.argsort(keys[cand])].tolist():
+            if keys[k] >= best:
+                break
+            if k == k0:
+                continue
+            d = pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN - offset
+            n += 1
+            val = stride(k, d)
+            if val < best:
+                best, best_k, best_d = val, k, d
+        self.counters.clearance_queries += 1
+        self.counters.pair_distances += n
+        return best, best_k, best_d
 
     def clearance(self, q: Any, *, check: bool = True) -> float:
         """Clearance φ(q) (m): smallest signed distance over all filtered pairs; ≤ 0 in collision.

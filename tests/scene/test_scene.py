@@ -166,6 +166,40 @@ def test_directional_stride_is_sound_and_not_shorter(scene):
         assert scene.is_valid_batch(probes).all()
 
 
+@pytest.mark.parametrize("slack", [0.0, 0.5, 0.9])
+def test_piece_rates_bound_every_pair_distance(scene, slack):
+    """The rates at the configuration (scene/rates.py) prove each pair's stride: along it the
+    pair stays ``offset`` apart, with the offset at a share of its distance (a tight test of
+    each pair's rate, not only of the binding one); the minimum equals min_stride's (culling)
+    and is never below the constant rates' stride."""
+    rng = np.random.default_rng(11)
+    Q = _random(scene, 200, seed=11)
+    Q = Q[scene.is_valid_batch(Q)][:12]
+    lo, hi = scene.bounds
+    used = 0.0
+    for q in Q:
+        u = rng.normal(size=scene.dim)
+        u /= np.linalg.norm(u)
+        rates = scene.piece_rates(np.abs(u))
+        d0 = scene.pair_distances(q)
+        offset = slack * np.maximum(d0, 0.0)
+        st = scene.pair_strides(q, rates, offset=offset)
+        assert np.all(st > 0)
+        if slack == 0.0:
+            s, _k, _d = scene.min_stride(q, rates)
+            assert s == pytest.approx(st.min(), abs=1e-6)
+            assert s >= scene.min_distance_ratio(q, rates.const)[0] - 1e-9
+        for p in rng.choice(len(st), min(12, len(st)), replace=False):
+            for t in (-1.0, -0.6, 0.3, 0.8, 0.999):
+                qt = q + t * st[p] * u
+                if np.any(qt < lo) or np.any(qt > hi):
+                    continue
+                dt = scene.pair_distances(qt, check=False)[p]
+                assert dt >= offset[p] - 1e-6
+                used = max(used, (d0[p] - dt) / (d0[p] - offset[p]))
+    assert used > 0.3  # the strides are not so short that the test proves nothing
+
+
 def test_attached_object_is_part_of_the_robot(tmp_path):
     base = scenes_dir() / "panda_shelf.toml"
     text = base.read_text()

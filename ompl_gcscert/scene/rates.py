@@ -1,0 +1,55 @@
+"""How fast each collision pair's distance can fall along a piece of motion.
+
+Along a piece traversed at unit speed with ``|dq_i/ds| ≤ speeds_i``, a point ``x`` of a body moves
+at most at ``Σ_k speeds_k ρ_k(x)``, where ``ρ_k(x)`` is its distance from joint ``k``'s axis (1 for
+a prismatic joint), summed over the joints that move the body. A pair's distance falls at most at
+that sum over the joints that move one of its bodies and not the other (a joint that moves both
+moves them rigidly together). The scene bounds ``ρ_k`` once, over all configurations (its
+``pair_reaches``: the constant rate ``w_p``); :class:`PairRates` also bounds it *at* the
+configuration of a query, which is usually much smaller (an arm is rarely stretched out toward
+the axis it turns about):
+
+* at ``q``, every point of a geometry lies within ``ρ_k(q) = |c − axis_k| + radius`` of revolute
+  axis ``k`` (``c`` the bounding sphere's centre), never more than the constant bound;
+* along the piece, ``ρ_k`` changes only through the joints between ``k`` and the body (joints
+  before ``k``, and ``k`` itself, move the point and the axis rigidly together), so
+  ``ρ_k(s) ≤ ρ_k(q) + V_k s`` with ``V_k = Σ_{k' after k} speeds_k' r_k'`` (constant reaches);
+* so pair ``p``'s distance falls at most at ``w0_p + w1_p s`` (``w0`` at ``q``, ``w1`` the
+  growth), and ``d_p(s) ≥ d_p(q) − w0_p s − w1_p s²/2``: it stays positive for
+  ``s < 2 d / (w0 + √(w0² + 2 w1 d))``. The constant rate gives ``d / w_p``; either bound
+  holds, so the stride is the larger of the two.
+
+Units: m for distances, m per configuration unit for rates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["PairRates", "strides"]
+
+
+@dataclass(frozen=True, eq=False)
+class PairRates:
+    """Per-pair rates of a piece (unit speed, ``|dq_i/ds| ≤ speeds_i``), scaled by ``scale``.
+
+    ``const`` (n_pairs,) are the constant rates ``scale · pair_reaches @ speeds`` (m per unit);
+    ``growth`` (n_pairs,) the ``w1`` above (m per unit²). The rate at a configuration is
+    computed by the scene at each query (:meth:`Scene.min_stride`).
+    """
+
+    speeds: np.ndarray
+    scale: float
+    const: np.ndarray
+    growth: np.ndarray
+
+
+def strides(d: np.ndarray, w0: np.ndarray, w1: np.ndarray, wc: np.ndarray) -> np.ndarray:
+    """Proven stride (configuration units) of each pair from its distance ``d`` (m) beyond the
+    margin: the larger of ``2d / (w0 + √(w0² + 2 w1 d))`` and ``d / wc``; ``d`` itself where
+    ``d ≤ 0`` (a collision, or a margin not kept, has no stride)."""
+    pos = np.maximum(d, 0.0)
+    quad = 2.0 * pos / (w0 + np.sqrt(w0 * w0 + 2.0 * w1 * pos))
+    return np.where(d > 0, np.maximum(quad, pos / wc), d)
