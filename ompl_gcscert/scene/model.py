@@ -526,7 +526,20 @@ class Scene:
         self._rate_iq = np.array(iqs, dtype=np.int64)
         self._rate_pad = np.array(pads, dtype=float)
         self._rate_axes = np.array([axes[k] for k in self._rate_joints]).reshape(-1, 3)
-        self._rate_only_a, self._rate_only_b = only_a, only_b
+        # F[p, g·dim + i] = 1 where joint i moves geometry g of pair p and not the other one:
+        # a pair's rate is F @ (per-geometry, per-joint rates), one sparse product per query
+        from scipy.sparse import csr_array
+
+        a, b = self.pairs[:, 0], self.pairs[:, 1]
+        rows, cols = [], []
+        for side, mask in ((a, only_a), (b, only_b)):
+            p, i = np.nonzero(mask)
+            rows.append(p)
+            cols.append(side[p] * self.dim + i)
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        self._rate_pairs = csr_array(
+            (np.ones(len(rows)), (rows, cols)), shape=(self.num_pairs, len(self._geometry) * self.dim)
+        )
         # entries' geometries among the moving ones, whose centres the culling computes
         ginfo = self._geometry
         moving = [g for g, info in enumerate(ginfo) if info.joint != 0]
@@ -540,25 +553,21 @@ class Scene:
         speeds = np.asarray(speeds, dtype=float)
         if speeds.shape != (self.dim,) or not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
             raise ValueError(f"speeds must be {self.dim} finite non-negative bounds")
-        R = self.geometry_reaches
-        const = np.maximum((self.pair_reaches @ speeds) * scale, 1e-12)
-        V = (R * speeds) @ self._rate_after.T  # V[g, k]: how fast g's distance from axis k can grow
-        a, b = self.pairs[:, 0], self.pairs[:, 1]
-        VS = V * speeds
-        growth = (np.where(self._rate_only_a, VS[a], 0.0).sum(axis=1)
-                  + np.where(self._rate_only_b, VS[b], 0.0).sum(axis=1)) * scale
+        RS = self.geometry_reaches * speeds
+        const = np.maximum((self._rate_pairs @ RS.ravel()) * scale, 1e-12)
+        V = RS @ self._rate_after.T  # V[g, k]: how fast g's distance from axis k can grow
+        growth = (self._rate_pairs @ (V * speeds).ravel()) * scale
         return PairRates(speeds, float(scale), const, growth)
 
-    def _rates_at(self, rates: PairRates, C: np.ndarray | None) -> np.ndarray:
+    def _rates_at(self, rates: PairRates, placed: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
         """``w0`` (n_pairs,): each pair's rate bound at the configuration of the last forward
-        kinematics (``C``: the moving geometries' centres, as the culling computes them)."""
+        kinematics (``placed``: the moving geometries' centres and their joints' placements, as
+        :meth:`_moving_centres` computes them)."""
         R = self.geometry_reaches
         if len(self._rate_geom):
-            oMi = self.data.oMi
-            H = np.array([oMi[k].homogeneous for k in self._rate_joints])
+            C, H = placed if placed is not None else self._moving_centres()
+            H = H[self._rate_hslot]
             ax = np.einsum("nij,nj->ni", H[:, :3, :3], self._rate_axes)[self._rate_jslot]
-            if C is None:
-                C = self._moving_centres()
             v = C[self._rate_cslot] - H[self._rate_jslot, :3, 3]
             along = np.einsum("ij,ij->i", v, ax)
             perp = v - along[:, None] * ax
@@ -566,9 +575,7 @@ class Scene:
             R = R.copy()
             g, iq = self._rate_geom, self._rate_iq
             R[g, iq] = np.minimum(R[g, iq], rho)
-        Y = R * rates.speeds
-        a, b = self.pairs[:, 0], self.pairs[:, 1]
-        w0 = np.where(self._rate_only_a, Y[a], 0.0).sum(axis=1) + np.where(self._rate_only_b, Y[b], 0.0).sum(axis=1)
+        w0 = self._rate_pairs @ (R * rates.speeds).ravel()
         return np.maximum(w0 * rates.scale, 1e-12)
 
     def _prepare_culling(self) -> None:
@@ -576,10 +583,13 @@ class Scene:
         moving = [g for g, info in enumerate(ginfo) if info.joint != 0]
         slot = np.full(len(ginfo), -1, dtype=np.int64)
         slot[moving] = np.arange(len(moving))
-        joints = sorted({ginfo[g].joint for g in moving})
+        # the joints whose placements a query needs: those that carry moving geometries (their
+        # centres) and the axes of the rates (:meth:`_rates_at`)
+        joints = sorted({ginfo[g].joint for g in moving} | set(self._rate_joints))
         jslot = {j: n for n, j in enumerate(joints)}
-        self._cull_joints = joints
+        self._placed_joints = joints
         self._gj = np.array([jslot[ginfo[g].joint] for g in moving], dtype=np.int64)
+        self._rate_hslot = np.array([jslot[k] for k in self._rate_joints], dtype=np.int64)
         gc = np.array([ginfo[g].center for g in moving]).reshape(-1, 3)
         self._gc1 = np.hstack([gc, np.ones((len(gc), 1))])  # homogeneous centres
         radius = np.array([info.radius for info in ginfo])
@@ -610,18 +620,19 @@ class Scene:
         import pinocchio as pin
 
         pin.forwardKinematics(self.model, self.data, q)
-        C = self._moving_centres()
+        C, H = self._moving_centres()
         diff = C[self._cull_ia] - np.clip(C[self._cull_iz], self._cull_lo, self._cull_hi)
         lb = np.sqrt(np.einsum("ij,ij->i", diff, diff))
         lb -= self._cull_r
-        return lb, C
+        return lb, (C, H)
 
-    def _moving_centres(self) -> np.ndarray:
-        """World bounding-sphere centres of the moving geometries (m), from the last forward
+    def _moving_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """World bounding-sphere centres of the moving geometries (m) and the placements
+        (4×4) of the joints that carry them or are the rates' axes, from the last forward
         kinematics."""
         oMi = self.data.oMi
-        H = np.array([oMi[j].homogeneous for j in self._cull_joints])
-        return np.einsum("nij,nj->ni", H[self._gj, :3, :], self._gc1)
+        H = np.array([oMi[j].homogeneous for j in self._placed_joints])
+        return np.einsum("nij,nj->ni", H[self._gj, :3, :], self._gc1), H
 
     # -- changing the world at run time ----------------------------------------------------------
 
@@ -1072,9 +1083,9 @@ class Scene:
             val = strides(d, self._rates_at(rates, None), w1, wc)
             k = int(np.argmin(val))
             return float(val[k]), k, float(d[k])
-        lb, C = self._sphere_bounds(q)
+        lb, placed = self._sphere_bounds(q)
         lb -= offset
-        w0 = self._rates_at(rates, C)
+        w0 = self._rates_at(rates, placed)
         keys = strides(lb, w0, w1, wc)
         keys[lb <= 0] = -np.inf
         pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
