@@ -316,6 +316,7 @@ def test_unsound_chain_is_caught(floor, monkeypatch):
     judge = DiscJudge(floor)
     monkeypatch.setattr(floor, "lipschitz", floor.lipschitz / 4)
     monkeypatch.setattr(floor, "pair_reaches", floor.pair_reaches / 4)
+    monkeypatch.setattr(floor, "geometry_reaches", floor.geometry_reaches / 4)  # piece_rates'
     caught = {}
     for i, (a, b) in enumerate(segs):
         for m in MODES:
