@@ -65,7 +65,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from ..scene.rates import PairRates
+from ..scene.rates import ConfigurationMemo, PairRates
 
 if TYPE_CHECKING:
     from ..scene import Scene
@@ -289,7 +289,11 @@ class PathVerdict:
 
 
 def binding_stride(
-    scene: Scene, q: np.ndarray, w: np.ndarray | PairRates, padding: float = 0.0
+    scene: Scene,
+    q: np.ndarray,
+    w: np.ndarray | PairRates,
+    padding: float = 0.0,
+    memo: ConfigurationMemo | None = None,
 ) -> tuple[float, float]:
     """Directional stride at ``q`` and the binding pair's distance beyond ``padding`` (m).
 
@@ -297,10 +301,11 @@ def binding_stride(
     ``min_p (d_p − padding) / w_p``, the same computation (and counters) as
     ``Scene.directional_stride`` (``Scene.min_distance_ratio``); or a segment's
     :class:`~ompl_gcscert.scene.rates.PairRates` (``Scene.piece_rates``): each pair's rate is
-    bounded at ``q`` as well (``Scene.min_stride``), which proves a longer stride.
+    bounded at ``q`` as well (``Scene.min_stride``, with its ``memo``), which proves a longer
+    stride.
     """
     if isinstance(w, PairRates):
-        s, _k, d = scene.min_stride(q, w, offset=padding, check=False)
+        s, _k, d = scene.min_stride(q, w, offset=padding, check=False, memo=memo)
         return (s, d) if s > 0 else (s, s)
     s, k = scene.min_distance_ratio(q, w, offset=padding, check=False)
     if s <= 0 or k < 0:
@@ -381,6 +386,7 @@ def ball_chain(
     ends: str = "anchored",
     lookahead: float = LOOKAHEAD,
     padding: float = 0.0,
+    memo: ConfigurationMemo | None = None,
 ) -> SegmentCertificate:
     """The chain of proven strides that covers one piece, from ``a = at(0)`` to ``b = at(1)``.
 
@@ -408,6 +414,9 @@ def ball_chain(
         Clearance (m) every pair must keep along the piece: every distance is reduced by
         ``padding`` before it proves a stride (global ``(φ − padding) / L``, directional
         ``min_p (d_p − padding) / w_p``). 0 gives exactly the unpadded chain.
+    memo : ConfigurationMemo, optional
+        Where the endpoints' queries keep and find what they learnt (directional mode with
+        ``PairRates``): pieces that share an endpoint query it once.
 
     Returns
     -------
@@ -421,19 +430,22 @@ def ball_chain(
     min_clear = math.inf
     min_stride = math.inf
 
-    def probe(q: np.ndarray) -> tuple[float, float, bool]:
+    def probe(q: np.ndarray, end: bool = False) -> tuple[float, float, bool]:
         """(stride, clearance-ish, passes): the stride proven beyond ``padding``, and φ (global)
         or the binding pair's distance (directional)."""
         nonlocal queries, min_clear, min_stride
-        queries += 1
+        mem = memo if end and directional else None
+        n0 = scene.counters.clearance_queries if mem is not None else 0
         if not directional:
             phi = scene.clearance(q, check=False)
             s = (phi - padding) / L
             ok = phi - padding >= phi_min
         else:
-            s, beyond = binding_stride(scene, q, w, padding)
+            s, beyond = binding_stride(scene, q, w, padding, mem)
             phi = beyond + padding
             ok = s >= stride_min
+        # a memo that knew everything the endpoint's stride needs makes no query
+        queries += 1 if mem is None else scene.counters.clearance_queries - n0
         min_clear = min(min_clear, phi)
         min_stride = min(min_stride, s)
         return s, phi, ok
@@ -449,7 +461,7 @@ def ball_chain(
             False, queries, min_clear, t, q.copy(), phi, length, mode, reason, t_valid, min_stride
         )
 
-    s, phi, ok = probe(a)
+    s, phi, ok = probe(a, True)
     if not ok:
         return fail(0.0, a, phi, 0.0)
     if length == 0.0:
@@ -459,7 +471,7 @@ def ball_chain(
     ta, fa = 0.0, s / length  # last query from a and its frontier (exclusive)
     tb, fb = 1.0, math.inf  # last query from b and its frontier (exclusive); b not yet queried
     if ends != "a_only":
-        s, phi, ok = probe(b)
+        s, phi, ok = probe(b, True)
         if not ok:
             return fail(1.0, b, phi, ta)
         fb = 1.0 - s / length
@@ -530,6 +542,7 @@ def certify_segment(
     padding: float = 0.0,
     check: bool = True,
     local_rates: bool = True,
+    memo: ConfigurationMemo | None = None,
 ) -> SegmentCertificate:
     """Prove the straight segment ``a → b`` collision-free, or report where the proof stalls.
 
@@ -569,6 +582,10 @@ def certify_segment(
         Directional mode: bound each pair's rate at every query's configuration as well
         (``Scene.piece_rates``; default) or use the constant rates only (the measurement in
         ``benchmarks/bench_certificate.py``). Equally sound; only the strides differ.
+    memo : ConfigurationMemo, optional
+        Directional mode with ``local_rates``: the endpoints' queries keep what they learnt
+        there (``Scene.min_stride``), so segments that share an endpoint (a path's waypoints, a
+        roadmap's nodes) query it once. One memo per scene.
 
     Returns
     -------
@@ -601,6 +618,7 @@ def certify_segment(
     return ball_chain(
         scene, a, b, lambda t: a + t * delta, length, w,
         L=L, phi_min=phi_min, mode=mode, ends=ends, lookahead=lookahead, padding=padding,
+        memo=memo if local_rates else None,
     )  # fmt: skip
 
 

@@ -40,11 +40,15 @@ from .certificate import (
     check_padding,
     resolve_lipschitz,
 )
+from ..scene.rates import ConfigurationMemo
 
 if TYPE_CHECKING:
     from ..scene import Scene
 
 __all__ = ["CertificateMotionValidator", "CoalValidityChecker", "SetupObjects", "make_setup"]
+
+#: Configurations whose queries a motion validator keeps for motions that share them.
+VALIDATOR_MEMO = 1024
 
 
 class _StateReader:
@@ -179,6 +183,8 @@ class CertificateMotionValidator(ob.MotionValidator):
         self.padding = check_padding(padding)
         self._kw = {"mode": mode, "phi_min": phi_min, "L": L, "lookahead": lookahead, "padding": self.padding}
         resolve_lipschitz(scene, L, phi_min, mode)  # reject bad settings here, not inside a planner
+        # a planner's motions start and end at its tree's states: each is queried once
+        self._memo = ConfigurationMemo(VALIDATOR_MEMO)
         self.reset_counters()
 
     @property
@@ -194,7 +200,9 @@ class CertificateMotionValidator(ob.MotionValidator):
         with the fraction of the last configuration the certificate proved free from ``s1`` and
         ``lastValid.first`` with that state.
         """
-        cert = certify_segment(self.scene, self._read(s1), self._read(s2), check=False, **self._kw)
+        cert = certify_segment(
+            self.scene, self._read(s1), self._read(s2), check=False, memo=self._memo, **self._kw
+        )
         self.last_certificate = cert
         self.clearance_queries += cert.queries
         if cert.certified:
@@ -210,7 +218,9 @@ class CertificateMotionValidator(ob.MotionValidator):
 
     def certify(self, s1: Any, s2: Any) -> SegmentCertificate:
         """The certificate of the motion ``s1 → s2`` (counters untouched)."""
-        return certify_segment(self.scene, self._read(s1), self._read(s2), check=False, **self._kw)
+        return certify_segment(
+            self.scene, self._read(s1), self._read(s2), check=False, memo=self._memo, **self._kw
+        )
 
     def reset_counters(self) -> None:
         """Set the counters to zero."""

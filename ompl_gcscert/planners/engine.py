@@ -32,6 +32,7 @@ import numpy as np
 from ..certify.certificate import SegmentCertificate, certify_segment
 from ..geometry.convex import corridor_polish, informed_bound
 from ..regions.library import RegionLibrary
+from ..scene.rates import ConfigurationMemo
 from .checks import check_planner_inputs
 from .params import PlannerParams, SolveReport, SolveStatus
 from .roadmap import GOAL, START, EdgeRecord, InterfaceRoadmap
@@ -52,6 +53,8 @@ log = logging.getLogger("ompl_gcscert")
 
 #: Samples per region of the up-front screen of a stale library (``stale_regions="drop"``).
 STALE_SCREEN_SAMPLES = 256
+#: Segment endpoints whose queries the engine keeps (about 8 KB each on bimanual_shelf).
+ENGINE_MEMO = 4096
 
 
 @dataclass
@@ -141,6 +144,9 @@ class CertifiedEngine:
         self._ell: dict[int, float] = {}
         self._ell_query: tuple[bytes, bytes] | None = None
         self._ptc: Callable[[], bool] | None = None
+        #: What the certificates' queries learnt at segment endpoints (roadmap nodes, via
+        #: points, waypoints), for the other segments that start or end there.
+        self._memo = ConfigurationMemo(ENGINE_MEMO)
 
     # -- setup ----------------------------------------------------------------------------------
 
@@ -194,6 +200,7 @@ class CertifiedEngine:
         """
         self.roadmap.restart(seed)
         self.params = self.roadmap.params
+        self._memo.clear()  # every run pays for its own queries
         self._ell, self._ell_query = {}, None
 
     def round_nodes(
@@ -237,6 +244,7 @@ class CertifiedEngine:
             lookahead=p.lookahead,
             padding=p.padding,
             check=False,
+            memo=self._memo,
         )
         if cert.certified and self._recorded is not None:
             self._recorded.append((np.array(a, dtype=float), np.array(b, dtype=float)))

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import robots as _robots
-from .rates import PairRates, strides
+from .rates import ConfigurationMemo, PairRates, strides
 from .spec import check_keys, check_obstacle_tables, find_scene_file, parse_scene_name, resolve_path, robot_data_share, scene_error, substitute, typed_parameter, vector
 from .worlds import generate_obstacles
 
@@ -1062,7 +1062,13 @@ class Scene:
         return strides(d, self._rates_at(rates, None), rates.growth, rates.const)
 
     def min_stride(
-        self, q: Any, rates: PairRates, *, offset: float = 0.0, check: bool = True
+        self,
+        q: Any,
+        rates: PairRates,
+        *,
+        offset: float = 0.0,
+        check: bool = True,
+        memo: ConfigurationMemo | None = None,
     ) -> tuple[float, int, float]:
         """The stride (configuration units) proven free from ``q`` along a piece with ``rates``
         (:meth:`piece_rates`), every pair kept ``offset`` (m) apart: ``(stride, binding pair,
@@ -1072,24 +1078,56 @@ class Scene:
         rate at ``q``; exact, with the culling of :meth:`clearance` (a pair is computed only when
         its bounding-sphere stride can be the smallest). Never shorter than the stride of the
         constant rates (``min_distance_ratio(q, rates.const)``).
+
+        ``memo`` (a :class:`~ompl_gcscert.scene.rates.ConfigurationMemo` of this scene) keeps what
+        a query learnt at ``q`` (its bounds, placements and exact pair distances) for the next
+        piece that starts or ends there, in any direction: a call that computes no new pair
+        distance is not a clearance query.
         """
         import pinocchio as pin
 
         if check:
             q = self.check_configuration(q, bounds=True)
         wc, w1 = rates.const, rates.growth
+        key = q.tobytes() if memo is not None else None
+        known = memo.get(key) if memo is not None else None
         if self.num_pairs < ALL_PAIRS_BELOW:
-            d = self.pair_distances(q, check=False) - offset  # its kinematics serve the rates
-            val = strides(d, self._rates_at(rates, None), w1, wc)
+            if known is None:
+                d_all = self.pair_distances(q, check=False)  # its kinematics serve the rates
+                known = (d_all, self._moving_centres())
+                if memo is not None:
+                    memo.put(key, known)
+            d = known[0] - offset
+            val = strides(d, self._rates_at(rates, known[1]), w1, wc)
             k = int(np.argmin(val))
             return float(val[k]), k, float(d[k])
-        lb, placed = self._sphere_bounds(q)
-        lb -= offset
+        placed_here = known is None  # the model's placements are those of q
+        if known is None:
+            lb, placed = self._sphere_bounds(q)
+            known = (lb, placed, {})
+            if memo is not None:
+                memo.put(key, known)
+        lb, placed, exact = known
+        lb = lb - offset
         w0 = self._rates_at(rates, placed)
         keys = strides(lb, w0, w1, wc)
         keys[lb <= 0] = -np.inf
-        pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
         gm, gd = self.geom_model, self.geom_data
+        n = 0
+
+        def distance(k: int) -> float:
+            nonlocal n, placed_here
+            d = exact.get(k)
+            if d is None:
+                if n == 0:
+                    if placed_here:
+                        pin.updateGeometryPlacements(self.model, self.data, gm, gd)
+                    else:
+                        pin.updateGeometryPlacements(self.model, self.data, gm, gd, q)
+                    placed_here = True
+                d = exact[k] = pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN
+                n += 1
+            return d - offset
 
         def stride(k: int, d: float) -> float:
             if d <= 0:
@@ -1098,21 +1136,21 @@ class Scene:
             return max(quad, d / wc[k])
 
         k0 = int(np.argmin(keys))
-        d0 = pin.computeDistance(gm, gd, k0).min_distance - DISTANCE_MARGIN - offset
-        best, best_k, best_d, n = stride(k0, d0), k0, d0, 1
+        d0 = distance(k0)
+        best, best_k, best_d = stride(k0, d0), k0, d0
         cand = np.flatnonzero(keys < best)
         for k in cand[np.argsort(keys[cand])].tolist():
             if keys[k] >= best:
                 break
             if k == k0:
                 continue
-            d = pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN - offset
-            n += 1
+            d = distance(k)
             val = stride(k, d)
             if val < best:
                 best, best_k, best_d = val, k, d
-        self.counters.clearance_queries += 1
-        self.counters.pair_distances += n
+        if n:
+            self.counters.clearance_queries += 1
+            self.counters.pair_distances += n
         return best, best_k, best_d
 
     def clearance(self, q: Any, *, check: bool = True) -> float:

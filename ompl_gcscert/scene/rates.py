@@ -24,11 +24,13 @@ Units: m for distances, m per configuration unit for rates.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-__all__ = ["PairRates", "strides"]
+__all__ = ["ConfigurationMemo", "PairRates", "strides"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -53,3 +55,39 @@ def strides(d: np.ndarray, w0: np.ndarray, w1: np.ndarray, wc: np.ndarray) -> np
     pos = np.maximum(d, 0.0)
     quad = 2.0 * pos / (w0 + np.sqrt(w0 * w0 + 2.0 * w1 * pos))
     return np.where(d > 0, np.maximum(quad, pos / wc), d)
+
+
+class ConfigurationMemo:
+    """What clearance queries learnt at configurations, for pieces that share an endpoint.
+
+    Roadmap nodes and via points start and end many segments, each in its own direction; the
+    distances at a configuration do not depend on the direction, so :meth:`Scene.min_stride`
+    keeps them here (bounds, placements, the exact pair distances it computed) and computes
+    only the pairs a new direction needs that it lacks. Keys are the configurations' bytes; at
+    most ``capacity`` entries, the least recently used dropped first. One memo per scene.
+    """
+
+    def __init__(self, capacity: int = 4096) -> None:
+        self.capacity = int(capacity)
+        self._entries: OrderedDict[bytes, Any] = OrderedDict()
+
+    def get(self, key: bytes) -> Any:
+        """The entry of ``key`` (None when unknown), now the most recently used."""
+        hit = self._entries.get(key)
+        if hit is not None:
+            self._entries.move_to_end(key)
+        return hit
+
+    def put(self, key: bytes, entry: Any) -> None:
+        """Keep ``entry`` under ``key``, dropping the least recently used beyond ``capacity``."""
+        self._entries[key] = entry
+        self._entries.move_to_end(key)
+        while len(self._entries) > self.capacity:
+            self._entries.popitem(last=False)
+
+    def clear(self) -> None:
+        """Forget every entry."""
+        self._entries.clear()
+
+    def __len__(self) -> int:
+        return len(self._entries)

@@ -422,6 +422,49 @@ def test_lookahead_saves_queries_on_certified_segments(panda):
             assert panda.is_valid_batch(Q, check=False).all()
 
 
+def test_rates_at_the_query_save_queries(panda):
+    """Rates bounded at each query (the default) against the constant rates: the same segments
+    certified or more, fewer queries on those both certify."""
+    rng = np.random.default_rng(13)
+    segs = random_segments(panda, 30, rng, 1.0)
+    const = [certify_segment(panda, a, b, local_rates=False) for a, b in segs]
+    local = [certify_segment(panda, a, b) for a, b in segs]
+    assert all(c.certified <= l.certified for c, l in zip(const, local))
+    both = [i for i in range(len(segs)) if const[i].certified]
+    assert len(both) > len(segs) // 2
+    assert sum(local[i].queries for i in both) <= 0.9 * sum(const[i].queries for i in both)
+
+
+def test_memo_changes_only_the_query_count(klink, panda):
+    """Segments that share endpoints (a star and a polyline): with a ConfigurationMemo every
+    verdict, failure point and clearance is the one without it, padded or not, and the shared
+    endpoints cost fewer queries."""
+    from ompl_gcscert.scene.rates import ConfigurationMemo
+
+    rng = np.random.default_rng(14)
+    for s in (klink, panda):
+        lo, hi = s.bounds
+        Q = rng.uniform(lo, hi, (60, s.dim))
+        Q = Q[s.is_valid_batch(Q)][:9]
+        hub = Q[0]
+        segs = [(hub, q) for q in Q[1:]] + [(q, hub) for q in Q[1:]] + list(itertools.pairwise(Q))
+        for padding in (0.0, 0.01):
+            memo = ConfigurationMemo(capacity=4)  # small: entries are dropped and queried again
+            plain = [certify_segment(s, a, b, padding=padding) for a, b in segs]
+            kept = [certify_segment(s, a, b, padding=padding, memo=memo) for a, b in segs]
+            for p, k in zip(plain, kept):
+                # equal up to GJK's warm starts (the memo changes which pairs are computed when)
+                assert (p.certified, p.reason) == (k.certified, k.reason)
+                assert k.last_valid_t == pytest.approx(p.last_valid_t, abs=1e-9)
+                assert (k.failure_t is None) == (p.failure_t is None)
+                if p.failure_t is not None:
+                    assert k.failure_t == pytest.approx(p.failure_t, abs=1e-9)
+                assert k.min_clearance == pytest.approx(p.min_clearance, abs=1e-9, nan_ok=True)
+                assert k.queries <= p.queries
+            assert sum(k.queries for k in kept) < sum(p.queries for p in plain)
+            assert len(memo) <= 4
+
+
 def test_directional_pads_with_L(klink):
     rng = np.random.default_rng(8)
     for a, b in random_segments(klink, 20, rng, 1.0):
