@@ -47,7 +47,7 @@ Improver = Callable[[np.ndarray, Callable[[], bool]], "np.ndarray | None"]
 #: the incumbent's refinement after the rounds halves it down to ``FINE_CUT``.
 COARSE_CUT, FINE_CUT = 2e-3, 2.5e-4
 #: The post-processing steps, in the order they run, as named in ``SolveReport.gains``.
-STEPS = ("rounds", "polish", "shortcut", "cut_corners", "improvers", "repolish")
+STEPS = ("rounds", "polish", "shortcut", "cut_corners", "improvers", "repolish", "direct")
 
 log = logging.getLogger("ompl_gcscert")
 
@@ -55,6 +55,9 @@ log = logging.getLogger("ompl_gcscert")
 STALE_SCREEN_SAMPLES = 256
 #: Segment endpoints whose queries the engine keeps (about 8 KB each on bimanual_shelf).
 ENGINE_MEMO = 4096
+#: The direct route (:meth:`CertifiedEngine._direct`): via points tried per radius (rad / m)
+#: around a failure, and how deep the via points of via points go.
+DIRECT_RADII, DIRECT_TRIALS, DIRECT_DEPTH = (0.05, 0.1, 0.2, 0.4, 0.8), 8, 3
 
 
 @dataclass
@@ -470,6 +473,8 @@ class CertifiedEngine:
                 self._process(q, *certified_path)
                 if p.stop_at_first:
                     break
+            if rnd == 0 and refine:
+                self._direct(q)
             if q.best_path is None:
                 if ptc():
                     reason = "time limit"
@@ -615,12 +620,66 @@ class CertifiedEngine:
                     self._offer(q, cur, seq, "polish")
         if not p.shortcut:
             return
-        cur, cur_cost = self._post_shorten(q, cur, cur_cost, seq)
-        if p.repolish and not p.stop_at_first and not ptc():
+        self._shorten_and_repolish(q, cur, cur_cost, seq)
+
+    def _shorten_and_repolish(self, q: _Query, W: np.ndarray, cost: float, seq: Any) -> None:
+        """:meth:`_post_shorten` on the certified path ``W``, then the polish of the regions the
+        result visits (``repolish``) and the same again on that."""
+        cur, cur_cost = self._post_shorten(q, W, cost, seq)
+        if self.params.repolish and not self.params.stop_at_first and not q.ptc():
             again = self._repolish(q, cur)
             if again is not None and again[1] < cur_cost - 1e-12:
                 self._offer(q, again[0], again[2], "repolish")
                 self._post_shorten(q, again[0], again[1], again[2])
+
+    def _direct(self, q: _Query) -> None:
+        """The direct route: a certified path near the straight segment ``q_s → q_g``, found by
+        via points around where it fails (anywhere in the bounds: the certificate is the proof),
+        recursively ``DIRECT_DEPTH`` deep, at most ``params.direct_route`` certificates; offered
+        and post-processed like a round's path.
+
+        Beyond the paper. The region graph leads to the corridors its regions cover; when the
+        straight segment is nearly free, the shortest way around what blocks it may pass where
+        no region reaches, and this finds it for a few dozen certificates (its budget is spent
+        after the first round, so the first answer does not wait for it)."""
+        p = self.params
+        if p.direct_route <= 0 or q.ptc():
+            return
+        budget = [p.direct_route]
+        rng = np.random.default_rng([p.seed, 15485863])
+        lo, hi = self.scene.bounds
+
+        def route(a: np.ndarray, b: np.ndarray, depth: int) -> list[np.ndarray] | None:
+            if budget[0] <= 0 or q.ptc():
+                return None
+            budget[0] -= 1
+            cert = self.certify(a, b)
+            if cert.certified:
+                return [b]
+            if depth == 0 or cert.failure_q is None:
+                return None
+            f = np.asarray(cert.failure_q, dtype=float)
+            for r in DIRECT_RADII:
+                for _ in range(DIRECT_TRIALS):
+                    if budget[0] <= 0:
+                        return None
+                    u = rng.normal(size=self.scene.dim)
+                    z = np.clip(f + r * u / np.linalg.norm(u), lo, hi)
+                    if not self.scene.is_valid(z, check=False):
+                        continue
+                    left = route(a, z, depth - 1)
+                    right = route(z, b, depth - 1) if left is not None else None
+                    if right is not None:
+                        return left + right
+            return None
+
+        tail = route(q.qs, q.qg, DIRECT_DEPTH)
+        if tail is None:
+            return
+        W = np.vstack([q.qs, *tail])
+        self._offer(q, W, (), "direct")
+        if not q.ptc():
+            self._shorten_and_repolish(q, W, _length(W), ())
 
     def _post_shorten(
         self, q: _Query, W: np.ndarray, cost: float, seq: Any

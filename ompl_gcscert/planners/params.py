@@ -108,6 +108,11 @@ class PlannerParams:
         B-spline smoothing) through a motion validator that is the planner's certificate, so
         each move is certified by construction. Default off (it costs more than it gains on the
         shipped libraries: ``benchmarks/bench_anytime.py --steps``).
+    direct_route : int
+        Beyond the paper: after the first round, at most this many certificates for a route near
+        the straight segment q_s → q_g (via points around each failure, anywhere in the bounds,
+        three levels deep), post-processed like the rounds' paths when found; it finds the way
+        around an obstacle that no region covers. 0 turns it off; only with ``cut_corners``.
 
     Every field is also an OMPL parameter of :class:`CertifiedGCS` (``params().setParam``), with
     the range suggestion in :attr:`RANGES`.
@@ -135,6 +140,7 @@ class PlannerParams:
         "mixing": "1:1:200",
         "seed": "1:1:2147483647",
         "stale_regions": ",".join(STALE_REGIONS),
+        "direct_route": "0:8:512",
     }
 
     sampler: str = "center"
@@ -163,6 +169,7 @@ class PlannerParams:
     cut_corners: bool = True
     repolish: bool = True
     ompl_simplifier: bool = False
+    direct_route: int = 48
 
     def __post_init__(self) -> None:
         if self.sampler not in SAMPLERS:
@@ -178,6 +185,8 @@ class PlannerParams:
                 raise ValueError(f"{name} must be >= 1")
         if self.repair_trials < 0:
             raise ValueError("repair_trials must be >= 0")
+        if self.direct_route < 0:
+            raise ValueError("direct_route must be >= 0 (0 = off)")
         if not self.phi_min > 0:
             raise ValueError("phi_min must be > 0")
         if not (self.padding >= 0 and np.isfinite(self.padding)):

@@ -116,6 +116,22 @@ def test_every_step_is_booked_and_the_answer_is_post_processed(panda):
     assert verify_path(scene, rep.path, 2000).certified
 
 
+def test_the_direct_route_finds_the_way_no_region_covers(panda):
+    """grasp_low_left → grasp_low_left_high: the straight segment is nearly free, and the way
+    around what blocks it passes where the regions' corridors do not lead; the direct route
+    finds it (booked to ``direct``), and the answer is cheaper than without it."""
+    scene, lib = panda
+    qa, qb = scene.named("grasp_low_left"), scene.named("grasp_low_left_high")
+    reps = {}
+    for budget in (0, 48):
+        eng = CertifiedEngine(lib, scene, PlannerParams(rounds=2, seed=0, direct_route=budget))
+        eng.prepare()
+        reps[budget] = eng.solve(qa, qb, ptc=_timed(20.0))
+        assert reps[budget].certified and verify_path(scene, reps[budget].path, 2000).certified
+    assert reps[0].gains["direct"] == 0 and reps[48].gains["direct"] > 0
+    assert reps[48].cost < reps[0].cost - 0.02  # rad
+
+
 # -- OMPL -------------------------------------------------------------------------------------
 
 
