@@ -540,6 +540,9 @@ class Scene:
         self._rate_pairs = csr_array(
             (np.ones(len(rows)), (rows, cols)), shape=(self.num_pairs, len(self._geometry) * self.dim)
         )
+        # the entries' columns of it: what a pair's rate loses where an entry is smaller at q
+        self._rate_entries = self._rate_pairs[:, self._rate_geom * self.dim + self._rate_iq].tocsr()
+        self._rate_R = self.geometry_reaches[self._rate_geom, self._rate_iq]
         # entries' geometries among the moving ones, whose centres the culling computes
         ginfo = self._geometry
         moving = [g for g, info in enumerate(ginfo) if info.joint != 0]
@@ -557,26 +560,23 @@ class Scene:
         const = np.maximum((self._rate_pairs @ RS.ravel()) * scale, 1e-12)
         V = RS @ self._rate_after.T  # V[g, k]: how fast g's distance from axis k can grow
         growth = (self._rate_pairs @ (V * speeds).ravel()) * scale
-        return PairRates(speeds, float(scale), const, growth)
+        return PairRates(speeds, float(scale), const, growth, speeds[self._rate_iq] * scale)
 
     def _rates_at(self, rates: PairRates, placed: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
         """``w0`` (n_pairs,): each pair's rate bound at the configuration of the last forward
         kinematics (``placed``: the moving geometries' centres and their joints' placements, as
         :meth:`_moving_centres` computes them)."""
-        R = self.geometry_reaches
-        if len(self._rate_geom):
-            C, H = placed if placed is not None else self._moving_centres()
-            H = H[self._rate_hslot]
-            ax = np.einsum("nij,nj->ni", H[:, :3, :3], self._rate_axes)[self._rate_jslot]
-            v = C[self._rate_cslot] - H[self._rate_jslot, :3, 3]
-            along = np.einsum("ij,ij->i", v, ax)
-            perp = v - along[:, None] * ax
-            rho = np.sqrt(np.einsum("ij,ij->i", perp, perp)) + self._rate_pad
-            R = R.copy()
-            g, iq = self._rate_geom, self._rate_iq
-            R[g, iq] = np.minimum(R[g, iq], rho)
-        w0 = self._rate_pairs @ (R * rates.speeds).ravel()
-        return np.maximum(w0 * rates.scale, 1e-12)
+        if not len(self._rate_geom):
+            return rates.const
+        C, H = placed if placed is not None else self._moving_centres()
+        H = H[self._rate_hslot]
+        ax = (H[:, :3, :3] @ self._rate_axes[:, :, None])[self._rate_jslot, :, 0]
+        v = C[self._rate_cslot] - H[self._rate_jslot, :3, 3]
+        along = np.einsum("ij,ij->i", v, ax)
+        rho = np.sqrt(np.maximum(np.einsum("ij,ij->i", v, v) - along * along, 0.0)) + self._rate_pad
+        # the constant rate less what each entry (geometry, axis) is smaller at q
+        cut = np.maximum(self._rate_R - rho, 0.0) * rates.entry_speeds
+        return np.maximum(rates.const - self._rate_entries @ cut, 1e-12)
 
     def _prepare_culling(self) -> None:
         ginfo = self._geometry
@@ -610,6 +610,14 @@ class Scene:
             self._cull_lo[rows] = ginfo[g].points.min(axis=0) - ginfo[g].pad
             self._cull_hi[rows] = ginfo[g].points.max(axis=0) + ginfo[g].pad
         self._cull_r = np.where(static_b, radius[a], radius[a] + radius[b])
+        # the same, split: pairs with a static side (the distance of a's centre outside the box)
+        # and pairs of two moving spheres, in one order that :meth:`_sphere_bounds` undoes
+        self._cull_static = np.flatnonzero(static_b)
+        self._cull_moving = np.flatnonzero(~static_b)
+        self._cull_order = np.argsort(np.concatenate([self._cull_static, self._cull_moving]))
+        self._cull_sa = self._cull_ia[self._cull_static]
+        self._cull_slo, self._cull_shi = self._cull_lo[self._cull_static], self._cull_hi[self._cull_static]
+        self._cull_ma, self._cull_mb = self._cull_ia[self._cull_moving], self._cull_iz[self._cull_moving]
 
     def _sphere_bounds(self, q: np.ndarray) -> np.ndarray:
         """Lower bounds (m) of each pair's distance from bounding spheres and static AABBs, and the
@@ -621,8 +629,10 @@ class Scene:
 
         pin.forwardKinematics(self.model, self.data, q)
         C, H = self._moving_centres()
-        diff = C[self._cull_ia] - np.clip(C[self._cull_iz], self._cull_lo, self._cull_hi)
-        lb = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        X = np.take(C, self._cull_sa, axis=0)
+        out = np.maximum(self._cull_slo - X, 0.0) + np.maximum(X - self._cull_shi, 0.0)
+        D = np.concatenate([out, np.take(C, self._cull_ma, axis=0) - np.take(C, self._cull_mb, axis=0)])
+        lb = np.sqrt(np.einsum("ij,ij->i", D, D))[self._cull_order]
         lb -= self._cull_r
         return lb, (C, H)
 
@@ -1110,7 +1120,10 @@ class Scene:
         lb, placed, exact = known
         lb = lb - offset
         w0 = self._rates_at(rates, placed)
-        keys = strides(lb, w0, w1, wc)
+        # the quadratic stride of the bound: a lower bound of each pair's stride (the larger of
+        # it and d / wc), which is all the culling needs
+        lbp = np.maximum(lb, 0.0)
+        keys = (2.0 * lbp) / (w0 + np.sqrt(w0 * w0 + (2.0 * w1) * lbp))
         keys[lb <= 0] = -np.inf
         gm, gd = self.geom_model, self.geom_data
         n = 0

@@ -38,14 +38,16 @@ class PairRates:
     """Per-pair rates of a piece (unit speed, ``|dq_i/ds| ≤ speeds_i``), scaled by ``scale``.
 
     ``const`` (n_pairs,) are the constant rates ``scale · pair_reaches @ speeds`` (m per unit);
-    ``growth`` (n_pairs,) the ``w1`` above (m per unit²). The rate at a configuration is
-    computed by the scene at each query (:meth:`Scene.min_stride`).
+    ``growth`` (n_pairs,) the ``w1`` above (m per unit²); ``entry_speeds`` the scaled speed of
+    the joint of each (geometry, revolute axis) entry of the scene's tables. The rate at a
+    configuration is computed by the scene at each query (:meth:`Scene.min_stride`).
     """
 
     speeds: np.ndarray
     scale: float
     const: np.ndarray
     growth: np.ndarray
+    entry_speeds: np.ndarray
 
 
 def strides(d: np.ndarray, w0: np.ndarray, w1: np.ndarray, wc: np.ndarray) -> np.ndarray:
