@@ -1023,23 +1023,17 @@ class Scene:
         keys[lb <= 0] = -np.inf
         pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
         gm, gd = self.geom_model, self.geom_data
-        # the pair with the smallest bound first; its value caps which other pairs can matter,
-        # so only those few are sorted
-        k0 = int(np.argmin(keys))
-        d = pin.computeDistance(gm, gd, k0).min_distance - DISTANCE_MARGIN - offset
-        best = d if weights is None or d <= 0 else d / weights[k0]
-        best_k, n = k0, 1
-        cand = np.flatnonzero(keys < best)
-        for k in cand[np.argsort(keys[cand])].tolist():
-            if keys[k] >= best:
-                break
-            if k == k0:
-                continue
-            d = pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN - offset
+        n = 0
+
+        def distance(k: int) -> float:
+            nonlocal n
             n += 1
-            val = d if weights is None or d <= 0 else d / weights[k]
-            if val < best:
-                best, best_k = val, k
+            return pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN - offset
+
+        def value(k: int, d: float) -> float:
+            return d if weights is None or d <= 0 else d / weights[k]
+
+        best, best_k, _ = _best_pair(keys, distance, value)
         self.counters.clearance_queries += 1
         self.counters.pair_distances += n
         return best, best_k
@@ -1148,19 +1142,7 @@ class Scene:
             quad = 2.0 * d / (w0[k] + math.sqrt(w0[k] * w0[k] + 2.0 * w1[k] * d))
             return max(quad, d / wc[k])
 
-        k0 = int(np.argmin(keys))
-        d0 = distance(k0)
-        best, best_k, best_d = stride(k0, d0), k0, d0
-        cand = np.flatnonzero(keys < best)
-        for k in cand[np.argsort(keys[cand])].tolist():
-            if keys[k] >= best:
-                break
-            if k == k0:
-                continue
-            d = distance(k)
-            val = stride(k, d)
-            if val < best:
-                best, best_k, best_d = val, k, d
+        best, best_k, best_d = _best_pair(keys, distance, stride)
         if n:
             self.counters.clearance_queries += 1
             self.counters.pair_distances += n
@@ -1194,6 +1176,27 @@ class Scene:
         w = self.pair_reaches @ u
         w = np.maximum(w, 1e-12)
         return self._min_ratio(q, w)[0]
+
+
+def _best_pair(keys: np.ndarray, distance, value) -> tuple[float, int, float]:
+    """The pair of smallest ``value(k, distance(k))`` given lower bounds ``keys`` of the values:
+    ``(value, pair, distance)``. The pair with the smallest bound first; its value caps which
+    other pairs can matter, so only those few are sorted and computed (``distance`` is called
+    once per pair it needs)."""
+    k0 = int(np.argmin(keys))
+    d0 = distance(k0)
+    best, best_k, best_d = value(k0, d0), k0, d0
+    cand = np.flatnonzero(keys < best)
+    for k in cand[np.argsort(keys[cand])].tolist():
+        if keys[k] >= best:
+            break
+        if k == k0:
+            continue
+        d = distance(k)
+        val = value(k, d)
+        if val < best:
+            best, best_k, best_d = val, k, d
+    return best, best_k, best_d
 
 
 def _load_with_overrides(path: str, items: tuple[tuple[str, Any], ...]) -> Scene:
