@@ -328,8 +328,9 @@ def plot_curves(
 STEPS = (
     ("polish only (the paper)", {"shortcut": "false"}),
     ("+ shortcuts", {"cut_corners": "false", "repolish": "false"}),
-    ("+ corner cuts", {"repolish": "false"}),
-    ("+ re-polish (default)", {}),
+    ("+ corner cuts", {"repolish": "false", "direct_route": "0"}),
+    ("+ re-polish", {"direct_route": "0"}),
+    ("+ direct route (default)", {}),
     ("+ OMPL PathSimplifier", {"ompl_simplifier": "true"}),
 )
 
