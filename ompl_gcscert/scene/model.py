@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import robots as _robots
+from .rates import ConfigurationMemo, PairRates, strides
 from .spec import check_keys, check_obstacle_tables, find_scene_file, parse_scene_name, resolve_path, robot_data_share, scene_error, substitute, typed_parameter, vector
 from .worlds import generate_obstacles
 
@@ -491,16 +492,104 @@ class Scene:
         moves_a, moves_b = R[a] > 0, R[b] > 0
         self.pair_reaches = np.where(moves_a & ~moves_b, R[a], 0.0) + np.where(moves_b & ~moves_a, R[b], 0.0)
         self.lipschitz = float(np.sqrt(np.sum(self.joint_reaches**2)))
+        self._prepare_rates(axes, prismatic, moves_a & ~moves_b, moves_b & ~moves_a, reach_pad)
+
+    def _prepare_rates(self, axes, prismatic, only_a, only_b, reach_pad: float) -> None:
+        """Static tables of :meth:`piece_rates` and :meth:`min_stride` (see :mod:`.rates`): one
+        entry per (moving geometry, revolute joint before its own), the joints' local axes, which
+        joints come after which (in configuration indices), and the pairs' one-side masks."""
+        model = self.model
+        geoms, joints, iqs, pads = [], [], [], []
+        after = np.zeros((self.dim, self.dim))  # after[k, k'] = 1: joint k' lies after joint k
+        for j in range(1, model.njoints):
+            k = model.parents[j]
+            while k != 0:
+                after[model.joints[k].idx_q, model.joints[j].idx_q] = 1.0
+                k = model.parents[k]
+        for gid, info in enumerate(self._geometry):
+            k = model.parents[info.joint] if info.joint != 0 else 0
+            while k != 0:
+                if not prismatic[k]:
+                    geoms.append(gid)
+                    joints.append(k)
+                    iqs.append(model.joints[k].idx_q)
+                    pads.append(info.radius + reach_pad)
+                k = model.parents[k]
+        for k in range(1, model.njoints):
+            if prismatic[k]:  # a prismatic joint moves every point at rate 1 wherever it is
+                after[model.joints[k].idx_q] = 0.0
+        self._rate_after = after
+        self._rate_joints = sorted(set(joints))
+        slot = {k: n for n, k in enumerate(self._rate_joints)}
+        self._rate_geom = np.array(geoms, dtype=np.int64)
+        self._rate_jslot = np.array([slot[k] for k in joints], dtype=np.int64)
+        self._rate_iq = np.array(iqs, dtype=np.int64)
+        self._rate_pad = np.array(pads, dtype=float)
+        self._rate_axes = np.array([axes[k] for k in self._rate_joints]).reshape(-1, 3)
+        # F[p, g·dim + i] = 1 where joint i moves geometry g of pair p and not the other one:
+        # a pair's rate is F @ (per-geometry, per-joint rates), one sparse product per query
+        from scipy.sparse import csr_array
+
+        a, b = self.pairs[:, 0], self.pairs[:, 1]
+        rows, cols = [], []
+        for side, mask in ((a, only_a), (b, only_b)):
+            p, i = np.nonzero(mask)
+            rows.append(p)
+            cols.append(side[p] * self.dim + i)
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        self._rate_pairs = csr_array(
+            (np.ones(len(rows)), (rows, cols)), shape=(self.num_pairs, len(self._geometry) * self.dim)
+        )
+        # the entries' columns of it: what a pair's rate loses where an entry is smaller at q
+        self._rate_entries = self._rate_pairs[:, self._rate_geom * self.dim + self._rate_iq].tocsr()
+        self._rate_R = self.geometry_reaches[self._rate_geom, self._rate_iq]
+        # entries' geometries among the moving ones, whose centres the culling computes
+        ginfo = self._geometry
+        moving = [g for g, info in enumerate(ginfo) if info.joint != 0]
+        mslot = {g: n for n, g in enumerate(moving)}
+        self._rate_cslot = np.array([mslot[g] for g in geoms], dtype=np.int64)
+
+    def piece_rates(self, speeds: Any, scale: float = 1.0) -> PairRates:
+        """The per-pair rates of a piece traversed at unit speed with ``|dq_i/ds| ≤ speeds_i``
+        (for a segment of unit direction ``u``: ``|u|``), scaled by ``scale`` ≥ 1 (a padded
+        Lipschitz constant); see :mod:`ompl_gcscert.scene.rates`."""
+        speeds = np.asarray(speeds, dtype=float)
+        if speeds.shape != (self.dim,) or not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
+            raise ValueError(f"speeds must be {self.dim} finite non-negative bounds")
+        RS = self.geometry_reaches * speeds
+        const = np.maximum((self._rate_pairs @ RS.ravel()) * scale, 1e-12)
+        V = RS @ self._rate_after.T  # V[g, k]: how fast g's distance from axis k can grow
+        growth = (self._rate_pairs @ (V * speeds).ravel()) * scale
+        return PairRates(speeds, float(scale), const, growth, speeds[self._rate_iq] * scale)
+
+    def _rates_at(self, rates: PairRates, placed: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+        """``w0`` (n_pairs,): each pair's rate bound at the configuration of the last forward
+        kinematics (``placed``: the moving geometries' centres and their joints' placements, as
+        :meth:`_moving_centres` computes them)."""
+        if not len(self._rate_geom):
+            return rates.const
+        C, H = placed if placed is not None else self._moving_centres()
+        H = H[self._rate_hslot]
+        ax = (H[:, :3, :3] @ self._rate_axes[:, :, None])[self._rate_jslot, :, 0]
+        v = C[self._rate_cslot] - H[self._rate_jslot, :3, 3]
+        along = np.einsum("ij,ij->i", v, ax)
+        rho = np.sqrt(np.maximum(np.einsum("ij,ij->i", v, v) - along * along, 0.0)) + self._rate_pad
+        # the constant rate less what each entry (geometry, axis) is smaller at q
+        cut = np.maximum(self._rate_R - rho, 0.0) * rates.entry_speeds
+        return np.maximum(rates.const - self._rate_entries @ cut, 1e-12)
 
     def _prepare_culling(self) -> None:
         ginfo = self._geometry
         moving = [g for g, info in enumerate(ginfo) if info.joint != 0]
         slot = np.full(len(ginfo), -1, dtype=np.int64)
         slot[moving] = np.arange(len(moving))
-        joints = sorted({ginfo[g].joint for g in moving})
+        # the joints whose placements a query needs: those that carry moving geometries (their
+        # centres) and the axes of the rates (:meth:`_rates_at`)
+        joints = sorted({ginfo[g].joint for g in moving} | set(self._rate_joints))
         jslot = {j: n for n, j in enumerate(joints)}
-        self._cull_joints = joints
+        self._placed_joints = joints
         self._gj = np.array([jslot[ginfo[g].joint] for g in moving], dtype=np.int64)
+        self._rate_hslot = np.array([jslot[k] for k in self._rate_joints], dtype=np.int64)
         gc = np.array([ginfo[g].center for g in moving]).reshape(-1, 3)
         self._gc1 = np.hstack([gc, np.ones((len(gc), 1))])  # homogeneous centres
         radius = np.array([info.radius for info in ginfo])
@@ -521,22 +610,39 @@ class Scene:
             self._cull_lo[rows] = ginfo[g].points.min(axis=0) - ginfo[g].pad
             self._cull_hi[rows] = ginfo[g].points.max(axis=0) + ginfo[g].pad
         self._cull_r = np.where(static_b, radius[a], radius[a] + radius[b])
+        # the same, split: pairs with a static side (the distance of a's centre outside the box)
+        # and pairs of two moving spheres, in one order that :meth:`_sphere_bounds` undoes
+        self._cull_static = np.flatnonzero(static_b)
+        self._cull_moving = np.flatnonzero(~static_b)
+        self._cull_order = np.argsort(np.concatenate([self._cull_static, self._cull_moving]))
+        self._cull_sa = self._cull_ia[self._cull_static]
+        self._cull_slo, self._cull_shi = self._cull_lo[self._cull_static], self._cull_hi[self._cull_static]
+        self._cull_ma, self._cull_mb = self._cull_ia[self._cull_moving], self._cull_iz[self._cull_moving]
 
     def _sphere_bounds(self, q: np.ndarray) -> np.ndarray:
-        """Lower bounds (m) of each pair's distance from bounding spheres and static AABBs.
+        """Lower bounds (m) of each pair's distance from bounding spheres and static AABBs, and the
+        moving geometries' world centres.
 
         Valid only where positive: a non-positive bound says nothing about penetration depth.
         """
         import pinocchio as pin
 
         pin.forwardKinematics(self.model, self.data, q)
-        oMi = self.data.oMi
-        H = np.array([oMi[j].homogeneous for j in self._cull_joints])
-        C = np.einsum("nij,nj->ni", H[self._gj, :3, :], self._gc1)
-        diff = C[self._cull_ia] - np.clip(C[self._cull_iz], self._cull_lo, self._cull_hi)
-        lb = np.sqrt(np.einsum("ij,ij->i", diff, diff))
+        C, H = self._moving_centres()
+        X = np.take(C, self._cull_sa, axis=0)
+        out = np.maximum(self._cull_slo - X, 0.0) + np.maximum(X - self._cull_shi, 0.0)
+        D = np.concatenate([out, np.take(C, self._cull_ma, axis=0) - np.take(C, self._cull_mb, axis=0)])
+        lb = np.sqrt(np.einsum("ij,ij->i", D, D))[self._cull_order]
         lb -= self._cull_r
-        return lb
+        return lb, (C, H)
+
+    def _moving_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """World bounding-sphere centres of the moving geometries (m) and the placements
+        (4×4) of the joints that carry them or are the rates' axes, from the last forward
+        kinematics."""
+        oMi = self.data.oMi
+        H = np.array([oMi[j].homogeneous for j in self._placed_joints])
+        return np.einsum("nij,nj->ni", H[self._gj, :3, :], self._gc1), H
 
     # -- changing the world at run time ----------------------------------------------------------
 
@@ -911,29 +1017,23 @@ class Scene:
             val = d if weights is None else np.where(d > 0, d / weights, d)
             k = int(np.argmin(val))
             return float(val[k]), k
-        lb = self._sphere_bounds(q) - offset
+        lb = self._sphere_bounds(q)[0] - offset
         # a non-positive bound says nothing about how deep a pair penetrates: compute those always
         keys = lb if weights is None else lb / weights
         keys[lb <= 0] = -np.inf
         pin.updateGeometryPlacements(self.model, self.data, self.geom_model, self.geom_data)
         gm, gd = self.geom_model, self.geom_data
-        # the pair with the smallest bound first; its value caps which other pairs can matter,
-        # so only those few are sorted
-        k0 = int(np.argmin(keys))
-        d = pin.computeDistance(gm, gd, k0).min_distance - DISTANCE_MARGIN - offset
-        best = d if weights is None or d <= 0 else d / weights[k0]
-        best_k, n = k0, 1
-        cand = np.flatnonzero(keys < best)
-        for k in cand[np.argsort(keys[cand])].tolist():
-            if keys[k] >= best:
-                break
-            if k == k0:
-                continue
-            d = pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN - offset
+        n = 0
+
+        def distance(k: int) -> float:
+            nonlocal n
             n += 1
-            val = d if weights is None or d <= 0 else d / weights[k]
-            if val < best:
-                best, best_k = val, k
+            return pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN - offset
+
+        def value(k: int, d: float) -> float:
+            return d if weights is None or d <= 0 else d / weights[k]
+
+        best, best_k, _ = _best_pair(keys, distance, value)
         self.counters.clearance_queries += 1
         self.counters.pair_distances += n
         return best, best_k
@@ -955,6 +1055,98 @@ class Scene:
             if weights.shape != (self.num_pairs,) or not np.all(weights > 0):
                 raise ValueError(f"weights must be {self.num_pairs} positive rates")
         return self._min_ratio(q, weights, float(offset))
+
+    def pair_strides(
+        self, q: Any, rates: PairRates, *, offset: float = 0.0, check: bool = True
+    ) -> np.ndarray:
+        """Every pair's proven stride from ``q`` along a piece with ``rates`` (configuration units;
+        the distance beyond ``offset`` where it is not positive), every pair computed: the naive
+        reference of :meth:`min_stride`."""
+        d = self.pair_distances(q, check=check) - offset  # its kinematics serve the rates
+        return strides(d, self._rates_at(rates, None), rates.growth, rates.const)
+
+    def min_stride(
+        self,
+        q: Any,
+        rates: PairRates,
+        *,
+        offset: float = 0.0,
+        check: bool = True,
+        memo: ConfigurationMemo | None = None,
+    ) -> tuple[float, int, float]:
+        """The stride (configuration units) proven free from ``q`` along a piece with ``rates``
+        (:meth:`piece_rates`), every pair kept ``offset`` (m) apart: ``(stride, binding pair,
+        its distance beyond offset)``; ``stride ≤ 0`` (the distance) in collision.
+
+        Each pair's stride is :func:`~ompl_gcscert.scene.rates.strides` of its distance, with its
+        rate at ``q``; exact, with the culling of :meth:`clearance` (a pair is computed only when
+        its bounding-sphere stride can be the smallest). Never shorter than the stride of the
+        constant rates (``min_distance_ratio(q, rates.const)``).
+
+        ``memo`` (a :class:`~ompl_gcscert.scene.rates.ConfigurationMemo` of this scene) keeps what
+        a query learnt at ``q`` (its bounds, placements and exact pair distances) for the next
+        piece that starts or ends there, in any direction: a call that computes no new pair
+        distance is not a clearance query.
+        """
+        import pinocchio as pin
+
+        if check:
+            q = self.check_configuration(q, bounds=True)
+        wc, w1 = rates.const, rates.growth
+        key = q.tobytes() if memo is not None else None
+        known = memo.get(key) if memo is not None else None
+        if self.num_pairs < ALL_PAIRS_BELOW:
+            if known is None:
+                d_all = self.pair_distances(q, check=False)  # its kinematics serve the rates
+                known = (d_all, self._moving_centres())
+                if memo is not None:
+                    memo.put(key, known)
+            d = known[0] - offset
+            val = strides(d, self._rates_at(rates, known[1]), w1, wc)
+            k = int(np.argmin(val))
+            return float(val[k]), k, float(d[k])
+        placed_here = known is None  # the model's placements are those of q
+        if known is None:
+            lb, placed = self._sphere_bounds(q)
+            known = (lb, placed, {})
+            if memo is not None:
+                memo.put(key, known)
+        lb, placed, exact = known
+        lb = lb - offset
+        w0 = self._rates_at(rates, placed)
+        # the quadratic stride of the bound: a lower bound of each pair's stride (the larger of
+        # it and d / wc), which is all the culling needs
+        lbp = np.maximum(lb, 0.0)
+        keys = (2.0 * lbp) / (w0 + np.sqrt(w0 * w0 + (2.0 * w1) * lbp))
+        keys[lb <= 0] = -np.inf
+        gm, gd = self.geom_model, self.geom_data
+        n = 0
+
+        def distance(k: int) -> float:
+            nonlocal n, placed_here
+            d = exact.get(k)
+            if d is None:
+                if n == 0:
+                    if placed_here:
+                        pin.updateGeometryPlacements(self.model, self.data, gm, gd)
+                    else:
+                        pin.updateGeometryPlacements(self.model, self.data, gm, gd, q)
+                    placed_here = True
+                d = exact[k] = pin.computeDistance(gm, gd, k).min_distance - DISTANCE_MARGIN
+                n += 1
+            return d - offset
+
+        def stride(k: int, d: float) -> float:
+            if d <= 0:
+                return d
+            quad = 2.0 * d / (w0[k] + math.sqrt(w0[k] * w0[k] + 2.0 * w1[k] * d))
+            return max(quad, d / wc[k])
+
+        best, best_k, best_d = _best_pair(keys, distance, stride)
+        if n:
+            self.counters.clearance_queries += 1
+            self.counters.pair_distances += n
+        return best, best_k, best_d
 
     def clearance(self, q: Any, *, check: bool = True) -> float:
         """Clearance φ(q) (m): smallest signed distance over all filtered pairs; ≤ 0 in collision.
@@ -984,6 +1176,27 @@ class Scene:
         w = self.pair_reaches @ u
         w = np.maximum(w, 1e-12)
         return self._min_ratio(q, w)[0]
+
+
+def _best_pair(keys: np.ndarray, distance, value) -> tuple[float, int, float]:
+    """The pair of smallest ``value(k, distance(k))`` given lower bounds ``keys`` of the values:
+    ``(value, pair, distance)``. The pair with the smallest bound first; its value caps which
+    other pairs can matter, so only those few are sorted and computed (``distance`` is called
+    once per pair it needs)."""
+    k0 = int(np.argmin(keys))
+    d0 = distance(k0)
+    best, best_k, best_d = value(k0, d0), k0, d0
+    cand = np.flatnonzero(keys < best)
+    for k in cand[np.argsort(keys[cand])].tolist():
+        if keys[k] >= best:
+            break
+        if k == k0:
+            continue
+        d = distance(k)
+        val = value(k, d)
+        if val < best:
+            best, best_k, best_d = val, k, d
+    return best, best_k, best_d
 
 
 def _load_with_overrides(path: str, items: tuple[tuple[str, Any], ...]) -> Scene:
