@@ -368,6 +368,10 @@ class Scene:
 
         self._named = {k: v.copy() for k, v in robot.named.items()}
         self._named_in_collision = tuple(n for n, q in self._named.items() if self.clearance(q, check=False) <= 0.0)
+        # the stride code's first call pays numpy's and scipy's one-time costs (~6 ms on
+        # bimanual_shelf): here, not inside a planner's first timed query
+        q0 = 0.5 * (self._lower + self._upper)
+        self.min_stride(q0, self.piece_rates(np.full(self.dim, 1.0 / math.sqrt(self.dim))), check=False)
         self.counters.reset()
         if self._named_in_collision:
             log.warning("%s: named configuration(s) in collision: %s", src, ", ".join(self._named_in_collision))
