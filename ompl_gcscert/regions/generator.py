@@ -358,22 +358,25 @@ class FastChecker:
         n = Q.shape[0]
         out = np.zeros(n, dtype=bool)
         if n:
-            tol = BOUNDS_TOL
-            inside = np.all((Q >= self.lo - tol) & (Q <= self.hi + tol), axis=1)
-            idx = np.flatnonzero(inside)
-            if idx.size:
-                QT = np.asfortranarray(np.clip(Q[idx], self.lo, self.hi).T)
-                hit = np.asarray(
-                    self._pin.computeCollisionsInParallel(
-                        self.threads, self._pool, QT, True, False
-                    ),
-                    dtype=bool,
-                )
-                out[idx] = ~hit
+            idx, hit = batched_collisions(self._pin, self.threads, self._pool, Q, self.lo, self.hi)
+            out[idx] = ~hit
             self.checks += n
             self.scene.counters.valid_checks += n
         self.time += time.perf_counter() - t0
         return out
+
+
+def batched_collisions(
+    pin: Any, threads: int, pool: Any, Q: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of ``Q`` (n, dim) inside the bounds (to ``BOUNDS_TOL``; the others are invalid)
+    and which of them collide, checked by pinocchio's parallel broadphase ``pool``."""
+    idx = np.flatnonzero(np.all((Q >= lo - BOUNDS_TOL) & (Q <= hi + BOUNDS_TOL), axis=1))
+    if not idx.size:
+        return idx, np.zeros(0, dtype=bool)
+    QT = np.asfortranarray(np.clip(Q[idx], lo, hi).T)
+    hit = np.asarray(pin.computeCollisionsInParallel(threads, pool, QT, True, False), dtype=bool)
+    return idx, hit
 
 
 _LOCAL = threading.local()  # checkers are per thread: pinocchio pools are not shared safely

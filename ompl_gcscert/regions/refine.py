@@ -31,10 +31,10 @@ import numpy as np
 
 from ..geometry.polytope import HPolytope
 from .generator import (
-    BOUNDS_TOL,
     FastChecker,
     GeneratorParams,
     RegionGrower,
+    batched_collisions,
     grow_from,
     limit_worker_threads,
     scene_from_token,
@@ -99,19 +99,10 @@ class ChangeChecker:
         free = np.ones(len(Q), dtype=bool)
         if len(Q) and self._pool is not None:
             # outside the bounds (beyond the batched checker's tolerance): invalid in both scenes
-            tol = BOUNDS_TOL
-            idx = np.flatnonzero(np.all((Q >= self.lo - tol) & (Q <= self.hi + tol), axis=1))
-            if idx.size:
-                QT = np.asfortranarray(np.clip(Q[idx], self.lo, self.hi).T)
-                hit = np.asarray(
-                    self._pin.computeCollisionsInParallel(
-                        self.threads, self._pool, QT, True, False
-                    ),
-                    dtype=bool,
-                )
-                hit = idx[hit]
-                if hit.size:
-                    free[hit] = ~self.old.free(Q[hit])  # colliding before too: not the change's
+            idx, hit = batched_collisions(self._pin, self.threads, self._pool, Q, self.lo, self.hi)
+            hit = idx[hit]
+            if hit.size:
+                free[hit] = ~self.old.free(Q[hit])  # colliding before too: not the change's
         self.checks += len(Q)
         self.scene.counters.valid_checks += len(Q)
         self.time += time.perf_counter() - t0
