@@ -324,6 +324,9 @@ def _cli(*args: str, cwd: Path) -> subprocess.Popen:
         text=True,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
+        # as from a terminal: a shell without job control starts background commands with SIGINT
+        # ignored, which Python would inherit (and then never raise KeyboardInterrupt)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
 
