@@ -645,14 +645,15 @@ class CertifiedEngine:
         p = self.params
         if p.direct_route <= 0 or q.ptc():
             return
-        budget = [p.direct_route]
+        budget = p.direct_route
         rng = np.random.default_rng([p.seed, 15485863])
         lo, hi = self.scene.bounds
 
         def route(a: np.ndarray, b: np.ndarray, depth: int) -> list[np.ndarray] | None:
-            if budget[0] <= 0 or q.ptc():
+            nonlocal budget
+            if budget <= 0 or q.ptc():
                 return None
-            budget[0] -= 1
+            budget -= 1
             cert = self.certify(a, b)
             if cert.certified:
                 return [b]
@@ -661,7 +662,7 @@ class CertifiedEngine:
             f = np.asarray(cert.failure_q, dtype=float)
             for r in DIRECT_RADII:
                 for _ in range(DIRECT_TRIALS):
-                    if budget[0] <= 0:
+                    if budget <= 0:
                         return None
                     u = rng.normal(size=self.scene.dim)
                     z = np.clip(f + r * u / np.linalg.norm(u), lo, hi)

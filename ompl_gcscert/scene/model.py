@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import robots as _robots
-from .rates import ConfigurationMemo, PairRates, strides
+from .rates import ConfigurationMemo, PairRates, quadratic_strides, stride, strides
 from .spec import check_keys, check_obstacle_tables, find_scene_file, parse_scene_name, resolve_path, robot_data_share, scene_error, substitute, typed_parameter, vector
 from .worlds import generate_obstacles
 
@@ -39,6 +39,8 @@ GJK_TOLERANCE = 1e-8
 DEFAULT_ACCELERATION = 1.0
 #: Below this many pairs, computing all of them in C++ beats culling them from Python.
 ALL_PAIRS_BELOW = 100
+#: Non-empty once a scene of this process has made the stride code's first call.
+_STRIDE_WARMED: list[bool] = []
 _SHAPES = ("box", "cylinder", "sphere", "capsule", "mesh")
 
 
@@ -368,10 +370,12 @@ class Scene:
 
         self._named = {k: v.copy() for k, v in robot.named.items()}
         self._named_in_collision = tuple(n for n, q in self._named.items() if self.clearance(q, check=False) <= 0.0)
-        # the stride code's first call pays numpy's and scipy's one-time costs (~6 ms on
-        # bimanual_shelf): here, not inside a planner's first timed query
-        q0 = 0.5 * (self._lower + self._upper)
-        self.min_stride(q0, self.piece_rates(np.full(self.dim, 1.0 / math.sqrt(self.dim))), check=False)
+        if not _STRIDE_WARMED:
+            # the stride code's first call in a process pays numpy's and scipy's one-time costs
+            # (~6 ms on bimanual_shelf): here, not inside a planner's first timed query
+            q0 = 0.5 * (self._lower + self._upper)
+            self.min_stride(q0, self.piece_rates(np.full(self.dim, 1.0 / math.sqrt(self.dim))), check=False)
+            _STRIDE_WARMED.append(True)
         self.counters.reset()
         if self._named_in_collision:
             log.warning("%s: named configuration(s) in collision: %s", src, ", ".join(self._named_in_collision))
@@ -564,7 +568,7 @@ class Scene:
         const = np.maximum((self._rate_pairs @ RS.ravel()) * scale, 1e-12)
         V = RS @ self._rate_after.T  # V[g, k]: how fast g's distance from axis k can grow
         growth = (self._rate_pairs @ (V * speeds).ravel()) * scale
-        return PairRates(speeds, float(scale), const, growth, speeds[self._rate_iq] * scale)
+        return PairRates(const, growth, speeds[self._rate_iq] * scale)
 
     def _rates_at(self, rates: PairRates, placed: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
         """``w0`` (n_pairs,): each pair's rate bound at the configuration of the last forward
@@ -602,30 +606,24 @@ class Scene:
         swap = slot[a] < 0
         a, b = np.where(swap, b, a), np.where(swap, a, b)
         static_b = slot[b] < 0
-        # one pass over all pairs: lb = |C[ia] - clip(C[iz], lo, hi)| - r, where a moving pair
-        # has iz = its other sphere and an unbounded box, a static pair iz = ia and its AABB
-        n = self.num_pairs
-        self._cull_ia = slot[a].copy()
-        self._cull_iz = np.where(static_b, slot[a], slot[b])
-        self._cull_lo = np.full((n, 3), -np.inf)
-        self._cull_hi = np.full((n, 3), np.inf)
-        for g in {int(g) for g in b[static_b]}:  # each static geometry's padded world AABB
-            rows = static_b & (b == g)
-            self._cull_lo[rows] = ginfo[g].points.min(axis=0) - ginfo[g].pad
-            self._cull_hi[rows] = ginfo[g].points.max(axis=0) + ginfo[g].pad
+        # lb = |distance of a's centre from b's sphere or AABB| - radii, computed in two groups
+        # (:meth:`_sphere_bounds`): pairs with a static side b (a's centre outside b's padded
+        # world AABB) and pairs of two moving spheres, in one order that it undoes
+        static, moving_pairs = np.flatnonzero(static_b), np.flatnonzero(~static_b)
+        self._cull_order = np.argsort(np.concatenate([static, moving_pairs]))
+        self._cull_sa = slot[a[static]]
+        self._cull_slo = np.empty((len(static), 3))
+        self._cull_shi = np.empty((len(static), 3))
+        for g in {int(g) for g in b[static]}:  # each static geometry's padded world AABB
+            rows = b[static] == g
+            self._cull_slo[rows] = ginfo[g].points.min(axis=0) - ginfo[g].pad
+            self._cull_shi[rows] = ginfo[g].points.max(axis=0) + ginfo[g].pad
+        self._cull_ma, self._cull_mb = slot[a[moving_pairs]], slot[b[moving_pairs]]
         self._cull_r = np.where(static_b, radius[a], radius[a] + radius[b])
-        # the same, split: pairs with a static side (the distance of a's centre outside the box)
-        # and pairs of two moving spheres, in one order that :meth:`_sphere_bounds` undoes
-        self._cull_static = np.flatnonzero(static_b)
-        self._cull_moving = np.flatnonzero(~static_b)
-        self._cull_order = np.argsort(np.concatenate([self._cull_static, self._cull_moving]))
-        self._cull_sa = self._cull_ia[self._cull_static]
-        self._cull_slo, self._cull_shi = self._cull_lo[self._cull_static], self._cull_hi[self._cull_static]
-        self._cull_ma, self._cull_mb = self._cull_ia[self._cull_moving], self._cull_iz[self._cull_moving]
 
-    def _sphere_bounds(self, q: np.ndarray) -> np.ndarray:
+    def _sphere_bounds(self, q: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
         """Lower bounds (m) of each pair's distance from bounding spheres and static AABBs, and the
-        moving geometries' world centres.
+        moving geometries' world centres and joint placements (:meth:`_moving_centres`).
 
         Valid only where positive: a non-positive bound says nothing about penetration depth.
         """
@@ -1120,8 +1118,7 @@ class Scene:
         w0 = self._rates_at(rates, placed)
         # the quadratic stride of the bound: a lower bound of each pair's stride (the larger of
         # it and d / wc), which is all the culling needs
-        lbp = np.maximum(lb, 0.0)
-        keys = (2.0 * lbp) / (w0 + np.sqrt(w0 * w0 + (2.0 * w1) * lbp))
+        keys = quadratic_strides(lb, w0, w1)
         keys[lb <= 0] = -np.inf
         gm, gd = self.geom_model, self.geom_data
         n = 0
@@ -1140,13 +1137,9 @@ class Scene:
                 n += 1
             return d - offset
 
-        def stride(k: int, d: float) -> float:
-            if d <= 0:
-                return d
-            quad = 2.0 * d / (w0[k] + math.sqrt(w0[k] * w0[k] + 2.0 * w1[k] * d))
-            return max(quad, d / wc[k])
-
-        best, best_k, best_d = _best_pair(keys, distance, stride)
+        best, best_k, best_d = _best_pair(
+            keys, distance, lambda k, d: stride(d, w0[k], w1[k], wc[k])
+        )
         if n:
             self.counters.clearance_queries += 1
             self.counters.pair_distances += n

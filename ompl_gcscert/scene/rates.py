@@ -24,18 +24,20 @@ Units: m for distances, m per configuration unit for rates.
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-__all__ = ["ConfigurationMemo", "PairRates", "strides"]
+__all__ = ["ConfigurationMemo", "PairRates", "quadratic_strides", "stride", "strides"]
 
 
 @dataclass(frozen=True, eq=False)
 class PairRates:
-    """Per-pair rates of a piece (unit speed, ``|dq_i/ds| ≤ speeds_i``), scaled by ``scale``.
+    """Per-pair rates of a piece (unit speed, ``|dq_i/ds| ≤ speeds_i``), scaled by ``scale``
+    (:meth:`Scene.piece_rates`).
 
     ``const`` (n_pairs,) are the constant rates ``scale · pair_reaches @ speeds`` (m per unit);
     ``growth`` (n_pairs,) the ``w1`` above (m per unit²); ``entry_speeds`` the scaled speed of
@@ -43,20 +45,30 @@ class PairRates:
     configuration is computed by the scene at each query (:meth:`Scene.min_stride`).
     """
 
-    speeds: np.ndarray
-    scale: float
     const: np.ndarray
     growth: np.ndarray
     entry_speeds: np.ndarray
+
+
+def quadratic_strides(d: np.ndarray, w0: np.ndarray, w1: np.ndarray) -> np.ndarray:
+    """``2d / (w0 + √(w0² + 2 w1 d))`` of each pair (configuration units; 0 where ``d ≤ 0``):
+    the stride of the rate at the configuration alone, never longer than :func:`strides`."""
+    pos = np.maximum(d, 0.0)
+    return 2.0 * pos / (w0 + np.sqrt(w0 * w0 + 2.0 * w1 * pos))
 
 
 def strides(d: np.ndarray, w0: np.ndarray, w1: np.ndarray, wc: np.ndarray) -> np.ndarray:
     """Proven stride (configuration units) of each pair from its distance ``d`` (m) beyond the
     margin: the larger of ``2d / (w0 + √(w0² + 2 w1 d))`` and ``d / wc``; ``d`` itself where
     ``d ≤ 0`` (a collision, or a margin not kept, has no stride)."""
-    pos = np.maximum(d, 0.0)
-    quad = 2.0 * pos / (w0 + np.sqrt(w0 * w0 + 2.0 * w1 * pos))
-    return np.where(d > 0, np.maximum(quad, pos / wc), d)
+    return np.where(d > 0, np.maximum(quadratic_strides(d, w0, w1), np.maximum(d, 0.0) / wc), d)
+
+
+def stride(d: float, w0: float, w1: float, wc: float) -> float:
+    """:func:`strides` of one pair (plain floats: the culling loop's per-pair step)."""
+    if d <= 0:
+        return d
+    return max(2.0 * d / (w0 + math.sqrt(w0 * w0 + 2.0 * w1 * d)), d / wc)
 
 
 class ConfigurationMemo:
