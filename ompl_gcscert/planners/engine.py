@@ -55,6 +55,11 @@ log = logging.getLogger("ompl_gcscert")
 STALE_SCREEN_SAMPLES = 256
 #: Segment endpoints whose queries the engine keeps (about 8 KB each on bimanual_shelf).
 ENGINE_MEMO = 4096
+#: The prescreen's boolean checks per segment at most (:meth:`CertifiedEngine.prescreen`).
+# Its rejections come early in bisection order (on bimanual_shelf's first answers, 97 % within
+# the first 15 checks), while a free segment spends every check and its certificate follows
+# anyway: 63 checks cost ~15 % of the first answer's time for nothing.
+PRESCREEN_CHECKS = 16
 #: The direct route (:meth:`CertifiedEngine._direct`): via points tried per radius (rad / m)
 #: around a failure, and how deep the via points of via points go.
 DIRECT_RADII, DIRECT_TRIALS, DIRECT_DEPTH = (0.05, 0.1, 0.2, 0.4, 0.8), 8, 3
@@ -258,9 +263,10 @@ class CertifiedEngine:
     ) -> tuple[float, np.ndarray] | None:
         """First colliding point of boolean checks along ``a → b`` (bisection order), or None.
 
-        At most 64 checks spaced ``step`` (rad / m) apart; returns ``(t, q)`` with ``q = a + t (b -
-        a)`` in collision, or None when every check passes (which proves nothing)."""
-        n = min(64, int(np.linalg.norm(b - a) / step))
+        At most ``PRESCREEN_CHECKS`` - 1 checks spaced ``step`` (rad / m) apart, or more widely on
+        a long segment; returns ``(t, q)`` with ``q = a + t (b - a)`` in collision, or None when
+        every check passes (which proves nothing)."""
+        n = min(PRESCREEN_CHECKS, int(np.linalg.norm(b - a) / step))
         if n < 2:
             return None
         for t in _bisection_order(n):

@@ -68,7 +68,7 @@ class PlannerParams:
         ``repolish``) reproduces the paper's corridor-bound answers.
     prescreen : float
         Beyond the paper: before a segment's certificate, boolean checks at this spacing (rad /
-        m, at most 64 per segment, bisection order) reject segments through a collision for a
+        m, at most 15 per segment, bisection order) reject segments through a collision for a
         few cheap checks; 0 turns it off. It only ever rejects (the certificate alone accepts).
     first_weight : float
         Beyond the paper: weight of A*'s heuristic in the searches before the query's first
