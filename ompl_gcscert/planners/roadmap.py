@@ -23,7 +23,6 @@ Per round it gives the round's nodes (:meth:`round_nodes`), the round's graph
 from __future__ import annotations
 
 import dataclasses
-import heapq
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -486,10 +485,15 @@ class InterfaceRoadmap:
         N = len(X)
         g = np.full(N, math.inf)
         parent = np.full(N, -1, dtype=np.int64)
-        via_region: list[Any] = [None] * N
+        # which of the parent's regions the best way in went through (its index in regions[parent])
+        via_slot = np.zeros(N, dtype=np.int64)
         closed = np.zeros(N, dtype=bool)
+        # f = g + h of the open nodes (inf: unreached or closed). The next node is its argmin:
+        # the first smallest, which is the order a heap of (f, node) pops; one scan per expansion
+        # instead of a push per improved node (thousands per expansion in a dense region)
+        f_open = np.full(N, math.inf)
         g[0] = 0.0
-        heap = [(h[0], 0)]
+        f_open[0] = h[0]
         # edges with a known non-straight cost: blacklisted (inf) or repaired (length with vias)
         special: dict[int, list[tuple[int, float]]] = {}
         for (a, b), cst in [
@@ -500,16 +504,18 @@ class InterfaceRoadmap:
             if la is not None and lb_ is not None:
                 special.setdefault(la, []).append((lb_, cst))
                 special.setdefault(lb_, []).append((la, cst))
-        while heap:
-            f, i = heapq.heappop(heap)
-            if closed[i]:
-                continue
+        while True:
+            i = int(np.argmin(f_open))
+            f = f_open[i]
+            if f == math.inf:
+                break
             if f > cost_cap:
                 return None
             closed[i] = True
+            f_open[i] = math.inf
             if i == q_g_idx:
                 break
-            for r in regions[i]:
+            for slot, r in enumerate(regions[i]):
                 cand = members[r]
                 D = dist.get(r, _UNSET)
                 if D is _UNSET:
@@ -529,17 +535,18 @@ class InterfaceRoadmap:
                 better = (new < g[cand]) & ~closed[cand]
                 if not better.any():
                     continue
-                for c, nc in zip(cand[better].tolist(), new[better].tolist()):
-                    g[c] = nc
-                    parent[c] = i
-                    via_region[c] = r
-                    heapq.heappush(heap, (nc + h[c], c))
+                c, nc = cand[better], new[better]
+                g[c] = nc
+                parent[c] = i
+                via_slot[c] = slot
+                f_open[c] = nc + h[c]
         if not closed[q_g_idx]:
             return None
         path, regs = [q_g_idx], []
         while path[-1] != 0:
-            regs.append(via_region[path[-1]])
-            path.append(int(parent[path[-1]]))
+            p = int(parent[path[-1]])
+            regs.append(regions[p][int(via_slot[path[-1]])])
+            path.append(p)
         return path[::-1], regs[::-1]
 
 

@@ -642,7 +642,8 @@ class Scene:
         """World bounding-sphere centres of the moving geometries (m) and the placements
         (4×4) of the joints that carry them or are the rates' axes, from the last forward
         kinematics."""
-        oMi = self.data.oMi
+        # indexing the vector costs ~3 µs a joint (a new wrapper each time), one tolist() about one
+        oMi = self.data.oMi.tolist()
         H = np.array([oMi[j].homogeneous for j in self._placed_joints])
         return np.einsum("nij,nj->ni", H[self._gj, :3, :], self._gc1), H
 
