@@ -428,7 +428,7 @@ class InterfaceRoadmap:
         member-to-member distances (the searches of one round share both), and node id -> local
         index. With ``core_key`` the interface nodes' part (everything but the query's start, local
         node 0, and goal, the last) is kept across queries under that key."""
-        local = {} if ids is None else {int(n): t for t, n in enumerate(ids)}
+        local = _LocalIndex(np.zeros(0, dtype=np.int64) if ids is None else ids)
         if core_key is None:
             return _members(regions), {}, local
         hit = self._core.get(core_key)
@@ -573,6 +573,22 @@ def _members(regions: list[tuple[Any, ...]]) -> dict[Any, np.ndarray]:
         for r in regs:
             by_region.setdefault(r, []).append(n)
     return {r: np.array(v, dtype=np.int64) for r, v in by_region.items()}
+
+
+class _LocalIndex:
+    """Node id -> local index of a round's nodes (``get`` as a dict's), by binary search: the
+    searches look up only the few special edges, and a dict of every node cost ~3 ms a query."""
+
+    def __init__(self, ids: np.ndarray) -> None:
+        ids = np.asarray(ids, dtype=np.int64)
+        self._order = np.argsort(ids, kind="stable")
+        self._sorted = ids[self._order]
+
+    def get(self, n: int, default: Any = None) -> Any:
+        pos = int(np.searchsorted(self._sorted, n, side="right")) - 1  # the last, as a dict keeps
+        if pos >= 0 and self._sorted[pos] == n:
+            return int(self._order[pos])
+        return default
 
 
 class _SharedDistances(dict):

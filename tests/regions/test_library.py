@@ -116,6 +116,30 @@ def test_membership_matches_per_region_checks(floor):
     assert np.array_equal(lib.memberships(Q[0]), want[0])
 
 
+def test_membership_through_the_boxes_matches_the_stacked_rows():
+    """The box prefilter of ``memberships`` keeps every region that holds the point, also on
+    facets and just outside them (the shipped bimanual library: 252 regions with boxes)."""
+    scene = load_scene("bimanual_shelf")
+    lib = RegionLibrary.load(scene.default_library, scene)
+    assert lib.region_boxes() is not None
+    rng = np.random.default_rng(0)
+    lo, hi = scene.bounds
+    checked = inside = 0
+    for _ in range(150):
+        r = int(rng.integers(len(lib.regions)))
+        P = lib.regions[r]
+        x0 = np.asarray(lib.region_meta[r]["seed"], dtype=float)
+        u = rng.normal(size=scene.dim)
+        Au = P.A @ u
+        t = float(np.min(np.where(Au > 1e-12, (P.b - P.A @ x0) / np.where(Au > 1e-12, Au, 1.0), np.inf)))
+        for q in (rng.uniform(lo, hi), x0, x0 + t * u, x0 + (t - 1e-12) * u, x0 + (t + 1e-12) * u):
+            got, want = lib.memberships(q), lib.memberships_batch(q[None, :])[0]  # all rows
+            assert np.array_equal(got, want)
+            checked += 1
+            inside += bool(want.any())
+    assert checked == 750 and inside > 400
+
+
 def test_floorplan_library_connects_rooms(floor):
     lib = _floor_library(floor)
     assert lib.connects(floor.named("start"), floor.named("room_se"))
