@@ -523,15 +523,15 @@ class InterfaceRoadmap:
                         self._region_distances(X, cand) if len(cand) <= _DENSE_REGION else None
                     )
                 d = (
-                    D[int(np.searchsorted(cand, i))].copy()
+                    D[int(np.searchsorted(cand, i))]
                     if D is not None
                     else np.linalg.norm(X[cand] - X[i], axis=1)
                 )
+                new = g[i] + d  # a new array: the special costs below leave D as it is
                 for j, cst in special.get(i, ()):
                     pos = int(np.searchsorted(cand, j))
                     if pos < len(cand) and cand[pos] == j:
-                        d[pos] = cst
-                new = g[i] + d
+                        new[pos] = g[i] + cst
                 better = (new < g[cand]) & ~closed[cand]
                 if not better.any():
                     continue
