@@ -12,7 +12,7 @@ from ompl_gcscert.geometry.convex import corridor_polish
 from ompl_gcscert.regions.library import RegionLibrary
 from ompl_gcscert.ompl import ob, ot
 from ompl_gcscert.planners.certified import CertifiedGCS
-from ompl_gcscert.planners.engine import CertifiedEngine
+from ompl_gcscert.planners.engine import PRESCREEN_CHECKS, CertifiedEngine
 from ompl_gcscert.planners.params import PlannerParams, SolveStatus
 from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.scene import load_scene
@@ -297,7 +297,11 @@ def test_prescreen_rejects_only_segments_through_a_collision(scene):
     cert = eng.certify(*through_wall)
     assert not cert.certified and cert.reason == "collision" and scene.counters.clearance_queries == q0
     free = np.array([1.0, 1.0]), np.array([4.0, 4.0])
-    assert eng.prescreen(*free, 0.05) is None and eng.certify(*free).certified
+    n0 = scene.counters.valid_checks
+    assert eng.prescreen(*free, 0.05) is None
+    # a free segment 4.2 long at 0.05 spacing: 15 checks (coarsest first), not 83
+    assert scene.counters.valid_checks - n0 == PRESCREEN_CHECKS - 1 == 15
+    assert eng.certify(*free).certified
     # off: the certificate alone decides, and it rejects the wall segment too
     off = CertifiedEngine(_library(scene), scene, PlannerParams(prescreen=0.0))
     assert not off.certify(*through_wall).certified and scene.counters.clearance_queries > q0
