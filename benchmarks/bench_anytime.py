@@ -27,7 +27,9 @@ the scene's grasp pairs, and prints
 
 and draws the curve (``--plot STEM``: ``STEM.png`` and ``STEM.svg`` in the project's style).
 ``--reuse`` reads the runs of an earlier call from ``--out`` (one folder per scene, limit and arm)
-instead of running them again; ``--rerun ARM ...`` runs those arms again.
+instead of running them again; ``--rerun ARM ...`` runs those arms again. ``--seed S`` (default
+1) seeds OMPL's RNG in every job, which draws each run's planner seed: runs with other seeds (in
+another ``--out``) show how much a median over 12 queries owes to the seeds.
 
 ``--first-answer`` runs only what the first answer needs, side by side (CertifiedGCS at the
 shortest limit, RRTConnect+cert at the longest, one job at a time: run it under a lock that keeps
@@ -79,9 +81,11 @@ def run_scene(
     reuse: bool,
     params: dict[str, str],
     rerun: list[str],
+    seed: int = 1,
 ) -> dict[float, tuple[list[RunRecord], dict]]:
     """Run (or read back) every time limit's benchmark of one scene, one folder per arm: records
-    and run rows (``--reuse`` reads an arm's earlier runs unless it is in ``rerun``)."""
+    and run rows (``--reuse`` reads an arm's earlier runs unless it is in ``rerun``; ``seed``:
+    OMPL's RNG seed in every job, which draws the planners' seeds)."""
     from concurrent.futures import ThreadPoolExecutor
 
     scene = load_scene(scene_name)
@@ -104,7 +108,7 @@ def run_scene(
                         [arm],
                         runs=1,
                         time_limit=T,
-                        seed=1,
+                        seed=seed,
                         out_dir=where,
                         experiment=f"anytime {scene_name} {T:g}s",
                         executor=ex,
@@ -417,6 +421,12 @@ def main() -> None:
     )
     ap.add_argument("--time", type=float, default=5.0, help="time per query of --steps (s)")
     ap.add_argument(
+        "--seed",
+        type=int,
+        default=1,
+        help="OMPL's RNG seed in every job (it draws the planners' seeds; OMPL ignores 0)",
+    )
+    ap.add_argument(
         "--first-answer",
         action="store_true",
         help="only the first answer, side by side (run under flock): CertifiedGCS at the shortest "
@@ -432,7 +442,8 @@ def main() -> None:
         lo, hi = min(args.times), max(args.times)
         for s in args.scenes:
             run = lambda T, arm, s=s: run_scene(
-                s, args.limit, [T], [arm], args.out, args.jobs, args.reuse, params, args.rerun
+                s, args.limit, [T], [arm], args.out, args.jobs, args.reuse, params, args.rerun,
+                args.seed,
             )[T]
             t1, q1, rrt, n = first_answer({lo: run(lo, OURS), hi: run(hi, "RRTConnect+cert")})
             print(
@@ -455,6 +466,7 @@ def main() -> None:
             args.reuse,
             params,
             args.rerun,
+            args.seed,
         )
         for T, (records, _rows) in sorted(res.items()):
             print("\n".join(per_query_table(s, T, records, args.arms)))
