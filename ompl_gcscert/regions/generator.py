@@ -472,7 +472,11 @@ class RegionGrower:
 
     ``checker`` replaces the scene's batched oracle (anything with ``free(Q)``, ``checks`` and
     ``time`` like :class:`FastChecker`): the refinement counts only the collisions a change of
-    the scene added. ``seed`` is the point every plane keeps strictly inside.
+    the scene added. ``seed`` is the point every plane keeps strictly inside. ``normal``, when
+    given, proposes the direction of the plane against a collision ``q``:
+    ``normal(q, c, ATA) -> (dim,) array or None`` (None or zero: the generator's own, the
+    ellipsoid's gradient ``ATA (q − c)``); the margin and the seed's slack are kept as for the
+    generator's own direction.
     """
 
     def __init__(
@@ -483,8 +487,10 @@ class RegionGrower:
         rng: np.random.Generator,
         *,
         checker: Any = None,
+        normal: Any = None,
     ) -> None:
         self.scene, self.seed, self.p, self.rng = scene, seed, params, rng
+        self.normal = normal
         self.checker = checker if checker is not None else _checker_for(scene, params.check_threads)
         lo, hi = (np.asarray(x, dtype=float) for x in scene.bounds)
         self.box = HPolytope.from_box(lo, hi)
@@ -503,7 +509,9 @@ class RegionGrower:
         shrinks to half the seed's gap, and if the seed lies on q's side the normal becomes
         ``q - seed`` (Drake's containment-point face): the seed keeps slack ≥ min(m, gap / 2).
         """
-        g = ATA @ (q - c)
+        g = None if self.normal is None else self.normal(q, c, ATA)
+        if g is None or not np.any(g):
+            g = ATA @ (q - c)
         a = g / np.linalg.norm(g)
         gap = float(a @ (q - self.seed))
         if gap <= 0.0:
@@ -771,6 +779,7 @@ def grow_from(
     start: HPolytope | None = None,
     iterations: int | None = None,
     label: str = "",
+    ellipsoid: Any = None,
 ) -> Growth:
     """The generator's outer loop from the ellipsoid ``{x : (x − c)ᵀ ATA (x − c) ≤ 1}``.
 
@@ -779,7 +788,9 @@ def grow_from(
     maximum-volume inscribed ellipsoid; it stops on a small relative volume change, after
     ``iterations`` (default ``max_iterations``) outer iterations, when the ellipsoid program
     fails, or when the new centre collides. :func:`grow_region` starts it from a small ball at
-    the seed; the library refinement from a region's old polytope.
+    the seed; the library refinement from a region's old polytope. ``ellipsoid(A, b) -> (C, c)``
+    replaces :func:`~ompl_gcscert.geometry.convex.max_volume_inscribed_ellipsoid` (the
+    refinement's looser-tolerance one).
     """
     params = grower.p
     n_it = params.max_iterations if iterations is None else int(iterations)
@@ -803,7 +814,7 @@ def grow_from(
         try:
             from ..geometry.convex import max_volume_inscribed_ellipsoid
 
-            C, c_new = max_volume_inscribed_ellipsoid(P.A, P.b)
+            C, c_new = (ellipsoid or max_volume_inscribed_ellipsoid)(P.A, P.b)
         except (ValueError, RuntimeError) as exc:
             log.debug("grow_region%s: ellipsoid step failed (%s); keeping the polytope", label, exc)
             ell_time += time.perf_counter() - t_e

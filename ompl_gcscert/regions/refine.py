@@ -33,7 +33,9 @@ from ..geometry.polytope import HPolytope
 from .generator import (
     FastChecker,
     GeneratorParams,
+    Growth,
     RegionGrower,
+    StopReason,
     batched_collisions,
     grow_from,
     limit_worker_threads,
@@ -91,6 +93,43 @@ class ChangeChecker:
         self.lo, self.hi = (np.asarray(x, dtype=float) for x in scene.bounds)
         self.checks = 0
         self.time = 0.0
+        self._coords: dict[int, np.ndarray] = {}  # geometry -> the coordinates that move it
+        self._data = self._gdata = None
+
+    def moving(self, q: np.ndarray) -> np.ndarray | None:
+        """Which coordinates of ``q`` move the geometries of the new pairs in collision at
+        ``q`` ((dim,) bool: the joints supporting their links); None when no new pair collides.
+
+        A collision on such a pair depends on these coordinates only: the change's obstacle
+        in configuration space is a cylinder over the others.
+        """
+        if self._pool is None:
+            return None
+        pin, model, delta = self._pin, self.scene.model, self.delta
+        if self._data is None:
+            self._data, self._gdata = model.createData(), pin.GeometryData(delta)
+        q = np.clip(np.asarray(q, dtype=float), self.lo, self.hi)
+        pin.computeCollisions(model, self._data, delta, self._gdata, q, False)
+        out = np.zeros(len(q), dtype=bool)
+        hit = False
+        for k, cp in enumerate(delta.collisionPairs):
+            if self._gdata.collisionResults[k].isCollision():
+                hit = True
+                for g in (cp.first, cp.second):
+                    out |= self._geometry_coords(g)
+        return out if hit else None
+
+    def _geometry_coords(self, g: int) -> np.ndarray:
+        got = self._coords.get(g)
+        if got is None:
+            model = self.scene.model
+            got = np.zeros(model.nq, dtype=bool)
+            for j in model.supports[self.delta.geometryObjects[g].parentJoint]:
+                if j:
+                    jm = model.joints[j]
+                    got[jm.idx_q : jm.idx_q + jm.nq] = True
+            self._coords[g] = got
+        return got
 
     def free(self, Q: np.ndarray) -> np.ndarray:
         """False where a row of ``Q`` (n, dim) collides in the new scene but not in the old one."""
@@ -107,6 +146,37 @@ class ChangeChecker:
         self.scene.counters.valid_checks += len(Q)
         self.time += time.perf_counter() - t0
         return free
+
+
+def subspace_normal(checker: ChangeChecker):
+    """A plane direction for :class:`RegionGrower` (its ``normal``) that cuts only the
+    coordinates the collision depends on (:meth:`ChangeChecker.moving`).
+
+    The new obstacle's set in configuration space is a cylinder ``X × R^o`` over the
+    coordinates ``o`` that do not move the colliding geometries; the point of such a set
+    nearest to the ellipsoid ``(x − c)ᵀ M (x − c)`` has a tangent plane whose normal is zero on
+    ``o``: ``S (q_s − c_s)`` with ``S`` the Schur complement of ``M_oo`` in ``M``. Such a plane
+    cuts the moving coordinates only and keeps the others' whole extent (the ellipsoid's
+    gradient at ``q``, the generator's direction, tilts into them). None (the generator's own
+    direction) when every coordinate moves or none collides.
+    """
+
+    def normal(q: np.ndarray, c: np.ndarray, ATA: np.ndarray) -> np.ndarray | None:
+        s = checker.moving(q)
+        if s is None or s.all() or not s.any():
+            return None
+        o = ~s
+        Mso = ATA[np.ix_(s, o)]
+        schur = ATA[np.ix_(s, s)] - Mso @ np.linalg.solve(ATA[np.ix_(o, o)], Mso.T)
+        g = np.zeros(len(q))
+        g[s] = schur @ (q[s] - c[s])
+        return g
+
+    return normal
+
+
+#: Place the refinement's planes in the colliding geometries' coordinates (subspace_normal).
+SUBSPACE_PLANES = True
 
 
 def delta_geometry(scene: Any, before: Any) -> Any:
@@ -531,9 +601,14 @@ def _fill(
     z = X[int(np.argmax(np.min(P.b - X @ P.A.T, axis=1)))]
     fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
     checks0 = checker.checks
-    grower = RegionGrower(scene, z, params, rng, checker=checker)
+    grower = RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker))
     got = grow_from(
-        grower, z.copy(), _metric(max(fit, 1e-3) * C), start=P, iterations=REGROW_ITERATIONS
+        grower,
+        z.copy(),
+        _metric(max(fit, 1e-3) * C),
+        start=P,
+        iterations=REGROW_ITERATIONS,
+        ellipsoid=_ellipsoid,
     )
     share = float(np.mean(got.polytope.contains(screen.samples)))
     if share < FILL_MIN_SHARE:
@@ -582,11 +657,12 @@ def reconnect_regions(
         fit = max(min(float(r), float(np.min(P.b - P.A @ z))), 1e-3)
         checks0 = checker.checks
         grown = grow_from(
-            RegionGrower(scene, z, params, rng, checker=checker),
+            RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker)),
             z.copy(),
             np.eye(len(z)) / fit**2,
             start=P,
             iterations=REGROW_ITERATIONS,
+            ellipsoid=_ellipsoid,
         )
         if not grown.polytope.contains(z):
             return None
@@ -668,6 +744,20 @@ def reconnect_regions(
 REGROW_ITERATIONS = 2
 
 
+#: Clarabel tolerance of the refinement's ellipsoid programs: their ellipsoids only place planes
+#: (and are checked where it matters: a new centre must be free), so 1e-4 (relative log-volume
+#: ~4e-5 from the 1e-8 optimum on bimanual_shelf) instead of the default 1e-8, ~40 % faster.
+ELLIPSOID_TOL = 1e-4
+
+
+def _ellipsoid(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The maximum-volume inscribed ellipsoid ``(C, c)`` of ``{A x <= b}`` at ``ELLIPSOID_TOL``."""
+    from ..geometry.clarabel import clarabel_settings
+    from ..geometry.convex import max_volume_inscribed_ellipsoid
+
+    return max_volume_inscribed_ellipsoid(A, b, settings=clarabel_settings(ELLIPSOID_TOL))
+
+
 def _metric(C: np.ndarray) -> np.ndarray:
     """``AᵀA`` of the ellipsoid ``{C u + c : |u| <= 1}`` (the generator's metric)."""
     Cinv = np.linalg.inv(C)
@@ -685,6 +775,10 @@ def _checker(scene: Any, before: Any, threads: int) -> ChangeChecker:
     if hit is None or hit.scene is not scene or hit.before is not before:
         hit = _CHECKERS[key] = ChangeChecker(scene, before, threads)
     return hit
+
+
+def _normal(checker: ChangeChecker):
+    return subspace_normal(checker) if SUBSPACE_PLANES else None
 
 
 def _workers(jobs: int | None, n: int) -> int:
@@ -722,11 +816,9 @@ def _cut_region(
     """``P`` cut from itself, or regrown in it from its ``seed`` (see refine_library), with the
     shape ``C`` of P's maximum-volume inscribed ellipsoid; None when no point of P is free of the
     change."""
-    from ..geometry.convex import max_volume_inscribed_ellipsoid
-
     dim = P.dim
     try:
-        C, c = max_volume_inscribed_ellipsoid(P.A, P.b)
+        C, c = _ellipsoid(P.A, P.b)
         ATA = _metric(C)
     except (ValueError, RuntimeError, np.linalg.LinAlgError):
         c, r = P.chebyshev()
@@ -760,21 +852,20 @@ def _cut_region(
         return float(np.mean(Q.contains(screen.samples))) if len(screen.samples) else 1.0
 
     checks0 = checker.checks
-    grower = RegionGrower(scene, z, params, rng, checker=checker)
+    grower = RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker))
     got = grow_from(grower, c, ATA, start=P, iterations=1)
     how, share = "cut", kept(got.polytope)
     if share < keep_fraction and label == "seed" and got.polytope is not P:
-        # too little kept: grow the region again from its seed inside the old polytope, from the
-        # old ellipsoid's shape shrunk to fit there, with an ellipsoid step between two cuts
-        fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
-        again = grow_from(
-            RegionGrower(scene, z, params, rng, checker=checker),
-            z.copy(),
-            _metric(max(fit, 1e-3) * C),
-            start=P,
-            iterations=REGROW_ITERATIONS,
-        )
-        if kept(again.polytope) > share:
+        # too little kept: the generator's next outer iteration, with the cut as its first one
+        # (the cut's maximum-volume inscribed ellipsoid, then separating planes from the old
+        # polytope again, every plane keeping the seed inside); when the cut did not pass its
+        # test or that ellipsoid's centre collides, grown again from the seed (two iterations)
+        again = None
+        if REGROW_AFTER_CUT and got.tests[-1]:
+            again = _regrow_after_cut(P, C, got, z, scene, checker, params, rng)
+        if again is None:
+            again = _regrow_from_seed(P, C, got, z, scene, checker, params, rng)
+        if again is not None and kept(again.polytope) > share:
             got, how, share = again, "regrown", kept(again.polytope)
     return (
         got.polytope,
@@ -784,6 +875,60 @@ def _cut_region(
             **_growth_meta(got, P, checker.checks - checks0, share),
             "containment": label,
         },
+    )
+
+
+#: Regrow a cut region by continuing the cut (its ellipsoid, one more pass) instead of growing
+#: it again from its seed (two passes).
+REGROW_AFTER_CUT = True
+
+
+def _regrow_from_seed(P, C, cut, z, scene, checker, params, rng) -> Growth | None:
+    """Grow again from the seed ``z`` inside ``P`` (old ellipsoid shape ``C`` shrunk to fit)."""
+    fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
+    return grow_from(
+        RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker)),
+        z.copy(),
+        _metric(max(fit, 1e-3) * C),
+        start=P,
+        iterations=REGROW_ITERATIONS,
+        ellipsoid=_ellipsoid,
+    )
+
+
+def _regrow_after_cut(
+    P: HPolytope,
+    C: np.ndarray,
+    cut: Growth,
+    z: np.ndarray,
+    scene: Any,
+    checker: ChangeChecker,
+    params: GeneratorParams,
+    rng: np.random.Generator,
+) -> Growth | None:
+    """The generator's second outer iteration after the cut of ``P`` (its first): the cut's
+    maximum-volume inscribed ellipsoid, then the separating-planes step from ``P`` again with
+    the test of outer iteration 1, every plane keeping ``z`` inside. None when the ellipsoid
+    program fails or its centre collides (the generator stops there too)."""
+    t_e = time.perf_counter()
+    try:
+        C1, c1 = _ellipsoid(cut.polytope.A, cut.polytope.b)
+        ATA = _metric(C1)
+    except (ValueError, RuntimeError, np.linalg.LinAlgError):
+        return None
+    ell = time.perf_counter() - t_e
+    c1 = np.asarray(c1, dtype=float)
+    if not checker.free(c1[None, :])[0]:
+        return None
+    grower = RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker))
+    Q, passed, rounds, fraction = grower.separating_planes(1, c1, ATA, start=P)
+    return Growth(
+        Q,
+        (*cut.tests, bool(passed)),
+        cut.rounds + rounds,
+        cut.ellipsoid_time + ell,
+        StopReason.ITERATIONS,
+        float(fraction),
     )
 
 

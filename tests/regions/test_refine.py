@@ -243,3 +243,36 @@ def test_reconnect_seeds_a_bridge_off_a_blocked_interface_centre():
         z = np.array(m["seed"])
         assert changed.is_valid(z) and P.contains(z)
         assert not any(np.allclose(z, F.center) for F in lost)  # a sample, not the centre
+
+
+def test_planes_of_the_refinement_cut_only_the_coordinates_the_collision_moves():
+    import pinocchio as pin
+
+    from ompl_gcscert.regions.refine import subspace_normal
+
+    scene = load_scene("panda_shelf")
+    q = scene.named("home")
+    names = [go.name for go in scene.geom_model.geometryObjects]
+    info = scene.geometries[names.index("panda_link3_0")]
+    pin.forwardKinematics(scene.model, scene.data, q)
+    M = scene.data.oMi[info.joint]
+    at = np.asarray(M.rotation) @ info.center + np.asarray(M.translation)
+    ball = {"name": "ball", "shape": "sphere", "radius": 0.03, "xyz": [float(x) for x in at]}
+    checker = ChangeChecker(scene.with_obstacles(ball), scene)
+    assert not checker.free(q)[0]
+    s = checker.moving(q)
+    # links up to the fourth collide: the wrist joints (5-7) do not move them
+    assert s is not None and s[:3].all() and not s[4:].any()
+    wrist = q.copy()
+    wrist[4:] = np.clip(q[4:] + [0.5, -0.4, 0.7], scene.bounds[0][4:], scene.bounds[1][4:])
+    assert not checker.free(wrist)[0]  # a cylinder over the wrist coordinates
+    far = np.clip(q + 1.0, *scene.bounds)
+    assert checker.free(far)[0] and checker.moving(far) is None
+    rng = np.random.default_rng(0)
+    B = rng.normal(size=(7, 7))
+    ATA = B @ B.T + 7 * np.eye(7)
+    c = q + rng.normal(scale=0.1, size=7)
+    g = subspace_normal(checker)(q, c, ATA)
+    assert not g[~s].any() and g[s].any() and g @ (q - c) > 0
+    # the generator's direction tilts into the wrist coordinates
+    assert (ATA @ (q - c))[~s].any()
