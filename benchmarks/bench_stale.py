@@ -2,7 +2,7 @@
 
 Run: ``PYTHONPATH=$PWD .venv/bin/python benchmarks/bench_stale.py [--scenes panda_shelf
 bimanual_shelf] [--k 1 3 10] [--queries 6] [--time 5] [--ref-time 10] [--seed 0]
-[--rebuild panda_shelf] [--out results/stale]``
+[--rebuild panda_shelf] [--rebuild-record FILE] [--out results/stale]``
 
 For each scene and each k, k obstacles (boxes and cylinders of 3–12 cm) are added to the scene at
 run time (``Scene.with_obstacles``), deterministically from ``--seed``: even-numbered ones block a
@@ -25,7 +25,11 @@ The library is the scene's shipped one, built for the unchanged scene. Per k:
    pydrake) and ``RRTConnect+cert``. Reference arms run ``--ref-time`` seconds, the others
    ``--time``.
 
-A full rebuild is timed once (``--rebuild SCENE``: ``grow_library`` on the changed scene of the
+The refinement runs in this process (``jobs=1``); its wall and CPU (``time.process_time``)
+times are recorded. ``--rebuild-record FILE`` takes a rebuild measured elsewhere (JSON:
+``wall``, ``cpu``, ``obstacles``, ``regions``, ``grow_time``, ``graph_time``, ``seeds``,
+``connected``, ``pairs``) for the scene whose largest-k obstacles it names; the speed-ups are
+then wall/wall and CPU/CPU. Otherwise a full rebuild is timed once (``--rebuild SCENE``: ``grow_library`` on the changed scene of the
 largest k from the library's recorded seeds and settings over local processes, which is what
 ``gcscert build-library`` runs); for other scenes the rebuild time is the one the library's
 header records (growth wall time over all its builds plus the graph step) and a same-session
@@ -247,6 +251,36 @@ def time_rebuild(lib: RegionLibrary, scene, jobs: int | None, queries: list[Quer
     }
 
 
+def read_rebuild_record(path: Path | None, obstacles: list[dict]) -> dict | None:
+    """A rebuild measured elsewhere (``--rebuild-record``): a JSON file with ``wall`` and ``cpu``
+    (``time.process_time``) seconds of ``grow_library`` on the largest k's changed scene, its
+    ``obstacles`` (they must be ``obstacles``: else None, with a notice), ``regions``,
+    ``grow_time``, ``graph_time``, ``seeds``, ``connected`` and ``pairs``."""
+    if path is None:
+        return None
+    rec = json.loads(Path(path).read_text())
+    if rec.get("obstacles") is not None and json.dumps(rec["obstacles"], sort_keys=True) != (
+        json.dumps(obstacles, sort_keys=True)
+    ):
+        print(f"{path}: recorded for other obstacles than this scene's; not used", flush=True)
+        return None
+    return {
+        "seconds": float(rec["wall"]),
+        "cpu_seconds": float(rec["cpu"]),
+        "regions": rec.get("regions"),
+        "seeds": rec.get("seeds"),
+        "grow_time": rec.get("grow_time"),
+        "graph_time": rec.get("graph_time"),
+        "connected": rec.get("connected"),
+        "pairs": rec.get("pairs"),
+        "method": (
+            f"measured: grow_library on the largest k's changed scene from the library's "
+            f"{rec.get('seeds', '?')} still-free seeds and recorded settings, one process, "
+            f"serial (wall and CPU seconds; record {Path(path).name})"
+        ),
+    }
+
+
 def estimate_rebuild(lib: RegionLibrary, scene, n: int, workers: int) -> dict:
     """The header's recorded build time, and a same-session estimate from ``n`` regrown regions."""
     recorded = float(lib.meta.get("grow_wall_total", lib.meta.get("grow_time", math.nan))) + float(
@@ -301,11 +335,17 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> dict:
         t_k = time.perf_counter()
         changed = scene.with_obstacles(tables[:k])
         write_obstacles(out / f"{name}_k{k}.toml", tables[:k])
-        t = time.perf_counter()
-        refined = refine_library(
-            lib, changed, refine_params(lib, args), samples=args.refine_samples, seed=args.seed
+        t, cpu = time.perf_counter(), time.process_time()
+        refined = refine_library(  # jobs=1: in this process, so its CPU time is this process's
+            lib,
+            changed,
+            refine_params(lib, args),
+            samples=args.refine_samples,
+            seed=args.seed,
+            jobs=1,
         )
         refine_s = time.perf_counter() - t
+        refine_cpu = time.process_time() - cpu
         rpath = refined.save(out / f"{name}_k{k}_refined.npz")
         info = refined.meta["refined_for"]
         # every region of each library (region indices differ once regions are added or dropped)
@@ -318,6 +358,7 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> dict:
         row = {
             "obstacles": tables[:k],
             "refine_seconds": refine_s,
+            "refine_cpu_seconds": refine_cpu,
             "refine_params": {
                 "epsilon": args.refine_epsilon,
                 "num_particles": args.refine_particles,
@@ -333,7 +374,7 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> dict:
             "audit_refined": ref_hit,
         }
         print(
-            f"{name} k={k}: refine {refine_s:.1f} s: {info['invaded']} invaded, {info['cut']} cut, "
+            f"{name} k={k}: refine {refine_s:.1f} s (CPU {refine_cpu:.1f} s): {info['invaded']} invaded, {info['cut']} cut, "
             f"{info['regrown']} regrown, {info['added']} added ({info.get('reconnected', 0)} reconnecting), "
             f"{len(info['dropped'])} dropped (screen {info['screen_time']:.0f} s, cuts {info['cut_time']:.0f} s, "
             f"graph {info['graph_time']:.0f} s, reconnect {info.get('reconnect_time', 0):.0f} s); new-obstacle samples "
@@ -401,7 +442,10 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> dict:
         print(row["table"], flush=True)
         result["k"][str(k)] = row
         (out / "stale.json").write_text(json.dumps([*RESULTS, result], indent=1, default=_json))
-    if name in (args.rebuild or []):
+    record = read_rebuild_record(args.rebuild_record, tables[: max(args.k)])
+    if record is not None:
+        result["rebuild"] = record
+    elif name in (args.rebuild or []):
         changed = scene.with_obstacles(tables[: max(args.k)])
         result["rebuild"] = time_rebuild(lib, changed, args.jobs, all_q)
     else:
@@ -450,21 +494,36 @@ def markdown(results: list[dict]) -> str:
     for res in results:
         reb = res.get("rebuild", {})
         out.append(f"### {res['scene']} ({len(res['queries'])} queries)\n")
+        cpu = "cpu_seconds" in reb
+        head = "refine (s) | rebuild (s) | speed-up"
+        if cpu:
+            head = "refine wall / CPU (s) | rebuild wall / CPU (s) | speed-up wall / CPU"
         out.append(
-            "| k | invaded / cut / regrown / added / dropped | new-obstacle samples, stale → refined | interfaces | grasp pairs connected | refine (s) | rebuild (s) | speed-up |"
+            "| k | invaded / cut / regrown / added / dropped | new-obstacle samples, stale → refined | interfaces | grasp pairs connected | "
+            + head
+            + " |"
         )
         out.append("| ---: | --- | --- | --- | --- | ---: | ---: | ---: |")
         for k, row in res["k"].items():
             f = row["refined_for"]
             sa, ra = row["audit_stale"], row["audit_refined"]
             rb = reb.get("seconds", math.nan)
+            times = f"{row['refine_seconds']:.1f} | {rb:.0f} | {rb / row['refine_seconds']:.0f}×"
+            if cpu and "refine_cpu_seconds" in row:
+                rc, rbc = row["refine_cpu_seconds"], reb["cpu_seconds"]
+                times = (
+                    f"{row['refine_seconds']:.1f} / {rc:.1f} | {rb:.0f} / {rbc:.0f} | "
+                    f"{rb / row['refine_seconds']:.1f}× / {rbc / rc:.1f}×"
+                )
             out.append(
                 f"| {k} | {f['invaded']} / {f['cut']} / {f['regrown']} / {f['added']} / {len(f['dropped'])} | {sa[0]}/{sa[1]} → {ra[0]}/{ra[1]} | "
-                f"{row['interfaces'][0]} → {row['interfaces'][1]} | {row['connected'][0]} → {row['connected'][1]} | {row['refine_seconds']:.1f} | {rb:.0f} | {rb / row['refine_seconds']:.0f}× |"
+                f"{row['interfaces'][0]} → {row['interfaces'][1]} | {row['connected'][0]} → {row['connected'][1]} | {times} |"
             )
         out.append("")
         out.append(
-            f"Rebuild: {reb.get('seconds', math.nan):.0f} s, {reb.get('method', '?')}; grasp pairs the rebuilt "
+            f"Rebuild: {reb.get('seconds', math.nan):.0f} s"
+            + (f" wall, {reb['cpu_seconds']:.0f} s CPU" if "cpu_seconds" in reb else "")
+            + f", {reb.get('method', '?')}; grasp pairs the rebuilt "
             f"library connects: {reb.get('connected', '—')} (of the largest k's scene).\n"
         )
         for k, row in res["k"].items():
@@ -507,6 +566,13 @@ def main() -> None:
     ap.add_argument("--refine-samples", type=int, default=1000, help="screen samples per region")
     ap.add_argument(
         "--rebuild", nargs="*", default=["panda_shelf"], help="scenes whose full rebuild is timed"
+    )
+    ap.add_argument(
+        "--rebuild-record",
+        type=Path,
+        default=None,
+        help="JSON of a rebuild measured elsewhere (wall, cpu, obstacles, ...): the speed-ups "
+        "are computed against it (wall/wall and CPU/CPU) for the scene whose obstacles it names",
     )
     ap.add_argument(
         "--regrow-sample",
