@@ -105,18 +105,31 @@ class ChangeChecker:
         """
         if self._pool is None:
             return None
-        pin, model, delta = self._pin, self.scene.model, self.delta
-        if self._data is None:
-            self._data, self._gdata = model.createData(), pin.GeometryData(delta)
+        pin, model, delta, data = self._pin, self.scene.model, self.delta, self._data
+        if data is None:
+            data = self._data = model.createData()
+            self._gdata = pin.GeometryData(delta)
+            info = {g.name: g for g in self.scene.geometries}
+            objs = [info[go.name] for go in delta.geometryObjects]
+            self._joints = [int(g.joint) for g in objs]
+            self._centres = np.array([g.center for g in objs], dtype=float)
+            self._radii = np.array([g.radius + g.pad for g in objs], dtype=float)
+            self._pairs = np.array([(cp.first, cp.second) for cp in delta.collisionPairs])
         q = np.clip(np.asarray(q, dtype=float), self.lo, self.hi)
-        pin.computeCollisions(model, self._data, delta, self._gdata, q, False)
+        pin.updateGeometryPlacements(model, data, delta, self._gdata, q)
+        # only pairs whose bounding spheres meet can collide
+        M = [data.oMi[j] for j in range(model.njoints)]
+        R = np.array([m.rotation for m in M])[self._joints]
+        T = np.array([m.translation for m in M])[self._joints]
+        X = np.einsum("gij,gj->gi", R, self._centres) + T
+        a, b = self._pairs[:, 0], self._pairs[:, 1]
+        near = np.linalg.norm(X[a] - X[b], axis=1) <= self._radii[a] + self._radii[b] + 1e-9
         out = np.zeros(len(q), dtype=bool)
         hit = False
-        for k, cp in enumerate(delta.collisionPairs):
-            if self._gdata.collisionResults[k].isCollision():
+        for k in np.flatnonzero(near):
+            if pin.computeCollision(delta, self._gdata, int(k)):
                 hit = True
-                for g in (cp.first, cp.second):
-                    out |= self._geometry_coords(g)
+                out |= self._geometry_coords(int(a[k])) | self._geometry_coords(int(b[k]))
         return out if hit else None
 
     def _geometry_coords(self, g: int) -> np.ndarray:
@@ -607,7 +620,7 @@ def _fill(
         z.copy(),
         _metric(max(fit, 1e-3) * C),
         start=P,
-        iterations=REGROW_ITERATIONS,
+        iterations=FILL_ITERATIONS,
         ellipsoid=_ellipsoid,
     )
     share = float(np.mean(got.polytope.contains(screen.samples)))
@@ -742,6 +755,9 @@ def reconnect_regions(
 
 #: Outer iterations of a regrowth inside the old polytope (cut, ellipsoid step, cut).
 REGROW_ITERATIONS = 2
+
+#: Outer iterations of a fill (as a regrowth).
+FILL_ITERATIONS = 2
 
 
 #: Clarabel tolerance of the refinement's ellipsoid programs: their ellipsoids only place planes
