@@ -774,6 +774,32 @@ def _ellipsoid(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return max_volume_inscribed_ellipsoid(A, b, settings=clarabel_settings(ELLIPSOID_TOL))
 
 
+#: Start a cut from the inertia ellipsoid of the screen's samples instead of the maximum-volume
+#: inscribed one (one ellipsoid program less per invaded region).
+INERTIA_START = True
+
+
+def inertia_ellipsoid(P: HPolytope, X: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """An ellipsoid ``(C, c)`` inscribed in ``P`` with the shape of the samples ``X`` (uniform in
+    ``P``, (n, dim)): centre their mean, shape their covariance's square root, scaled to touch
+    the nearest row. It has the orientation and proportions the maximum-volume inscribed
+    ellipsoid approximates, from a covariance instead of a conic program (for a uniform
+    distribution on an ellipsoid the two coincide). None for fewer than ``4 dim`` samples or a
+    degenerate covariance."""
+    n, d = X.shape
+    if n < 4 * d:
+        return None
+    c = X.mean(axis=0)
+    w, V = np.linalg.eigh(np.cov(X, rowvar=False))
+    if not (w.min() > 1e-12 * max(w.max(), 1e-300)) or not P.contains(c):
+        return None
+    S = (V * np.sqrt(w)) @ V.T
+    scale = float(np.min((P.b - P.A @ c) / np.linalg.norm(P.A @ S, axis=1)))
+    if not scale > 0:
+        return None
+    return scale * S, c
+
+
 def _metric(C: np.ndarray) -> np.ndarray:
     """``AᵀA`` of the ellipsoid ``{C u + c : |u| <= 1}`` (the generator's metric)."""
     Cinv = np.linalg.inv(C)
@@ -834,7 +860,8 @@ def _cut_region(
     change."""
     dim = P.dim
     try:
-        C, c = _ellipsoid(P.A, P.b)
+        got = inertia_ellipsoid(P, screen.samples) if INERTIA_START else None
+        C, c = got if got is not None else _ellipsoid(P.A, P.b)
         ATA = _metric(C)
     except (ValueError, RuntimeError, np.linalg.LinAlgError):
         c, r = P.chebyshev()
