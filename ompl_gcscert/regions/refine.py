@@ -621,7 +621,7 @@ def _fill(
         _metric(max(fit, 1e-3) * C),
         start=P,
         iterations=FILL_ITERATIONS,
-        ellipsoid=_ellipsoid,
+        ellipsoid=_sampled_ellipsoid(screen.samples),
     )
     share = float(np.mean(got.polytope.contains(screen.samples)))
     if share < FILL_MIN_SHARE:
@@ -800,6 +800,27 @@ def inertia_ellipsoid(P: HPolytope, X: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return scale * S, c
 
 
+#: Samples per dimension a polytope must hold for :func:`_sampled_ellipsoid` to use their
+#: inertia ellipsoid instead of an ellipsoid program.
+SAMPLED_ELLIPSOID_MIN = 10
+
+
+def _sampled_ellipsoid(X: np.ndarray):
+    """An ``ellipsoid(A, b)`` for :func:`grow_from`: the inertia ellipsoid of the samples ``X``
+    (uniform in a polytope containing ``{A x <= b}``, so uniform in it too) that lie in it when
+    they are at least ``SAMPLED_ELLIPSOID_MIN`` per dimension, else the ellipsoid program."""
+
+    def ellipsoid(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        Q = HPolytope(A, b)
+        inside = X[Q.contains(X)] if len(X) else X
+        got = None
+        if len(inside) >= SAMPLED_ELLIPSOID_MIN * Q.dim:
+            got = inertia_ellipsoid(Q, inside)
+        return got if got is not None else _ellipsoid(A, b)
+
+    return ellipsoid
+
+
 def _metric(C: np.ndarray) -> np.ndarray:
     """``AᵀA`` of the ellipsoid ``{C u + c : |u| <= 1}`` (the generator's metric)."""
     Cinv = np.linalg.inv(C)
@@ -905,7 +926,7 @@ def _cut_region(
         # test or that ellipsoid's centre collides, grown again from the seed (two iterations)
         again = None
         if REGROW_AFTER_CUT and got.tests[-1]:
-            again = _regrow_after_cut(P, C, got, z, scene, checker, params, rng)
+            again = _regrow_after_cut(P, got, z, scene, checker, params, rng, screen.samples)
         if again is None:
             again = _regrow_from_seed(P, C, got, z, scene, checker, params, rng)
         if again is not None and kept(again.polytope) > share:
@@ -941,21 +962,22 @@ def _regrow_from_seed(P, C, cut, z, scene, checker, params, rng) -> Growth | Non
 
 def _regrow_after_cut(
     P: HPolytope,
-    C: np.ndarray,
     cut: Growth,
     z: np.ndarray,
     scene: Any,
     checker: ChangeChecker,
     params: GeneratorParams,
     rng: np.random.Generator,
+    X: np.ndarray,
 ) -> Growth | None:
     """The generator's second outer iteration after the cut of ``P`` (its first): the cut's
     maximum-volume inscribed ellipsoid, then the separating-planes step from ``P`` again with
-    the test of outer iteration 1, every plane keeping ``z`` inside. None when the ellipsoid
-    program fails or its centre collides (the generator stops there too)."""
+    the test of outer iteration 1, every plane keeping ``z`` inside (the ellipsoid from the
+    screen's samples ``X`` in the cut when they are enough: :func:`_sampled_ellipsoid`). None
+    when the ellipsoid program fails or its centre collides (the generator stops there too)."""
     t_e = time.perf_counter()
     try:
-        C1, c1 = _ellipsoid(cut.polytope.A, cut.polytope.b)
+        C1, c1 = _sampled_ellipsoid(X)(cut.polytope.A, cut.polytope.b)
         ATA = _metric(C1)
     except (ValueError, RuntimeError, np.linalg.LinAlgError):
         return None

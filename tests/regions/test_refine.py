@@ -276,3 +276,41 @@ def test_planes_of_the_refinement_cut_only_the_coordinates_the_collision_moves()
     assert not g[~s].any() and g[s].any() and g @ (q - c) > 0
     # the generator's direction tilts into the wrist coordinates
     assert (ATA @ (q - c))[~s].any()
+
+
+def test_a_cut_in_the_colliding_coordinates_keeps_more_of_the_region():
+    import pinocchio as pin
+
+    from ompl_gcscert.regions.generator import RegionGrower, grow_from
+    from ompl_gcscert.regions.refine import inertia_ellipsoid, subspace_normal
+
+    scene = load_scene("panda_shelf")
+    lib = RegionLibrary.load(scene.default_library, scene)
+    q = scene.named("home")
+    names = [go.name for go in scene.geom_model.geometryObjects]
+    info = scene.geometries[names.index("panda_link3_0")]
+    pin.forwardKinematics(scene.model, scene.data, q)
+    M = scene.data.oMi[info.joint]
+    at = np.asarray(M.rotation) @ info.center + np.asarray(M.translation)
+    ball = {"name": "ball", "shape": "sphere", "radius": 0.05, "xyz": [float(x) for x in at]}
+    changed = scene.with_obstacles(ball)
+    screens = screen_regions(lib, changed, scene, samples=600, params=FAST)
+    # the five most invaded regions that keep at least half their volume free
+    half = [k for k in screens if screens[k].hit.mean() < 0.5]
+    some = sorted(half, key=lambda k: -screens[k].hit.mean())[:5]
+    assert screens[some[-1]].hit.mean() > 0.15
+    checker = ChangeChecker(changed, scene)
+    kept = {"generator": [], "subspace": []}
+    for i in some:
+        P, X, hit = lib.regions[i], screens[i].samples, screens[i].hit
+        C, c = inertia_ellipsoid(P, X)
+        free = X[~hit]
+        z = c if checker.free(c)[0] else free[np.argmin(np.linalg.norm(free - c, axis=1))]
+        ATA = np.linalg.inv(C @ C)
+        for label, normal in (("generator", None), ("subspace", subspace_normal(checker))):
+            rng = np.random.default_rng(0)
+            grower = RegionGrower(changed, z, FAST, rng, checker=checker, normal=normal)
+            got = grow_from(grower, z.copy(), ATA, start=P, iterations=1)
+            assert got.polytope.contains(z) and got.tests[-1]  # the generator's test passed
+            kept[label].append(float(np.mean(got.polytope.contains(free))))
+    assert np.mean(kept["subspace"]) > np.mean(kept["generator"]) + 0.05, kept
