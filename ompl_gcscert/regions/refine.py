@@ -3,12 +3,13 @@
 A library takes minutes to hours to grow; a box left on a shelf invades a few of its regions.
 :func:`refine_library` keeps every region the change leaves alone (array for array) and cuts the
 invaded ones with the generator's own separating-planes step (:class:`RegionGrower`), warm-started
-from the old polytope and its maximum-volume inscribed ellipsoid instead of the joint-limit box,
-with the generator's acceptance test. Only the collisions the change *added* count
+from the old polytope and an ellipsoid inscribed in it (the inertia ellipsoid of uniform samples)
+instead of the joint-limit box, with the generator's acceptance test; its planes cut only the
+coordinates that move the colliding geometries (:func:`subspace_normal`). Only the collisions the change *added* count
 (:class:`ChangeChecker`: in collision in the new scene, free in the one the library was built
 for), so a region keeps what its growth accepted and loses only the new obstacles. A region the
-cut leaves too small is grown again from its seed (``region_meta`` holds it) by the generator's
-outer loop inside its old polytope; interfaces are recomputed only for the pairs of changed
+cut leaves too small is grown again by the generator's next outer iteration inside its old
+polytope (keeping its seed, which ``region_meta`` holds); interfaces are recomputed only for the pairs of changed
 regions (:meth:`RegionLibrary.replace_regions`).
 
 Beyond the IRIS papers: IRIS-NP (Petersen & Tedrake 2023, §III.E) suggests warm-starting from
@@ -355,13 +356,15 @@ def refine_library(
     :class:`ChangeChecker` (new collisions only). A region without a hit is kept unchanged. An
     invaded region is cut by one separating-planes step of the generator
     (:func:`~ompl_gcscert.regions.generator.grow_from` with one outer iteration), started from the
-    old polytope with its maximum-volume inscribed ellipsoid, rounds and acceptance test as in
-    growth; every plane keeps the region's seed (or, when the change covers it, the ellipsoid's
+    old polytope with the inertia ellipsoid of the screen's samples (:func:`inertia_ellipsoid`),
+    rounds and acceptance test as in growth, the planes in the coordinates the collision depends
+    on (:func:`subspace_normal`); every plane keeps the region's seed (or, when the change covers it, the ellipsoid's
     centre, or the free sample nearest to it) strictly inside. When the cut keeps less than
     ``keep_fraction`` of the screen's samples, ``regrow`` is on and the seed is free, the region
-    is grown again from its seed by the generator's outer loop inside the old polytope (from the
-    old ellipsoid's shape shrunk to fit at the seed: a cut, an ellipsoid step, a cut), on the
-    same change-only oracle, and kept when it holds more of the old volume than the cut. Either
+    is grown again by the generator's next outer iteration inside the old polytope, the cut as
+    its first (the cut's ellipsoid, then separating planes from the old polytope at the test of
+    iteration 1; from its seed in two iterations when the cut did not pass its test or that
+    ellipsoid's centre collides), on the same change-only oracle, and kept when it holds more of the old volume than the cut. Either
     way the result is the old polytope with planes added. A region with no free point left is
     dropped.
 
@@ -877,7 +880,7 @@ def _cut_region(
     keep_fraction: float,
 ) -> tuple[HPolytope, np.ndarray, dict[str, Any]] | None:
     """``P`` cut from itself, or regrown in it from its ``seed`` (see refine_library), with the
-    shape ``C`` of P's maximum-volume inscribed ellipsoid; None when no point of P is free of the
+    shape ``C`` of the ellipsoid inscribed in P the cut starts from; None when no point of P is free of the
     change."""
     dim = P.dim
     try:
