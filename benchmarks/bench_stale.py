@@ -259,6 +259,8 @@ def read_rebuild_record(path: Path | None, obstacles: list[dict]) -> dict | None
     if path is None:
         return None
     rec = json.loads(Path(path).read_text())
+    if not {"wall", "cpu"} <= set(rec):
+        raise SystemExit(f"{path}: no 'wall' and 'cpu' seconds (a library header, not a record?)")
     if rec.get("obstacles") is not None and json.dumps(rec["obstacles"], sort_keys=True) != (
         json.dumps(obstacles, sort_keys=True)
     ):
