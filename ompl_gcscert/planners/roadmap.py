@@ -23,7 +23,6 @@ Per round it gives the round's nodes (:meth:`round_nodes`), the round's graph
 from __future__ import annotations
 
 import dataclasses
-import heapq
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -429,7 +428,7 @@ class InterfaceRoadmap:
         member-to-member distances (the searches of one round share both), and node id -> local
         index. With ``core_key`` the interface nodes' part (everything but the query's start, local
         node 0, and goal, the last) is kept across queries under that key."""
-        local = {} if ids is None else {int(n): t for t, n in enumerate(ids)}
+        local = _LocalIndex(np.zeros(0, dtype=np.int64) if ids is None else ids)
         if core_key is None:
             return _members(regions), {}, local
         hit = self._core.get(core_key)
@@ -486,10 +485,15 @@ class InterfaceRoadmap:
         N = len(X)
         g = np.full(N, math.inf)
         parent = np.full(N, -1, dtype=np.int64)
-        via_region: list[Any] = [None] * N
+        # which of the parent's regions the best way in went through (its index in regions[parent])
+        via_slot = np.zeros(N, dtype=np.int64)
         closed = np.zeros(N, dtype=bool)
+        # f = g + h of the open nodes (inf: unreached or closed). The next node is its argmin:
+        # the first smallest, which is the order a heap of (f, node) pops; one scan per expansion
+        # instead of a push per improved node (thousands per expansion in a dense region)
+        f_open = np.full(N, math.inf)
         g[0] = 0.0
-        heap = [(h[0], 0)]
+        f_open[0] = h[0]
         # edges with a known non-straight cost: blacklisted (inf) or repaired (length with vias)
         special: dict[int, list[tuple[int, float]]] = {}
         for (a, b), cst in [
@@ -500,16 +504,18 @@ class InterfaceRoadmap:
             if la is not None and lb_ is not None:
                 special.setdefault(la, []).append((lb_, cst))
                 special.setdefault(lb_, []).append((la, cst))
-        while heap:
-            f, i = heapq.heappop(heap)
-            if closed[i]:
-                continue
+        while True:
+            i = int(np.argmin(f_open))
+            f = f_open[i]
+            if f == math.inf:
+                break
             if f > cost_cap:
                 return None
             closed[i] = True
+            f_open[i] = math.inf
             if i == q_g_idx:
                 break
-            for r in regions[i]:
+            for slot, r in enumerate(regions[i]):
                 cand = members[r]
                 D = dist.get(r, _UNSET)
                 if D is _UNSET:
@@ -517,29 +523,30 @@ class InterfaceRoadmap:
                         self._region_distances(X, cand) if len(cand) <= _DENSE_REGION else None
                     )
                 d = (
-                    D[int(np.searchsorted(cand, i))].copy()
+                    D[int(np.searchsorted(cand, i))]
                     if D is not None
                     else np.linalg.norm(X[cand] - X[i], axis=1)
                 )
+                new = g[i] + d  # a new array: the special costs below leave D as it is
                 for j, cst in special.get(i, ()):
                     pos = int(np.searchsorted(cand, j))
                     if pos < len(cand) and cand[pos] == j:
-                        d[pos] = cst
-                new = g[i] + d
+                        new[pos] = g[i] + cst
                 better = (new < g[cand]) & ~closed[cand]
                 if not better.any():
                     continue
-                for c, nc in zip(cand[better].tolist(), new[better].tolist()):
-                    g[c] = nc
-                    parent[c] = i
-                    via_region[c] = r
-                    heapq.heappush(heap, (nc + h[c], c))
+                c, nc = cand[better], new[better]
+                g[c] = nc
+                parent[c] = i
+                via_slot[c] = slot
+                f_open[c] = nc + h[c]
         if not closed[q_g_idx]:
             return None
         path, regs = [q_g_idx], []
         while path[-1] != 0:
-            regs.append(via_region[path[-1]])
-            path.append(int(parent[path[-1]]))
+            p = int(parent[path[-1]])
+            regs.append(regions[p][int(via_slot[path[-1]])])
+            path.append(p)
         return path[::-1], regs[::-1]
 
 
@@ -566,6 +573,22 @@ def _members(regions: list[tuple[Any, ...]]) -> dict[Any, np.ndarray]:
         for r in regs:
             by_region.setdefault(r, []).append(n)
     return {r: np.array(v, dtype=np.int64) for r, v in by_region.items()}
+
+
+class _LocalIndex:
+    """Node id -> local index of a round's nodes (``get`` as a dict's), by binary search: the
+    searches look up only the few special edges, and a dict of every node cost ~3 ms a query."""
+
+    def __init__(self, ids: np.ndarray) -> None:
+        ids = np.asarray(ids, dtype=np.int64)
+        self._order = np.argsort(ids, kind="stable")
+        self._sorted = ids[self._order]
+
+    def get(self, n: int, default: Any = None) -> Any:
+        pos = int(np.searchsorted(self._sorted, n, side="right")) - 1  # the last, as a dict keeps
+        if pos >= 0 and self._sorted[pos] == n:
+            return int(self._order[pos])
+        return default
 
 
 class _SharedDistances(dict):
