@@ -3,12 +3,13 @@
 A library takes minutes to hours to grow; a box left on a shelf invades a few of its regions.
 :func:`refine_library` keeps every region the change leaves alone (array for array) and cuts the
 invaded ones with the generator's own separating-planes step (:class:`RegionGrower`), warm-started
-from the old polytope and its maximum-volume inscribed ellipsoid instead of the joint-limit box,
-with the generator's acceptance test. Only the collisions the change *added* count
+from the old polytope and an ellipsoid inscribed in it (the inertia ellipsoid of uniform samples)
+instead of the joint-limit box, with the generator's acceptance test; its planes cut only the
+coordinates that move the colliding geometries (:func:`subspace_normal`). Only the collisions the change *added* count
 (:class:`ChangeChecker`: in collision in the new scene, free in the one the library was built
 for), so a region keeps what its growth accepted and loses only the new obstacles. A region the
-cut leaves too small is grown again from its seed (``region_meta`` holds it) by the generator's
-outer loop inside its old polytope; interfaces are recomputed only for the pairs of changed
+cut leaves too small is grown again by the generator's next outer iteration inside its old
+polytope (keeping its seed, which ``region_meta`` holds); interfaces are recomputed only for the pairs of changed
 regions (:meth:`RegionLibrary.replace_regions`).
 
 Beyond the IRIS papers: IRIS-NP (Petersen & Tedrake 2023, §III.E) suggests warm-starting from
@@ -33,7 +34,9 @@ from ..geometry.polytope import HPolytope
 from .generator import (
     FastChecker,
     GeneratorParams,
+    Growth,
     RegionGrower,
+    StopReason,
     batched_collisions,
     grow_from,
     limit_worker_threads,
@@ -91,6 +94,56 @@ class ChangeChecker:
         self.lo, self.hi = (np.asarray(x, dtype=float) for x in scene.bounds)
         self.checks = 0
         self.time = 0.0
+        self._coords: dict[int, np.ndarray] = {}  # geometry -> the coordinates that move it
+        self._data = self._gdata = None
+
+    def moving(self, q: np.ndarray) -> np.ndarray | None:
+        """Which coordinates of ``q`` move the geometries of the new pairs in collision at
+        ``q`` ((dim,) bool: the joints supporting their links); None when no new pair collides.
+
+        A collision on such a pair depends on these coordinates only: the change's obstacle
+        in configuration space is a cylinder over the others.
+        """
+        if self._pool is None:
+            return None
+        pin, model, delta, data = self._pin, self.scene.model, self.delta, self._data
+        if data is None:
+            data = self._data = model.createData()
+            self._gdata = pin.GeometryData(delta)
+            info = {g.name: g for g in self.scene.geometries}
+            objs = [info[go.name] for go in delta.geometryObjects]
+            self._joints = [int(g.joint) for g in objs]
+            self._centres = np.array([g.center for g in objs], dtype=float)
+            self._radii = np.array([g.radius + g.pad for g in objs], dtype=float)
+            self._pairs = np.array([(cp.first, cp.second) for cp in delta.collisionPairs])
+        q = np.clip(np.asarray(q, dtype=float), self.lo, self.hi)
+        pin.updateGeometryPlacements(model, data, delta, self._gdata, q)
+        # only pairs whose bounding spheres meet can collide
+        M = [data.oMi[j] for j in range(model.njoints)]
+        R = np.array([m.rotation for m in M])[self._joints]
+        T = np.array([m.translation for m in M])[self._joints]
+        X = np.einsum("gij,gj->gi", R, self._centres) + T
+        a, b = self._pairs[:, 0], self._pairs[:, 1]
+        near = np.linalg.norm(X[a] - X[b], axis=1) <= self._radii[a] + self._radii[b] + 1e-9
+        out = np.zeros(len(q), dtype=bool)
+        hit = False
+        for k in np.flatnonzero(near):
+            if pin.computeCollision(delta, self._gdata, int(k)):
+                hit = True
+                out |= self._geometry_coords(int(a[k])) | self._geometry_coords(int(b[k]))
+        return out if hit else None
+
+    def _geometry_coords(self, g: int) -> np.ndarray:
+        got = self._coords.get(g)
+        if got is None:
+            model = self.scene.model
+            got = np.zeros(model.nq, dtype=bool)
+            for j in model.supports[self.delta.geometryObjects[g].parentJoint]:
+                if j:
+                    jm = model.joints[j]
+                    got[jm.idx_q : jm.idx_q + jm.nq] = True
+            self._coords[g] = got
+        return got
 
     def free(self, Q: np.ndarray) -> np.ndarray:
         """False where a row of ``Q`` (n, dim) collides in the new scene but not in the old one."""
@@ -107,6 +160,37 @@ class ChangeChecker:
         self.scene.counters.valid_checks += len(Q)
         self.time += time.perf_counter() - t0
         return free
+
+
+def subspace_normal(checker: ChangeChecker):
+    """A plane direction for :class:`RegionGrower` (its ``normal``) that cuts only the
+    coordinates the collision depends on (:meth:`ChangeChecker.moving`).
+
+    The new obstacle's set in configuration space is a cylinder ``X × R^o`` over the
+    coordinates ``o`` that do not move the colliding geometries; the point of such a set
+    nearest to the ellipsoid ``(x − c)ᵀ M (x − c)`` has a tangent plane whose normal is zero on
+    ``o``: ``S (q_s − c_s)`` with ``S`` the Schur complement of ``M_oo`` in ``M``. Such a plane
+    cuts the moving coordinates only and keeps the others' whole extent (the ellipsoid's
+    gradient at ``q``, the generator's direction, tilts into them). None (the generator's own
+    direction) when every coordinate moves or none collides.
+    """
+
+    def normal(q: np.ndarray, c: np.ndarray, ATA: np.ndarray) -> np.ndarray | None:
+        s = checker.moving(q)
+        if s is None or s.all() or not s.any():
+            return None
+        o = ~s
+        Mso = ATA[np.ix_(s, o)]
+        schur = ATA[np.ix_(s, s)] - Mso @ np.linalg.solve(ATA[np.ix_(o, o)], Mso.T)
+        g = np.zeros(len(q))
+        g[s] = schur @ (q[s] - c[s])
+        return g
+
+    return normal
+
+
+#: Place the refinement's planes in the colliding geometries' coordinates (subspace_normal).
+SUBSPACE_PLANES = True
 
 
 def delta_geometry(scene: Any, before: Any) -> Any:
@@ -272,13 +356,15 @@ def refine_library(
     :class:`ChangeChecker` (new collisions only). A region without a hit is kept unchanged. An
     invaded region is cut by one separating-planes step of the generator
     (:func:`~ompl_gcscert.regions.generator.grow_from` with one outer iteration), started from the
-    old polytope with its maximum-volume inscribed ellipsoid, rounds and acceptance test as in
-    growth; every plane keeps the region's seed (or, when the change covers it, the ellipsoid's
+    old polytope with the inertia ellipsoid of the screen's samples (:func:`inertia_ellipsoid`),
+    rounds and acceptance test as in growth, the planes in the coordinates the collision depends
+    on (:func:`subspace_normal`); every plane keeps the region's seed (or, when the change covers it, the ellipsoid's
     centre, or the free sample nearest to it) strictly inside. When the cut keeps less than
     ``keep_fraction`` of the screen's samples, ``regrow`` is on and the seed is free, the region
-    is grown again from its seed by the generator's outer loop inside the old polytope (from the
-    old ellipsoid's shape shrunk to fit at the seed: a cut, an ellipsoid step, a cut), on the
-    same change-only oracle, and kept when it holds more of the old volume than the cut. Either
+    is grown again by the generator's next outer iteration inside the old polytope, the cut as
+    its first (the cut's ellipsoid, then separating planes from the old polytope at the test of
+    iteration 1; from its seed in two iterations when the cut did not pass its test or that
+    ellipsoid's centre collides), on the same change-only oracle, and kept when it holds more of the old volume than the cut. Either
     way the result is the old polytope with planes added. A region with no free point left is
     dropped.
 
@@ -531,9 +617,14 @@ def _fill(
     z = X[int(np.argmax(np.min(P.b - X @ P.A.T, axis=1)))]
     fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
     checks0 = checker.checks
-    grower = RegionGrower(scene, z, params, rng, checker=checker)
+    grower = RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker))
     got = grow_from(
-        grower, z.copy(), _metric(max(fit, 1e-3) * C), start=P, iterations=REGROW_ITERATIONS
+        grower,
+        z.copy(),
+        _metric(max(fit, 1e-3) * C),
+        start=P,
+        iterations=FILL_ITERATIONS,
+        ellipsoid=_sampled_ellipsoid(screen.samples),
     )
     share = float(np.mean(got.polytope.contains(screen.samples)))
     if share < FILL_MIN_SHARE:
@@ -582,11 +673,12 @@ def reconnect_regions(
         fit = max(min(float(r), float(np.min(P.b - P.A @ z))), 1e-3)
         checks0 = checker.checks
         grown = grow_from(
-            RegionGrower(scene, z, params, rng, checker=checker),
+            RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker)),
             z.copy(),
             np.eye(len(z)) / fit**2,
             start=P,
             iterations=REGROW_ITERATIONS,
+            ellipsoid=_ellipsoid,
         )
         if not grown.polytope.contains(z):
             return None
@@ -667,6 +759,70 @@ def reconnect_regions(
 #: Outer iterations of a regrowth inside the old polytope (cut, ellipsoid step, cut).
 REGROW_ITERATIONS = 2
 
+#: Outer iterations of a fill (as a regrowth).
+FILL_ITERATIONS = 2
+
+
+#: Clarabel tolerance of the refinement's ellipsoid programs: their ellipsoids only place planes
+#: (and are checked where it matters: a new centre must be free), so 1e-4 (relative log-volume
+#: ~4e-5 from the 1e-8 optimum on bimanual_shelf) instead of the default 1e-8, ~40 % faster.
+ELLIPSOID_TOL = 1e-4
+
+
+def _ellipsoid(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The maximum-volume inscribed ellipsoid ``(C, c)`` of ``{A x <= b}`` at ``ELLIPSOID_TOL``."""
+    from ..geometry.clarabel import clarabel_settings
+    from ..geometry.convex import max_volume_inscribed_ellipsoid
+
+    return max_volume_inscribed_ellipsoid(A, b, settings=clarabel_settings(ELLIPSOID_TOL))
+
+
+#: Start a cut from the inertia ellipsoid of the screen's samples instead of the maximum-volume
+#: inscribed one (one ellipsoid program less per invaded region).
+INERTIA_START = True
+
+
+def inertia_ellipsoid(P: HPolytope, X: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """An ellipsoid ``(C, c)`` inscribed in ``P`` with the shape of the samples ``X`` (uniform in
+    ``P``, (n, dim)): centre their mean, shape their covariance's square root, scaled to touch
+    the nearest row. It has the orientation and proportions the maximum-volume inscribed
+    ellipsoid approximates, from a covariance instead of a conic program (for a uniform
+    distribution on an ellipsoid the two coincide). None for fewer than ``4 dim`` samples or a
+    degenerate covariance."""
+    n, d = X.shape
+    if n < 4 * d:
+        return None
+    c = X.mean(axis=0)
+    w, V = np.linalg.eigh(np.cov(X, rowvar=False))
+    if not (w.min() > 1e-12 * max(w.max(), 1e-300)) or not P.contains(c):
+        return None
+    S = (V * np.sqrt(w)) @ V.T
+    scale = float(np.min((P.b - P.A @ c) / np.linalg.norm(P.A @ S, axis=1)))
+    if not scale > 0:
+        return None
+    return scale * S, c
+
+
+#: Samples per dimension a polytope must hold for :func:`_sampled_ellipsoid` to use their
+#: inertia ellipsoid instead of an ellipsoid program.
+SAMPLED_ELLIPSOID_MIN = 10
+
+
+def _sampled_ellipsoid(X: np.ndarray):
+    """An ``ellipsoid(A, b)`` for :func:`grow_from`: the inertia ellipsoid of the samples ``X``
+    (uniform in a polytope containing ``{A x <= b}``, so uniform in it too) that lie in it when
+    they are at least ``SAMPLED_ELLIPSOID_MIN`` per dimension, else the ellipsoid program."""
+
+    def ellipsoid(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        Q = HPolytope(A, b)
+        inside = X[Q.contains(X)] if len(X) else X
+        got = None
+        if len(inside) >= SAMPLED_ELLIPSOID_MIN * Q.dim:
+            got = inertia_ellipsoid(Q, inside)
+        return got if got is not None else _ellipsoid(A, b)
+
+    return ellipsoid
+
 
 def _metric(C: np.ndarray) -> np.ndarray:
     """``AᵀA`` of the ellipsoid ``{C u + c : |u| <= 1}`` (the generator's metric)."""
@@ -685,6 +841,10 @@ def _checker(scene: Any, before: Any, threads: int) -> ChangeChecker:
     if hit is None or hit.scene is not scene or hit.before is not before:
         hit = _CHECKERS[key] = ChangeChecker(scene, before, threads)
     return hit
+
+
+def _normal(checker: ChangeChecker):
+    return subspace_normal(checker) if SUBSPACE_PLANES else None
 
 
 def _workers(jobs: int | None, n: int) -> int:
@@ -720,13 +880,12 @@ def _cut_region(
     keep_fraction: float,
 ) -> tuple[HPolytope, np.ndarray, dict[str, Any]] | None:
     """``P`` cut from itself, or regrown in it from its ``seed`` (see refine_library), with the
-    shape ``C`` of P's maximum-volume inscribed ellipsoid; None when no point of P is free of the
+    shape ``C`` of the ellipsoid inscribed in P the cut starts from; None when no point of P is free of the
     change."""
-    from ..geometry.convex import max_volume_inscribed_ellipsoid
-
     dim = P.dim
     try:
-        C, c = max_volume_inscribed_ellipsoid(P.A, P.b)
+        got = inertia_ellipsoid(P, screen.samples) if INERTIA_START else None
+        C, c = got if got is not None else _ellipsoid(P.A, P.b)
         ATA = _metric(C)
     except (ValueError, RuntimeError, np.linalg.LinAlgError):
         c, r = P.chebyshev()
@@ -760,21 +919,20 @@ def _cut_region(
         return float(np.mean(Q.contains(screen.samples))) if len(screen.samples) else 1.0
 
     checks0 = checker.checks
-    grower = RegionGrower(scene, z, params, rng, checker=checker)
+    grower = RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker))
     got = grow_from(grower, c, ATA, start=P, iterations=1)
     how, share = "cut", kept(got.polytope)
     if share < keep_fraction and label == "seed" and got.polytope is not P:
-        # too little kept: grow the region again from its seed inside the old polytope, from the
-        # old ellipsoid's shape shrunk to fit there, with an ellipsoid step between two cuts
-        fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
-        again = grow_from(
-            RegionGrower(scene, z, params, rng, checker=checker),
-            z.copy(),
-            _metric(max(fit, 1e-3) * C),
-            start=P,
-            iterations=REGROW_ITERATIONS,
-        )
-        if kept(again.polytope) > share:
+        # too little kept: the generator's next outer iteration, with the cut as its first one
+        # (the cut's maximum-volume inscribed ellipsoid, then separating planes from the old
+        # polytope again, every plane keeping the seed inside); when the cut did not pass its
+        # test or that ellipsoid's centre collides, grown again from the seed (two iterations)
+        again = None
+        if REGROW_AFTER_CUT and got.tests[-1]:
+            again = _regrow_after_cut(P, got, z, scene, checker, params, rng, screen.samples)
+        if again is None:
+            again = _regrow_from_seed(P, C, got, z, scene, checker, params, rng)
+        if again is not None and kept(again.polytope) > share:
             got, how, share = again, "regrown", kept(again.polytope)
     return (
         got.polytope,
@@ -784,6 +942,61 @@ def _cut_region(
             **_growth_meta(got, P, checker.checks - checks0, share),
             "containment": label,
         },
+    )
+
+
+#: Regrow a cut region by continuing the cut (its ellipsoid, one more pass) instead of growing
+#: it again from its seed (two passes).
+REGROW_AFTER_CUT = True
+
+
+def _regrow_from_seed(P, C, cut, z, scene, checker, params, rng) -> Growth | None:
+    """Grow again from the seed ``z`` inside ``P`` (old ellipsoid shape ``C`` shrunk to fit)."""
+    fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
+    return grow_from(
+        RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker)),
+        z.copy(),
+        _metric(max(fit, 1e-3) * C),
+        start=P,
+        iterations=REGROW_ITERATIONS,
+        ellipsoid=_ellipsoid,
+    )
+
+
+def _regrow_after_cut(
+    P: HPolytope,
+    cut: Growth,
+    z: np.ndarray,
+    scene: Any,
+    checker: ChangeChecker,
+    params: GeneratorParams,
+    rng: np.random.Generator,
+    X: np.ndarray,
+) -> Growth | None:
+    """The generator's second outer iteration after the cut of ``P`` (its first): the cut's
+    maximum-volume inscribed ellipsoid, then the separating-planes step from ``P`` again with
+    the test of outer iteration 1, every plane keeping ``z`` inside (the ellipsoid from the
+    screen's samples ``X`` in the cut when they are enough: :func:`_sampled_ellipsoid`). None
+    when the ellipsoid program fails or its centre collides (the generator stops there too)."""
+    t_e = time.perf_counter()
+    try:
+        C1, c1 = _sampled_ellipsoid(X)(cut.polytope.A, cut.polytope.b)
+        ATA = _metric(C1)
+    except (ValueError, RuntimeError, np.linalg.LinAlgError):
+        return None
+    ell = time.perf_counter() - t_e
+    c1 = np.asarray(c1, dtype=float)
+    if not checker.free(c1[None, :])[0]:
+        return None
+    grower = RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker))
+    Q, passed, rounds, fraction = grower.separating_planes(1, c1, ATA, start=P)
+    return Growth(
+        Q,
+        (*cut.tests, bool(passed)),
+        cut.rounds + rounds,
+        cut.ellipsoid_time + ell,
+        StopReason.ITERATIONS,
+        float(fraction),
     )
 
 
