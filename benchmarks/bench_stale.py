@@ -2,7 +2,7 @@
 
 Run: ``PYTHONPATH=$PWD .venv/bin/python benchmarks/bench_stale.py [--scenes panda_shelf
 bimanual_shelf] [--k 1 3 10] [--queries 6] [--time 5] [--ref-time 10] [--seed 0]
-[--rebuild panda_shelf] [--rebuild-record FILE] [--out results/stale]``
+[--rebuild panda_shelf] [--rebuild-record FILE] [--write-rebuild-record FILE] [--out results/stale]``
 
 For each scene and each k, k obstacles (boxes and cylinders of 3–12 cm) are added to the scene at
 run time (``Scene.with_obstacles``), deterministically from ``--seed``: even-numbered ones block a
@@ -249,6 +249,50 @@ def time_rebuild(lib: RegionLibrary, scene, jobs: int | None, queries: list[Quer
         "method": f"measured (grow_library, jobs={jobs})",
         "connected": sum(new.connects(np.array(q.start), np.array(q.goal)) for q in queries),
     }
+
+
+def write_rebuild_record(name: str, args: argparse.Namespace, path: Path) -> dict:
+    """Time a full serial rebuild of ``name``'s library on the largest k's changed scene (the
+    obstacles of this benchmark's ``--seed``) in this process, wall and CPU seconds, and write
+    the record ``--rebuild-record`` reads (``--write-rebuild-record``; nothing else runs)."""
+    scene = load_scene(name)
+    lib = RegionLibrary.load(scene.default_library, scene)
+    queries = pick_queries(scene, lib, args.queries, args.seed)
+    tables = place_obstacles(
+        scene, queries, [task_path(lib, q) for q in queries], max(args.k), args.seed
+    )
+    changed = scene.with_obstacles(tables)
+    seeds = {}
+    for i, m in enumerate(lib.region_meta):
+        q = np.asarray(m["seed"], dtype=float)
+        if changed.is_valid(q) and changed.clearance(q) > 0:
+            seeds[f"{m.get('name') or 'seed'}#{i}"] = q
+    print(f"{name}: rebuilding {len(seeds)} of {len(lib.regions)} regions, serially", flush=True)
+    t, c = time.perf_counter(), time.process_time()
+    new = grow_library(
+        changed,
+        seeds,
+        library_params(lib),
+        seed=int(lib.meta.get("root_seed", 0)),
+        progress=True,
+        executor="serial",
+    )
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    pairs = grasp_queries(changed, lib)
+    rec = {
+        "wall": wall,
+        "cpu": cpu,
+        "regions": len(new.regions),
+        "grow_time": new.meta["grow_time"],
+        "graph_time": new.meta["graph_time"],
+        "seeds": len(seeds),
+        "connected": int(sum(new.connects(np.array(q.start), np.array(q.goal)) for q in pairs)),
+        "pairs": len(pairs),
+        "obstacles": tables,
+    }
+    path.write_text(json.dumps(rec, indent=1, default=_json))
+    print(f"{name}: rebuild {wall:.0f} s wall, {cpu:.0f} s CPU -> {path}", flush=True)
+    return rec
 
 
 def read_rebuild_record(path: Path | None, obstacles: list[dict]) -> dict | None:
@@ -577,6 +621,14 @@ def main() -> None:
         "are computed against it (wall/wall and CPU/CPU) for the scene whose obstacles it names",
     )
     ap.add_argument(
+        "--write-rebuild-record",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="only time a serial rebuild of the (one) scene's library on the largest k's changed "
+        "scene, wall and CPU seconds, and write the record --rebuild-record reads",
+    )
+    ap.add_argument(
         "--regrow-sample",
         type=int,
         default=4,
@@ -590,6 +642,11 @@ def main() -> None:
     )
     ap.add_argument("--out", type=Path, default=ROOT / "results" / "stale")
     args = ap.parse_args()
+    if args.write_rebuild_record is not None:
+        if len(args.scenes) != 1:
+            raise SystemExit("--write-rebuild-record: name one scene (--scenes NAME)")
+        write_rebuild_record(args.scenes[0], args, args.write_rebuild_record)
+        return
     args.out = args.out.resolve()  # jobs run in a temporary folder: library paths must be absolute
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
