@@ -34,7 +34,10 @@ largest k from the library's recorded seeds and settings over local processes, w
 ``gcscert build-library`` runs); for other scenes the rebuild time is the one the library's
 header records (growth wall time over all its builds plus the graph step) and a same-session
 estimate from regrowing ``--regrow-sample`` regions serially. Timings on a shared machine are
-indicative; the ratios are measured side by side in one run.
+indicative; the ratios are measured side by side in one run. A rebuild too long to repeat with
+every run (bimanual_shelf: ~30 min of one core) is measured once by ``--write-rebuild-record
+FILE`` (serial, in one process, wall and CPU seconds; nothing else runs) and read back by
+``--rebuild-record FILE``, which compares wall with wall and CPU with CPU.
 
 Results: ``<out>/stale.json`` and ``<out>/stale.md`` (tables), the benchmark folders of every
 (scene, k, group) with their Planner Arena databases, and ``<out>/<scene>_k<k>.toml`` (the
