@@ -227,13 +227,19 @@ def refine_params(lib: RegionLibrary, args: argparse.Namespace):
     )
 
 
-def time_rebuild(lib: RegionLibrary, scene, jobs: int | None, queries: list[Query]) -> dict:
-    """A full rebuild on ``scene`` from the library's recorded seeds and settings (processes)."""
+def free_seeds(lib: RegionLibrary, scene) -> dict[str, np.ndarray]:
+    """The library's recorded region seeds that are still free in ``scene`` (name#index -> q)."""
     seeds = {}
     for i, m in enumerate(lib.region_meta):
         q = np.asarray(m["seed"], dtype=float)
         if scene.is_valid(q) and scene.clearance(q) > 0:
             seeds[f"{m.get('name') or 'seed'}#{i}"] = q
+    return seeds
+
+
+def time_rebuild(lib: RegionLibrary, scene, jobs: int | None, queries: list[Query]) -> dict:
+    """A full rebuild on ``scene`` from the library's recorded seeds and settings (processes)."""
+    seeds = free_seeds(lib, scene)
     t = time.perf_counter()
     new = grow_library(
         scene,
@@ -265,11 +271,7 @@ def write_rebuild_record(name: str, args: argparse.Namespace, path: Path) -> dic
         scene, queries, [task_path(lib, q) for q in queries], max(args.k), args.seed
     )
     changed = scene.with_obstacles(tables)
-    seeds = {}
-    for i, m in enumerate(lib.region_meta):
-        q = np.asarray(m["seed"], dtype=float)
-        if changed.is_valid(q) and changed.clearance(q) > 0:
-            seeds[f"{m.get('name') or 'seed'}#{i}"] = q
+    seeds = free_seeds(lib, changed)
     print(f"{name}: rebuilding {len(seeds)} of {len(lib.regions)} regions, serially", flush=True)
     t, c = time.perf_counter(), time.process_time()
     new = grow_library(

@@ -245,19 +245,24 @@ def test_reconnect_seeds_a_bridge_off_a_blocked_interface_centre():
         assert not any(np.allclose(z, F.center) for F in lost)  # a sample, not the centre
 
 
-def test_planes_of_the_refinement_cut_only_the_coordinates_the_collision_moves():
+def _ball_at_link3(scene, q: np.ndarray, radius: float) -> dict:
+    """A sphere obstacle table centred on panda_link3's bounding sphere at ``q`` (m)."""
     import pinocchio as pin
 
-    from ompl_gcscert.regions.refine import subspace_normal
-
-    scene = load_scene("panda_shelf")
-    q = scene.named("home")
     names = [go.name for go in scene.geom_model.geometryObjects]
     info = scene.geometries[names.index("panda_link3_0")]
     pin.forwardKinematics(scene.model, scene.data, q)
     M = scene.data.oMi[info.joint]
     at = np.asarray(M.rotation) @ info.center + np.asarray(M.translation)
-    ball = {"name": "ball", "shape": "sphere", "radius": 0.03, "xyz": [float(x) for x in at]}
+    return {"name": "ball", "shape": "sphere", "radius": radius, "xyz": [float(x) for x in at]}
+
+
+def test_planes_of_the_refinement_cut_only_the_coordinates_the_collision_moves():
+    from ompl_gcscert.regions.refine import subspace_normal
+
+    scene = load_scene("panda_shelf")
+    q = scene.named("home")
+    ball = _ball_at_link3(scene, q, 0.03)
     checker = ChangeChecker(scene.with_obstacles(ball), scene)
     assert not checker.free(q)[0]
     s = checker.moving(q)
@@ -279,20 +284,13 @@ def test_planes_of_the_refinement_cut_only_the_coordinates_the_collision_moves()
 
 
 def test_a_cut_in_the_colliding_coordinates_keeps_more_of_the_region():
-    import pinocchio as pin
-
     from ompl_gcscert.regions.generator import RegionGrower, grow_from
     from ompl_gcscert.regions.refine import inertia_ellipsoid, subspace_normal
 
     scene = load_scene("panda_shelf")
     lib = RegionLibrary.load(scene.default_library, scene)
     q = scene.named("home")
-    names = [go.name for go in scene.geom_model.geometryObjects]
-    info = scene.geometries[names.index("panda_link3_0")]
-    pin.forwardKinematics(scene.model, scene.data, q)
-    M = scene.data.oMi[info.joint]
-    at = np.asarray(M.rotation) @ info.center + np.asarray(M.translation)
-    ball = {"name": "ball", "shape": "sphere", "radius": 0.05, "xyz": [float(x) for x in at]}
+    ball = _ball_at_link3(scene, q, 0.05)
     changed = scene.with_obstacles(ball)
     screens = screen_regions(lib, changed, scene, samples=600, params=FAST)
     # the five most invaded regions that keep at least half their volume free
