@@ -841,6 +841,9 @@ class StackedPolytopes:
         object.__setattr__(self, "A_all", A)
         object.__setattr__(self, "b_all", b)
         object.__setattr__(self, "offsets", off)
+        ends = np.append(off[1:], A.shape[0])
+        ends.setflags(write=False)
+        object.__setattr__(self, "_ends", ends)  # one past each region's last row
 
     @property
     def n_regions(self) -> int:
@@ -875,6 +878,22 @@ class StackedPolytopes:
     def memberships(self, x: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
         """Which regions contain the point ``x (d,)`` up to ``tol``; ``(R,)`` bool, one matmul."""
         return self.violations(x) <= tol
+
+    def memberships_among(
+        self, x: ArrayLike, regions: ArrayLike, tol: float = DEFAULT_TOL
+    ) -> NDArray[np.bool_]:
+        """:meth:`memberships` of ``x (d,)`` checked on the rows of ``regions`` only (indices);
+        ``(R,)`` bool, False for every other region (a prefilter, e.g. bounding boxes, chose
+        ``regions``)."""
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape != (self.A_all.shape[1],):
+            raise ValueError(f"x must have shape ({self.A_all.shape[1]},); got {x.shape}")
+        out = np.zeros(self.n_regions, dtype=bool)
+        A, b, off, ends = self.A_all, self.b_all, self.offsets, self._ends
+        for r in np.asarray(regions, dtype=np.intp).tolist():
+            s, e = off[r], ends[r]
+            out[r] = float(np.max(A[s:e] @ x - b[s:e])) <= tol
+        return out
 
     def memberships_batch(self, X: ArrayLike, tol: float = DEFAULT_TOL) -> NDArray[np.bool_]:
         """Region memberships of points ``X (n, d)``; ``(n, R)`` bool, chunked over points."""

@@ -437,13 +437,7 @@ class RegionLibrary:
         lo, hi = boxes
         pad = tol + BOX_SLACK  # the boxes come from LPs: a point on a facet may sit just outside
         near = np.flatnonzero(np.all((q >= lo - pad) & (q <= hi + pad), axis=1))
-        out = np.zeros(len(self.regions), dtype=bool)
-        A, b, off = self._stack.A_all, self._stack.b_all, self._stack.offsets
-        ends = np.append(off[1:], len(b))
-        for r in near.tolist():
-            s, e = off[r], ends[r]
-            out[r] = float(np.max(A[s:e] @ q - b[s:e])) <= tol
-        return out
+        return self._stack.memberships_among(q, near, tol)
 
     def memberships_batch(self, Q: np.ndarray, tol: float = 1e-9) -> np.ndarray:
         """Region memberships of the rows of ``Q``: bool array (n, regions)."""

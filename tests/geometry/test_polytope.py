@@ -534,8 +534,11 @@ def test_stack_memberships_match_contains():
     X = np.vstack([rng.uniform(-1.2, 1.2, (500, d)), shared_face(d).sample("area", 20, rng)])
     expect = np.stack([p.contains(X) for p in polys], axis=1)
     assert expect.any() and not expect.all()
+    every, some = np.arange(len(polys)), np.arange(0, len(polys), 3)
     for x, e in zip(X, expect):
         np.testing.assert_array_equal(S.memberships(x), e)
+        np.testing.assert_array_equal(S.memberships_among(x, every), e)
+        np.testing.assert_array_equal(S.memberships_among(x, some), e & np.isin(every, some))
     np.testing.assert_array_equal(S.memberships_batch(X), expect)
     with pytest.raises(ValueError):
         S.memberships(np.zeros(d + 1))
