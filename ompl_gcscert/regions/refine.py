@@ -119,10 +119,9 @@ class ChangeChecker:
         q = np.clip(np.asarray(q, dtype=float), self.lo, self.hi)
         pin.updateGeometryPlacements(model, data, delta, self._gdata, q)
         # only pairs whose bounding spheres meet can collide
-        M = [data.oMi[j] for j in range(model.njoints)]
-        R = np.array([m.rotation for m in M])[self._joints]
-        T = np.array([m.translation for m in M])[self._joints]
-        X = np.einsum("gij,gj->gi", R, self._centres) + T
+        oMi = data.oMi.tolist()  # indexing the vector makes a new wrapper per joint
+        H = np.array([oMi[j].homogeneous for j in self._joints])
+        X = np.einsum("gij,gj->gi", H[:, :3, :3], self._centres) + H[:, :3, 3]
         a, b = self._pairs[:, 0], self._pairs[:, 1]
         near = np.linalg.norm(X[a] - X[b], axis=1) <= self._radii[a] + self._radii[b] + 1e-9
         out = np.zeros(len(q), dtype=bool)
@@ -617,7 +616,7 @@ def _fill(
     z = X[int(np.argmax(np.min(P.b - X @ P.A.T, axis=1)))]
     fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
     checks0 = checker.checks
-    grower = RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker))
+    grower = _grower(scene, z, params, rng, checker)
     got = grow_from(
         grower,
         z.copy(),
@@ -673,7 +672,7 @@ def reconnect_regions(
         fit = max(min(float(r), float(np.min(P.b - P.A @ z))), 1e-3)
         checks0 = checker.checks
         grown = grow_from(
-            RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker)),
+            _grower(scene, z, params, rng, checker),
             z.copy(),
             np.eye(len(z)) / fit**2,
             start=P,
@@ -843,8 +842,13 @@ def _checker(scene: Any, before: Any, threads: int) -> ChangeChecker:
     return hit
 
 
-def _normal(checker: ChangeChecker):
-    return subspace_normal(checker) if SUBSPACE_PLANES else None
+def _grower(
+    scene: Any, z: np.ndarray, params: GeneratorParams, rng: np.random.Generator, checker: ChangeChecker
+) -> RegionGrower:
+    """The refinement's separating-planes step from ``z``: the change-only oracle ``checker``,
+    planes in the colliding coordinates (:func:`subspace_normal`, with ``SUBSPACE_PLANES``)."""
+    normal = subspace_normal(checker) if SUBSPACE_PLANES else None
+    return RegionGrower(scene, z, params, rng, checker=checker, normal=normal)
 
 
 def _workers(jobs: int | None, n: int) -> int:
@@ -919,7 +923,7 @@ def _cut_region(
         return float(np.mean(Q.contains(screen.samples))) if len(screen.samples) else 1.0
 
     checks0 = checker.checks
-    grower = RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker))
+    grower = _grower(scene, z, params, rng, checker)
     got = grow_from(grower, c, ATA, start=P, iterations=1)
     how, share = "cut", kept(got.polytope)
     if share < keep_fraction and label == "seed" and got.polytope is not P:
@@ -954,7 +958,7 @@ def _regrow_from_seed(P, C, cut, z, scene, checker, params, rng) -> Growth | Non
     """Grow again from the seed ``z`` inside ``P`` (old ellipsoid shape ``C`` shrunk to fit)."""
     fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
     return grow_from(
-        RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker)),
+        _grower(scene, z, params, rng, checker),
         z.copy(),
         _metric(max(fit, 1e-3) * C),
         start=P,
@@ -988,7 +992,7 @@ def _regrow_after_cut(
     c1 = np.asarray(c1, dtype=float)
     if not checker.free(c1[None, :])[0]:
         return None
-    grower = RegionGrower(scene, z, params, rng, checker=checker, normal=_normal(checker))
+    grower = _grower(scene, z, params, rng, checker)
     Q, passed, rounds, fraction = grower.separating_planes(1, c1, ATA, start=P)
     return Growth(
         Q,
