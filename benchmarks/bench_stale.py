@@ -237,26 +237,38 @@ def free_seeds(lib: RegionLibrary, scene) -> dict[str, np.ndarray]:
     return seeds
 
 
-def time_rebuild(lib: RegionLibrary, scene, jobs: int | None, queries: list[Query]) -> dict:
-    """A full rebuild on ``scene`` from the library's recorded seeds and settings (processes)."""
+def time_rebuild(
+    lib: RegionLibrary,
+    scene,
+    jobs: int | None,
+    queries: list[Query],
+    *,
+    serial: bool = False,
+    progress: bool = False,
+) -> dict:
+    """A full rebuild on ``scene`` from the library's recorded seeds and settings: over local
+    processes, or ``serial`` in this process (then its CPU seconds are measured too)."""
     seeds = free_seeds(lib, scene)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     new = grow_library(
         scene,
         seeds,
         library_params(lib),
         seed=int(lib.meta.get("root_seed", 0)),
-        progress=False,
-        jobs=jobs,
+        progress=progress,
+        **({"executor": "serial"} if serial else {"jobs": jobs}),
     )
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
     return {
-        "seconds": time.perf_counter() - t,
+        "seconds": wall,
+        **({"cpu_seconds": cpu} if serial else {}),  # the workers' CPU is not this process's
         "regions": len(new.regions),
+        "seeds": len(seeds),
         "seeds_in_collision": len(lib.regions) - len(seeds),
         "grow_time": new.meta["grow_time"],
         "graph_time": new.meta["graph_time"],
-        "method": f"measured (grow_library, jobs={jobs})",
-        "connected": sum(new.connects(np.array(q.start), np.array(q.goal)) for q in queries),
+        "method": "measured (grow_library, serial)" if serial else f"measured (grow_library, jobs={jobs})",
+        "connected": int(sum(new.connects(np.array(q.start), np.array(q.goal)) for q in queries)),
     }
 
 
@@ -271,32 +283,18 @@ def write_rebuild_record(name: str, args: argparse.Namespace, path: Path) -> dic
         scene, queries, [task_path(lib, q) for q in queries], max(args.k), args.seed
     )
     changed = scene.with_obstacles(tables)
-    seeds = free_seeds(lib, changed)
-    print(f"{name}: rebuilding {len(seeds)} of {len(lib.regions)} regions, serially", flush=True)
-    t, c = time.perf_counter(), time.process_time()
-    new = grow_library(
-        changed,
-        seeds,
-        library_params(lib),
-        seed=int(lib.meta.get("root_seed", 0)),
-        progress=True,
-        executor="serial",
-    )
-    wall, cpu = time.perf_counter() - t, time.process_time() - c
     pairs = grasp_queries(changed, lib)
+    print(f"{name}: rebuilding {len(lib.regions)} regions' still-free seeds, serially", flush=True)
+    got = time_rebuild(lib, changed, 1, pairs, serial=True, progress=True)
     rec = {
-        "wall": wall,
-        "cpu": cpu,
-        "regions": len(new.regions),
-        "grow_time": new.meta["grow_time"],
-        "graph_time": new.meta["graph_time"],
-        "seeds": len(seeds),
-        "connected": int(sum(new.connects(np.array(q.start), np.array(q.goal)) for q in pairs)),
+        "wall": got["seconds"],
+        "cpu": got["cpu_seconds"],
+        **{k: got[k] for k in ("regions", "grow_time", "graph_time", "seeds", "connected")},
         "pairs": len(pairs),
         "obstacles": tables,
     }
     path.write_text(json.dumps(rec, indent=1, default=_json))
-    print(f"{name}: rebuild {wall:.0f} s wall, {cpu:.0f} s CPU -> {path}", flush=True)
+    print(f"{name}: rebuild {rec['wall']:.0f} s wall, {rec['cpu']:.0f} s CPU -> {path}", flush=True)
     return rec
 
 
