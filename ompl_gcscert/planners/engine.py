@@ -59,7 +59,7 @@ ENGINE_MEMO = 4096
 # Its rejections come early in bisection order (on bimanual_shelf's first answers, 97 % within
 # the first 15 checks), while a free segment spends every check and its certificate follows
 # anyway: 63 checks cost ~15 % of the first answer's time for nothing.
-PRESCREEN_CHECKS = 16
+PRESCREEN_CHECKS = 15
 #: The direct route (:meth:`CertifiedEngine._direct`): via points tried per radius (rad / m)
 #: around a failure, and how deep the via points of via points go.
 DIRECT_RADII, DIRECT_TRIALS, DIRECT_DEPTH = (0.05, 0.1, 0.2, 0.4, 0.8), 8, 3
@@ -263,10 +263,10 @@ class CertifiedEngine:
     ) -> tuple[float, np.ndarray] | None:
         """First colliding point of boolean checks along ``a → b`` (bisection order), or None.
 
-        At most ``PRESCREEN_CHECKS`` - 1 checks spaced ``step`` (rad / m) apart, or more widely on
-        a long segment; returns ``(t, q)`` with ``q = a + t (b - a)`` in collision, or None when
+        At most ``PRESCREEN_CHECKS`` checks spaced ``step`` (rad / m) apart, or more widely on a
+        long segment; returns ``(t, q)`` with ``q = a + t (b - a)`` in collision, or None when
         every check passes (which proves nothing)."""
-        n = min(PRESCREEN_CHECKS, int(np.linalg.norm(b - a) / step))
+        n = min(PRESCREEN_CHECKS + 1, int(np.linalg.norm(b - a) / step))  # n - 1 inner points
         if n < 2:
             return None
         for t in _bisection_order(n):

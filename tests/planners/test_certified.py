@@ -300,7 +300,7 @@ def test_prescreen_rejects_only_segments_through_a_collision(scene):
     n0 = scene.counters.valid_checks
     assert eng.prescreen(*free, 0.05) is None
     # a free segment 4.2 long at 0.05 spacing: 15 checks (coarsest first), not 83
-    assert scene.counters.valid_checks - n0 == PRESCREEN_CHECKS - 1 == 15
+    assert scene.counters.valid_checks - n0 == PRESCREEN_CHECKS == 15
     assert eng.certify(*free).certified
     # off: the certificate alone decides, and it rejects the wall segment too
     off = CertifiedEngine(_library(scene), scene, PlannerParams(prescreen=0.0))
