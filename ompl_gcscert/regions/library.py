@@ -201,6 +201,7 @@ class RegionLibrary:
         added: Sequence[HPolytope] = (),
         added_meta: Sequence[dict[str, Any]] | None = None,
         added_within: Sequence[int | None] | None = None,
+        added_partners: Sequence[Sequence[int] | None] | None = None,
         executor: Any = "auto",
     ) -> RegionLibrary:
         """A library with the regions ``changed`` (index → polytope) replaced, the others kept,
@@ -215,7 +216,9 @@ class RegionLibrary:
         ``added_within[k] = i`` is region ``i``'s old polytope with rows added: it can meet only
         region ``i``, ``i``'s old partners (interfaces and contacts) and the regions added within
         those, it takes ``i``'s old box, and the Chebyshev ball of ``i``'s old interface with a
-        partner is kept in the same way.
+        partner is kept in the same way. An added region ``k`` with ``added_partners[k]`` (and
+        no ``added_within``) can meet only those regions of this library and the other added
+        regions: its pairs with every other region are not looked at.
 
         Parameters
         ----------
@@ -228,6 +231,10 @@ class RegionLibrary:
         added_within : sequence of int or None, optional
             Per added region, the old region whose polytope it is with rows added (its first
             rows are that region's), or None (then every region is a possible partner).
+        added_partners : sequence of (sequence of int) or None, optional
+            Per added region, regions of this library that include every one it can meet (the
+            caller's proof, e.g. the regions that lie in old regions meeting one it was grown
+            in), or None.
         executor : Executor, "auto" or None
             Where the boxes and classifications run (as the constructor's); None: this process.
         """
@@ -246,6 +253,17 @@ class RegionLibrary:
         within = list(added_within) if added_within is not None else [None] * len(added)
         if len(within) != len(added):
             raise ValueError(f"{len(within)} added_within entries for {len(added)} added regions")
+        given = list(added_partners) if added_partners is not None else [None] * len(added)
+        if len(given) != len(added):
+            raise ValueError(f"{len(given)} added_partners entries for {len(added)} added regions")
+        # limit[w]: the regions of this library an added region w can meet, when the caller knows
+        limit: dict[int, set[int]] = {}
+        for k, js in enumerate(given):
+            if js is not None and within[k] is None:
+                js = {int(j) for j in js}
+                if any(not 0 <= j < n_old for j in js):
+                    raise ValueError(f"added region {k}: a partner is not one of the {n_old} regions")
+                limit[n_old + k] = js
         # origin[w]: the old region whose polytope region w is with rows added (w itself when
         # unchanged or shrunk; the region it was added within)
         origin: dict[int, int] = {i: i for i in range(n_old) if i not in changed or i in shrunk}
@@ -304,9 +322,14 @@ class RegionLibrary:
                 near = old_partners[origin[i]] | {origin[i]}
                 cand = (near | {w for j in near for w in added_in.get(j, ())}) - {i}
                 partners = out._box_partners(i, np.array(sorted(cand), dtype=np.int64), lo, hi)
+            elif i in limit:  # the caller's partners and the added regions
+                cand = (limit[i] | set(range(n_old, n))) - {i}
+                partners = out._box_partners(i, np.array(sorted(cand), dtype=np.int64), lo, hi)
             else:
                 partners = out._box_partners(i, np.delete(np.arange(n), i), lo, hi)
             pairs.update((min(i, v), max(i, v)) for v in partners)
+        # an added region with given partners meets no other region of this library
+        pairs = {(u, v) for u, v in pairs if v not in limit or u >= n_old or u in limit[v]}
         interfaces = [F for F in self.interfaces if F.u not in changed and F.v not in changed]
         contacts = [c for c in self.contacts if c.u not in changed and c.v not in changed]
         todo = []

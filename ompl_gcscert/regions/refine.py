@@ -55,6 +55,7 @@ __all__ = [
     "built_for_scene",
     "delta_geometry",
     "library_params",
+    "lineage_partners",
     "reconnect_regions",
     "refine_library",
     "screen_regions",
@@ -514,6 +515,9 @@ def refine_library(
                 {},
                 added=[F for F, _ in repairs],
                 added_meta=[m for _, m in repairs],
+                added_partners=[
+                    lineage_partners(library, out, int(m["from_region"])) for _, m in repairs
+                ],
                 executor=None if _workers(jobs, len(library.regions)) == 1 else "auto",
             )
     t_rec = time.perf_counter() - t_rec
@@ -753,6 +757,29 @@ def reconnect_regions(
     if got:
         log.info("refine: %d regions added to reconnect the graph", len(got))
     return got
+
+
+def lineage_partners(library: RegionLibrary, out: RegionLibrary, w: int) -> list[int]:
+    """The regions of ``out`` (a refinement of ``library``: region ``j`` lies in ``library``'s
+    region ``j``, an added one in its ``from_region``) that can meet a region grown inside
+    ``library``'s region ``w``: those lying in ``w`` or in a region that met ``w`` (an interface,
+    a contact, or a pair whose classification failed). Two sets lying in old regions that did
+    not meet do not meet either."""
+    near = {int(w)}
+    for F in [*library.interfaces, *library.contacts]:
+        if w in (F.u, F.v):
+            near.add(F.v if F.u == w else F.u)
+    for u, v in library.meta.get("pairs_unclassified", []):
+        if w in (u, v):
+            near.add(v if u == w else u)
+    n_old = len(library.regions)
+
+    def within(j: int) -> int | None:
+        got = j if j < n_old else out.region_meta[j].get("from_region")
+        return None if got is None else int(got)
+
+    # a region without a record of where it lies could meet anything
+    return [j for j in range(len(out.regions)) if within(j) is None or within(j) in near]
 
 
 #: Outer iterations of a regrowth inside the old polytope (cut, ellipsoid step, cut).

@@ -337,6 +337,36 @@ def test_replace_regions_reuses_old_boxes_and_looks_only_near_where_a_region_was
         lib.replace_regions({}, added=[fill], added_within=[5])
 
 
+def test_replace_regions_looks_only_at_the_partners_a_caller_gives_an_added_region(floor, monkeypatch):
+    from ompl_gcscert.regions import library as library_module
+
+    lib = RegionLibrary.load(floor.default_library, floor)
+    P3 = lib.regions[3]
+    c3, _ = P3.chebyshev()
+    half = HPolytope(np.vstack([P3.A, [[1.0, 0.0]]]), np.concatenate([P3.b, [float(c3[0])]]))
+    near = sorted({3} | {F.v if F.u == 3 else F.u for F in lib.interfaces if 3 in (F.u, F.v)})
+    asked = []
+    classify = library_module.classify_pair
+
+    def counting(job):
+        asked.append(job)
+        return classify(job)
+
+    monkeypatch.setattr(library_module, "classify_pair", counting)
+    kw = {"added": [half], "executor": None}
+    given = lib.replace_regions({}, added_partners=[near], **kw)
+    n_given = len(asked)
+    every = lib.replace_regions({}, **kw)
+    assert _graph(given) == _graph(every) == _graph(RegionLibrary(given.regions, executor=None))
+    assert n_given < len(asked) - n_given  # fewer pairs classified
+    # the partners are taken at their word: one left out is not looked at
+    partner = next(F.v if F.u == 3 else F.u for F in every.interfaces if F.v == len(lib.regions))
+    less = lib.replace_regions({}, added_partners=[[j for j in near if j != partner]], **kw)
+    assert (partner, len(lib.regions)) not in {(F.u, F.v) for F in less.interfaces}
+    with pytest.raises(ValueError, match="added_partners"):
+        lib.replace_regions({}, added_partners=[near, near], **kw)
+
+
 def test_chebyshev_by_constraint_generation_has_the_full_lps_radius():
     from ompl_gcscert.regions.interfaces import ACTIVE_ROWS, chebyshev_ipm, chebyshev_rows
 

@@ -14,6 +14,7 @@ from ompl_gcscert.regions.refine import (
     ChangeChecker,
     audit_change,
     built_for_scene,
+    lineage_partners,
     reconnect_regions,
     screen_regions,
 )
@@ -206,6 +207,13 @@ def test_reconnect_gives_back_lost_named_configurations_and_lost_links():
     for P, m in got:
         assert lib.regions[m["from_region"]].contains(np.array(P.chebyshev()[0]))
     out = cut.replace_regions({}, added=[P for P, _ in got], added_meta=[m for _, m in got])
+    near = [lineage_partners(lib, cut, m["from_region"]) for _, m in got]
+    assert all(len(js) < len(cut.regions) for js in near)  # fewer than every region
+    given = cut.replace_regions(
+        {}, added=[P for P, _ in got], added_meta=[m for _, m in got], added_partners=near
+    )
+    graph = lambda L: sorted((F.u, F.v, F.kind, F.dim) for F in L.interfaces)  # noqa: E731
+    assert graph(given) == graph(out)  # the partners it proves are every one there is
     assert out.regions_containing(q).size
     assert out.components.max() == 0
     assert out.connects(q, scene.named("start"))
