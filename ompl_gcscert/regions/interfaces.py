@@ -25,6 +25,7 @@ __all__ = [
     "CLEARLY_EMPTY",
     "OVERLAP_RADIUS",
     "Contact",
+    "CscView",
     "Interface",
     "chebyshev_ipm",
     "chebyshev_rows",
@@ -72,6 +73,34 @@ class Contact:
     dim: int
 
 
+class CscView:
+    """The fields of a compressed-sparse-column matrix that clarabel reads (``data``,
+    ``indices``, ``indptr``, ``shape``, ``nnz``, ``has_canonical_format``), without scipy's
+    constructor: its format checks cost ~0.2 ms per LP, a fifth of a 14-D Chebyshev LP's time.
+    The arrays must already be canonical (sorted row indices, no duplicates)."""
+
+    __slots__ = ("data", "indices", "indptr", "shape", "nnz", "has_canonical_format")
+
+    def __init__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]) -> None:
+        self.data, self.indices, self.indptr, self.shape = data, indices, indptr, shape
+        self.nnz = len(data)
+        self.has_canonical_format = True
+
+
+_LP_SETTINGS: list = []  # clarabel settings of the Chebyshev LPs, made once per process
+
+
+def _lp_settings():
+    if not _LP_SETTINGS:
+        import clarabel
+
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.direct_solve_method = "qdldl"
+        _LP_SETTINGS.append(settings)
+    return _LP_SETTINGS[0]
+
+
 def chebyshev_ipm(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, float]:
     """Chebyshev centre and signed radius of ``{A x <= b}`` (unit rows) by one clarabel LP.
 
@@ -79,7 +108,6 @@ def chebyshev_ipm(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, floa
     than wide) resolve to a central point. ``(None, nan)`` when the solver fails.
     """
     import clarabel
-    import scipy.sparse as sp
 
     m, d = A.shape
     # variables (x, r): maximize r  s.t.  A x + r <= b,  r <= cap; G = [[A, 1], [0, 1]] built
@@ -89,14 +117,12 @@ def chebyshev_ipm(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, floa
     indptr = np.concatenate([[0], np.cumsum(counts), [counts.sum() + m + 1]])
     indices = np.concatenate([rows, np.arange(m + 1)])
     data = np.concatenate([A[rows, cols], np.ones(m + 1)])
-    G = sp.csc_matrix((data, indices, indptr), shape=(m + 1, d + 1))
+    G = CscView(data, indices, indptr, (m + 1, d + 1))
+    P = CscView(np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros(d + 2, dtype=np.int64), (d + 1, d + 1))
     h = np.concatenate([b, [1e3]])
     c = np.zeros(d + 1)
     c[-1] = -1.0
-    settings = clarabel.DefaultSettings()
-    settings.verbose = False
-    settings.direct_solve_method = "qdldl"
-    sol = clarabel.DefaultSolver(sp.csc_matrix((d + 1, d + 1)), c, G, h, [clarabel.NonnegativeConeT(m + 1)], settings).solve()
+    sol = clarabel.DefaultSolver(P, c, G, h, [clarabel.NonnegativeConeT(m + 1)], _lp_settings()).solve()
     if str(sol.status) not in ("Solved", "AlmostSolved"):
         return None, float("nan")
     x = np.asarray(sol.x)

@@ -367,6 +367,35 @@ def test_replace_regions_looks_only_at_the_partners_a_caller_gives_an_added_regi
         lib.replace_regions({}, added_partners=[near, near], **kw)
 
 
+def test_chebyshev_lp_without_scipys_constructor_is_the_same_lp():
+    import clarabel
+    import scipy.sparse as sp
+
+    from ompl_gcscert.regions.interfaces import chebyshev_ipm
+
+    def by_scipy(A, b):  # the same LP, its matrices built by scipy
+        m, d = A.shape
+        G = sp.csc_matrix(np.block([[A, np.ones((m, 1))], [np.zeros((1, d)), np.ones((1, 1))]]))
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.direct_solve_method = "qdldl"
+        c = np.zeros(d + 1)
+        c[-1] = -1.0
+        cones = [clarabel.NonnegativeConeT(m + 1)]
+        h = np.concatenate([b, [1e3]])
+        x = np.asarray(clarabel.DefaultSolver(sp.csc_matrix((d + 1, d + 1)), c, G, h, cones, settings).solve().x)
+        return x[:d], x[d]
+
+    rng = np.random.default_rng(3)
+    for d, m in ((2, 5), (6, 40), (14, 120)):
+        A = rng.normal(size=(m, d))
+        A[rng.random(A.shape) < 0.3] = 0.0  # some zeros: sparse columns
+        A /= np.linalg.norm(A, axis=1)[:, None]
+        b = rng.uniform(0.1, 1.0, m)
+        (x, r), (x_ref, r_ref) = chebyshev_ipm(A, b), by_scipy(A, b)
+        assert r > 0 and r == r_ref and np.array_equal(x, x_ref)
+
+
 def test_chebyshev_by_constraint_generation_has_the_full_lps_radius():
     from ompl_gcscert.regions.interfaces import ACTIVE_ROWS, chebyshev_ipm, chebyshev_rows
 
