@@ -627,7 +627,7 @@ def _fill(
         _metric(max(fit, 1e-3) * C),
         start=P,
         iterations=FILL_ITERATIONS,
-        ellipsoid=_sampled_ellipsoid(screen.samples),
+        ellipsoid=_sampled_ellipsoid(screen.samples, grower),
     )
     share = float(np.mean(got.polytope.contains(screen.samples)))
     if share < FILL_MIN_SHARE:
@@ -833,17 +833,26 @@ def inertia_ellipsoid(P: HPolytope, X: np.ndarray) -> tuple[np.ndarray, np.ndarr
 #: inertia ellipsoid instead of an ellipsoid program.
 SAMPLED_ELLIPSOID_MIN = 10
 
+#: Top up too few samples with fresh hit-and-run samples in the polytope (its grower's chains)
+#: instead of solving the ellipsoid program (~0.13 s in 14-D against ~10 ms of sampling).
+SAMPLED_ELLIPSOID_DRAW = True
 
-def _sampled_ellipsoid(X: np.ndarray):
+
+def _sampled_ellipsoid(X: np.ndarray, grower: RegionGrower | None = None):
     """An ``ellipsoid(A, b)`` for :func:`grow_from`: the inertia ellipsoid of the samples ``X``
     (uniform in a polytope containing ``{A x <= b}``, so uniform in it too) that lie in it when
-    they are at least ``SAMPLED_ELLIPSOID_MIN`` per dimension, else the ellipsoid program."""
+    they are at least ``SAMPLED_ELLIPSOID_MIN`` per dimension; else, with ``grower`` (and
+    ``SAMPLED_ELLIPSOID_DRAW``), of those and ``2 SAMPLED_ELLIPSOID_MIN`` per dimension drawn in
+    it by the grower's hit-and-run chains (uniform there too); else the ellipsoid program."""
 
     def ellipsoid(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         Q = HPolytope(A, b)
         inside = X[Q.contains(X)] if len(X) else X
+        need = SAMPLED_ELLIPSOID_MIN * Q.dim
+        if len(inside) < need and grower is not None and SAMPLED_ELLIPSOID_DRAW:
+            inside = np.vstack([inside.reshape(-1, Q.dim), grower.draw(Q, 2 * need)])
         got = None
-        if len(inside) >= SAMPLED_ELLIPSOID_MIN * Q.dim:
+        if len(inside) >= need:
             got = inertia_ellipsoid(Q, inside)
         return got if got is not None else _ellipsoid(A, b)
 
@@ -960,7 +969,9 @@ def _cut_region(
         # test or that ellipsoid's centre collides, grown again from the seed (two iterations)
         again = None
         if REGROW_AFTER_CUT and got.tests[-1]:
-            again = _regrow_after_cut(P, got, z, scene, checker, params, rng, screen.samples)
+            again = _regrow_after_cut(
+                P, got, z, scene, checker, params, rng, screen.samples, grower
+            )
         if again is None:
             again = _regrow_from_seed(P, C, got, z, scene, checker, params, rng)
         if again is not None and kept(again.polytope) > share:
@@ -1003,15 +1014,17 @@ def _regrow_after_cut(
     params: GeneratorParams,
     rng: np.random.Generator,
     X: np.ndarray,
+    cut_grower: RegionGrower | None = None,
 ) -> Growth | None:
     """The generator's second outer iteration after the cut of ``P`` (its first): the cut's
     maximum-volume inscribed ellipsoid, then the separating-planes step from ``P`` again with
     the test of outer iteration 1, every plane keeping ``z`` inside (the ellipsoid from the
-    screen's samples ``X`` in the cut when they are enough: :func:`_sampled_ellipsoid`). None
-    when the ellipsoid program fails or its centre collides (the generator stops there too)."""
+    screen's samples ``X`` in the cut, topped up by the chains of the cut's ``cut_grower``:
+    :func:`_sampled_ellipsoid`). None when the ellipsoid program fails or its centre collides
+    (the generator stops there too)."""
     t_e = time.perf_counter()
     try:
-        C1, c1 = _sampled_ellipsoid(X)(cut.polytope.A, cut.polytope.b)
+        C1, c1 = _sampled_ellipsoid(X, cut_grower)(cut.polytope.A, cut.polytope.b)
         ATA = _metric(C1)
     except (ValueError, RuntimeError, np.linalg.LinAlgError):
         return None

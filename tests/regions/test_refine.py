@@ -320,3 +320,25 @@ def test_a_cut_in_the_colliding_coordinates_keeps_more_of_the_region():
             assert got.polytope.contains(z) and got.tests[-1]  # the generator's test passed
             kept[label].append(float(np.mean(got.polytope.contains(free))))
     assert np.mean(kept["subspace"]) > np.mean(kept["generator"]) + 0.05, kept
+
+
+def test_too_few_samples_for_an_ellipsoid_are_topped_up_by_the_growers_chains(monkeypatch):
+    from ompl_gcscert.regions import refine as refine_module
+    from ompl_gcscert.regions.generator import RegionGrower
+
+    scene = load_scene("floorplan2d")
+    Q = HPolytope.from_box([0.5, 0.5], [2.5, 1.5])
+    grower = RegionGrower(scene, np.array([1.0, 1.0]), FAST, np.random.default_rng(0))
+
+    def no_program(A, b):
+        raise RuntimeError("the ellipsoid program was asked")
+
+    monkeypatch.setattr(refine_module, "_ellipsoid", no_program)
+    few = np.array([[1.0, 1.0], [2.0, 1.2]])  # fewer than SAMPLED_ELLIPSOID_MIN per dimension
+    with pytest.raises(RuntimeError, match="program"):
+        refine_module._sampled_ellipsoid(few)(Q.A, Q.b)  # no grower: the program
+    C, c = refine_module._sampled_ellipsoid(few, grower)(Q.A, Q.b)
+    assert np.allclose(c, [1.5, 1.0], atol=0.1)  # the box's centre
+    assert np.all(np.linalg.norm(Q.A @ C, axis=1) + Q.A @ c <= Q.b + 1e-9)  # inscribed
+    w = np.linalg.svd(C, compute_uv=False)
+    assert 1.5 < w[0] / w[1] < 2.5  # the box's proportions (2 : 1)
