@@ -497,6 +497,9 @@ class RegionGrower:
         self.samples = 0
         self.sample_time = 0.0
         self.chains: np.ndarray | None = None  # hit-and-run chain positions, kept between rounds
+        # (polytope, samples, free flags): uniform samples of a start polytope and the checker's
+        # answers, drawn already (the refinement's screen); see separating_planes
+        self.known: tuple[HPolytope, np.ndarray, np.ndarray] | None = None
         self.checks0 = self.checker.checks
         self.time0 = self.checker.time
 
@@ -617,7 +620,10 @@ class RegionGrower:
 
         The rounds cut ``start`` (default: the joint-limit box, as the generator's every outer
         iteration does; the refinement warm-starts from a region's old polytope). A round
-        without any collision returns ``start`` itself, unchanged.
+        without any collision returns ``start`` itself, unchanged. When ``known`` holds samples of
+        ``start`` itself (uniform there, from the same sampler, with this checker's answers) and
+        at least as many as the first round draws, that round takes them instead of drawing and
+        checking again (its chains continue from the last of them).
         """
         p = self.p
         P = self.box if start is None else start
@@ -629,13 +635,20 @@ class RegionGrower:
             N = test_samples(p.epsilon, p.test_delta(iteration, k), p.tau)
             n = max(N, p.num_particles)
             thresh = (1.0 - p.tau) * p.epsilon * N
-            har = _HitAndRun(P.A, P.b, self._chain_starts(P), p.mixing_steps, self.rng)
+            known = self.known
+            reuse = (
+                k == 1 and known is not None and known[0] is P and start is P and len(known[1]) >= n
+            )
+            har = None if reuse else _HitAndRun(P.A, P.b, self._chain_starts(P), p.mixing_steps, self.rng)
             colliding: list[np.ndarray] = []
             n_col_test = n_col = drawn = 0
             while drawn < n:
-                X = har.emit()[: n - drawn]
+                if har is None:  # the known samples of the start polytope, at once
+                    X, free = known[1][:n], np.asarray(known[2][:n], dtype=bool)
+                else:
+                    X = har.emit()[: n - drawn]
+                    free = self.checker.free(X)
                 self.samples += len(X)
-                free = self.checker.free(X)
                 idx = np.arange(drawn, drawn + len(X))
                 bad = ~free
                 n_col_test += int(np.count_nonzero(bad & (idx < N)))
@@ -646,8 +659,11 @@ class RegionGrower:
                 drawn += len(X)
                 if n_col_test > thresh and n_col >= min(p.num_particles, p.failed_round_particles):
                     break  # the round has failed and has its particles for planes
-            self.sample_time += har.time
-            self.chains = har.Y
+            if har is None:
+                self.chains = known[1][-p.sampling_chains :].copy()
+            else:
+                self.sample_time += har.time
+                self.chains = har.Y
             passed = n_col_test <= thresh
             fraction = n_col_test / min(N, drawn)
             if passed and not p.remove_all_collisions_possible:

@@ -620,7 +620,7 @@ def _fill(
     z = X[int(np.argmax(np.min(P.b - X @ P.A.T, axis=1)))]
     fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
     checks0 = checker.checks
-    grower = _grower(scene, z, params, rng, checker)
+    grower = _grower(scene, z, params, rng, checker, _known(P, screen))
     got = grow_from(
         grower,
         z.copy(),
@@ -878,13 +878,34 @@ def _checker(scene: Any, before: Any, threads: int) -> ChangeChecker:
     return hit
 
 
+#: Let the first round of a separating-planes step from an invaded region's old polytope take
+#: the screen's samples of it and their answers (uniform there, the same sampler and oracle)
+#: instead of drawing and checking as many again.
+REUSE_SCREEN = True
+
+
 def _grower(
-    scene: Any, z: np.ndarray, params: GeneratorParams, rng: np.random.Generator, checker: ChangeChecker
+    scene: Any,
+    z: np.ndarray,
+    params: GeneratorParams,
+    rng: np.random.Generator,
+    checker: ChangeChecker,
+    known: tuple[HPolytope, np.ndarray, np.ndarray] | None = None,
 ) -> RegionGrower:
     """The refinement's separating-planes step from ``z``: the change-only oracle ``checker``,
-    planes in the colliding coordinates (:func:`subspace_normal`, with ``SUBSPACE_PLANES``)."""
+    planes in the colliding coordinates (:func:`subspace_normal`, with ``SUBSPACE_PLANES``);
+    ``known``: ``(P, samples, free)``, the screen of the start polytope ``P`` (with
+    ``REUSE_SCREEN``: :attr:`RegionGrower.known`)."""
     normal = subspace_normal(checker) if SUBSPACE_PLANES else None
-    return RegionGrower(scene, z, params, rng, checker=checker, normal=normal)
+    grower = RegionGrower(scene, z, params, rng, checker=checker, normal=normal)
+    if REUSE_SCREEN:
+        grower.known = known
+    return grower
+
+
+def _known(P: HPolytope, screen: RegionScreen) -> tuple[HPolytope, np.ndarray, np.ndarray]:
+    """The screen of ``P`` as :attr:`RegionGrower.known`: its samples and which are free."""
+    return P, screen.samples, ~screen.hit
 
 
 def _workers(jobs: int | None, n: int) -> int:
@@ -959,7 +980,7 @@ def _cut_region(
         return float(np.mean(Q.contains(screen.samples))) if len(screen.samples) else 1.0
 
     checks0 = checker.checks
-    grower = _grower(scene, z, params, rng, checker)
+    grower = _grower(scene, z, params, rng, checker, _known(P, screen))
     got = grow_from(grower, c, ATA, start=P, iterations=1)
     how, share = "cut", kept(got.polytope)
     if share < keep_fraction and label == "seed" and got.polytope is not P:
@@ -970,10 +991,10 @@ def _cut_region(
         again = None
         if REGROW_AFTER_CUT and got.tests[-1]:
             again = _regrow_after_cut(
-                P, got, z, scene, checker, params, rng, screen.samples, grower
+                P, got, z, scene, checker, params, rng, screen, grower
             )
         if again is None:
-            again = _regrow_from_seed(P, C, got, z, scene, checker, params, rng)
+            again = _regrow_from_seed(P, C, got, z, scene, checker, params, rng, screen)
         if again is not None and kept(again.polytope) > share:
             got, how, share = again, "regrown", kept(again.polytope)
     return (
@@ -992,11 +1013,11 @@ def _cut_region(
 REGROW_AFTER_CUT = True
 
 
-def _regrow_from_seed(P, C, cut, z, scene, checker, params, rng) -> Growth | None:
+def _regrow_from_seed(P, C, cut, z, scene, checker, params, rng, screen) -> Growth | None:
     """Grow again from the seed ``z`` inside ``P`` (old ellipsoid shape ``C`` shrunk to fit)."""
     fit = float(np.min((P.b - P.A @ z) / np.linalg.norm(P.A @ C, axis=1)))
     return grow_from(
-        _grower(scene, z, params, rng, checker),
+        _grower(scene, z, params, rng, checker, _known(P, screen)),
         z.copy(),
         _metric(max(fit, 1e-3) * C),
         start=P,
@@ -1013,18 +1034,18 @@ def _regrow_after_cut(
     checker: ChangeChecker,
     params: GeneratorParams,
     rng: np.random.Generator,
-    X: np.ndarray,
+    screen: RegionScreen,
     cut_grower: RegionGrower | None = None,
 ) -> Growth | None:
     """The generator's second outer iteration after the cut of ``P`` (its first): the cut's
     maximum-volume inscribed ellipsoid, then the separating-planes step from ``P`` again with
     the test of outer iteration 1, every plane keeping ``z`` inside (the ellipsoid from the
-    screen's samples ``X`` in the cut, topped up by the chains of the cut's ``cut_grower``:
+    ``screen``'s samples in the cut, topped up by the chains of the cut's ``cut_grower``:
     :func:`_sampled_ellipsoid`). None when the ellipsoid program fails or its centre collides
     (the generator stops there too)."""
     t_e = time.perf_counter()
     try:
-        C1, c1 = _sampled_ellipsoid(X, cut_grower)(cut.polytope.A, cut.polytope.b)
+        C1, c1 = _sampled_ellipsoid(screen.samples, cut_grower)(cut.polytope.A, cut.polytope.b)
         ATA = _metric(C1)
     except (ValueError, RuntimeError, np.linalg.LinAlgError):
         return None
@@ -1032,7 +1053,7 @@ def _regrow_after_cut(
     c1 = np.asarray(c1, dtype=float)
     if not checker.free(c1[None, :])[0]:
         return None
-    grower = _grower(scene, z, params, rng, checker)
+    grower = _grower(scene, z, params, rng, checker, _known(P, screen))
     Q, passed, rounds, fraction = grower.separating_planes(1, c1, ATA, start=P)
     return Growth(
         Q,

@@ -396,3 +396,29 @@ def test_build_library_user_errors(tmp_path, capsys):
         gcscert_main(["build-library", "floorplan2d", "--params", "epsilon=2", "--out", str(tmp_path / "x.npz")]) == 2
     )
     assert "epsilon" in capsys.readouterr().err
+
+
+def test_a_first_round_takes_the_known_samples_of_its_start_polytope(floorplan):
+    from ompl_gcscert.geometry.polytope import HPolytope
+
+    params = GeneratorParams(num_particles=300, epsilon=0.05)
+    P = HPolytope.from_box([0.2, 0.2], [9.8, 9.8])  # most of the floor: walls inside
+    seed = floorplan.named("room_sw")
+    grower = RegionGrower(floorplan, seed, params, np.random.default_rng(0))
+    X = grower.draw(P, 2000)
+    free = grower.checker.free(X)
+    assert not free.all()
+    c, ATA = seed, np.eye(2)
+    grower.known = (P, X, np.ones(len(X), dtype=bool))  # told every sample is free
+    checks = grower.checker.checks
+    Q, passed, rounds, _ = grower.separating_planes(0, c, ATA, start=P)
+    assert Q is P and passed and rounds == 1  # the told answers decided the round
+    assert grower.checker.checks == checks  # nothing drawn or checked
+    grower.known = (P, X, free)  # the true answers: planes against the walls
+    Q, passed, rounds, _ = grower.separating_planes(0, c, ATA, start=P)
+    assert Q.num_rows > P.num_rows and Q.contains(seed)
+    for known in ((HPolytope(P.A, P.b), X, free), (P, X[:10], free[:10])):  # another P, too few
+        grower.known = known
+        checks = grower.checker.checks
+        grower.separating_planes(0, c, ATA, start=P)
+        assert grower.checker.checks > checks + len(known[1])  # drawn and checked afresh
