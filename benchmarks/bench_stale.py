@@ -23,7 +23,9 @@ The library is the scene's shipped one, built for the unchanged scene. Per k:
    (the same with ``stale_regions=drop``: invaded regions found up front and dropped),
    ``CertifiedGCS+refined``, ``GCSStar+stale``, ``DrakeGCS+stale`` (skipped with a notice without
    pydrake) and ``RRTConnect+cert``. Reference arms run ``--ref-time`` seconds, the others
-   ``--time``.
+   ``--time``. ``CertifiedGCS+refined`` plans a query its refined graph refuses on the library
+   before refinement, in the time left (``refined_fallback``, on by default); how many of its
+   answers came that way is counted from its database and printed under each table.
 
 The refinement runs in this process (``jobs=1``); its wall and CPU (``time.process_time``)
 times are recorded. ``--rebuild-record FILE`` takes a rebuild measured elsewhere (JSON:
@@ -47,10 +49,12 @@ obstacles, usable with ``gcscert refine-library LIB --obstacles FILE``).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import itertools
 import json
 import math
 import os
+import sqlite3
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -485,6 +489,7 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> dict:
                 r.arm = r.arm if r.arm.endswith("+cert") else r.arm + suffix
             records.extend(res.records)
         pool.shutdown()
+        row["refined_fallback"] = fallback_answers(folder / "refined" / "benchmark.db")
         row["table"] = summary_table(records)
         row["summary"] = [_summary_dict(s) for s in summarize(records)]
         row["wall_seconds"] = time.perf_counter() - t_k
@@ -510,6 +515,19 @@ def run_scene(name: str, args: argparse.Namespace, out: Path) -> dict:
         flush=True,
     )
     return result
+
+
+def fallback_answers(db: Path) -> list[int] | None:
+    """[certified runs planned on the regions before refinement, certified runs] of a
+    benchmark database (None when it has no such column: an older planner)."""
+    if not db.is_file():
+        return None
+    with contextlib.closing(sqlite3.connect(db)) as conn:
+        cols = {r[1] for r in conn.execute("PRAGMA table_info(runs)")}
+        if "regions_before_refinement" not in cols:
+            return None
+        rows = conn.execute("SELECT regions_before_refinement FROM runs WHERE certified = 1").fetchall()
+    return [sum(int(r[0] or 0) for r in rows), len(rows)]
 
 
 def _summary_dict(s) -> dict:
@@ -578,6 +596,13 @@ def markdown(results: list[dict]) -> str:
         for k, row in res["k"].items():
             out.append(f"k = {k}:\n")
             out.append(row["table"])
+            fb = row.get("refined_fallback")
+            if fb is not None:
+                out.append(
+                    f"\nCertifiedGCS+refined: {fb[0]} of its {fb[1]} certified answers came from "
+                    "the regions before refinement (the refined graph refused the query: "
+                    "`refined_fallback`)."
+                )
             out.append("")
     return "\n".join(out)
 

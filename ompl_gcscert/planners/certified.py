@@ -17,6 +17,7 @@ something else.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 import traceback
@@ -84,6 +85,7 @@ class CertifiedGCS(PlannerBase):
         self._satisfied = False
         self._added: list[np.ndarray] = []
         self._simplifier_si: Any = None  # the certified SpaceInformation of the OMPL simplifier
+        self._fallback: CertifiedEngine | None = None  # on library.before_refinement, lazily
 
     # -- lifecycle ------------------------------------------------------------------------------
 
@@ -91,15 +93,25 @@ class CertifiedGCS(PlannerBase):
         """Draw round one's interface samples and check them (kept across queries and runs)."""
         if self.engine is None:
             t = time.perf_counter()
-            improvers = [("ompl_simplifier", self.ompl_simplify)] if self.run_config.ompl_simplifier else []
-            self.engine = CertifiedEngine(self.library, self.scene, self.run_config, improvers)
-            self.engine.prepare()
+            self.engine = self._engine(self.library)
             self.setup_time = time.perf_counter() - t
+
+    def _engine(self, library: Any) -> CertifiedEngine:
+        """A prepared engine on ``library`` with this run's settings."""
+        improvers = [("ompl_simplifier", self.ompl_simplify)] if self.run_config.ompl_simplifier else []
+        engine = CertifiedEngine(library, self.scene, self.run_config, improvers)
+        engine.prepare()
+        return engine
 
     def reseed(self, seed: int) -> None:
         """Reseed the engine's random streams for a new run; drop the engine (prepared again in
         this solve) when its round one depends on the seed and the seed differs."""
-        eng = self.engine
+        eng, back = self.engine, self._fallback
+        if back is not None and back.params.seed != seed:
+            if back.roadmap.round_one_seeded:
+                self._fallback = None
+            else:
+                back.restart(seed)
         if eng is None or eng.params.seed == seed:
             return
         if eng.roadmap.round_one_seeded:
@@ -112,6 +124,7 @@ class CertifiedGCS(PlannerBase):
         """Settings other than the seed changed: the engine (and the simplifier's certified
         space, which holds the engine's certificate) is built anew."""
         self.engine = None
+        self._fallback = None
         self._simplifier_si = None
 
     def getSpecs(self) -> Any:
@@ -167,8 +180,9 @@ class CertifiedGCS(PlannerBase):
         """Forget every query's work (later rounds' samples, certified-edge cache, results): the
         engine goes back to what ``setup`` prepared (:meth:`CertifiedEngine.restart`)."""
         super().clear()
-        if self.engine is not None:
-            self.engine.restart()
+        for engine in (self.engine, self._fallback):
+            if engine is not None:
+                engine.restart()
 
     # -- one query ------------------------------------------------------------------------------
 
@@ -180,7 +194,48 @@ class CertifiedGCS(PlannerBase):
         def stop() -> bool:
             return self._satisfied or bool(should_stop())
 
-        return self.engine.solve(q_start, q_goal, ptc=stop, on_incumbent=self._add_incumbent)
+        t0 = time.perf_counter()
+        report = self.engine.solve(q_start, q_goal, ptc=stop, on_incumbent=self._add_incumbent)
+        before = self.library.before_refinement
+        if (
+            report.status is not SolveStatus.REFUSED
+            or before is None
+            or not self.config.refined_fallback
+            or stop()
+        ):
+            return report
+        return self._solve_before_refinement(q_start, q_goal, stop, report, t0)
+
+    def _solve_before_refinement(
+        self, q_start: np.ndarray, q_goal: np.ndarray, stop: Any, refused: SolveReport, t0: float
+    ) -> SolveReport:
+        """The query the refined library refused (``refused``, begun at ``t0``), planned in the
+        time left on the library it was refined from, certified against the scene as always;
+        one report for both attempts (times from ``t0``, clearance queries of both)."""
+        log.info(
+            "%s: the refined library refuses the query (%s): planning on the regions before "
+            "refinement",
+            self.NAME,
+            refused.reason,
+        )
+        if self._fallback is None:
+            self._fallback = self._engine(self.library.before_refinement.used_with(self.scene))
+        back = self._fallback.solve(q_start, q_goal, ptc=stop, on_incumbent=self._add_incumbent)
+        elapsed = time.perf_counter() - t0
+        offset = elapsed - back.solve_time  # when the second attempt began
+        first_q = back.clearance_queries_to_first
+        return dataclasses.replace(
+            back,
+            reason=back.reason
+            if back.certified
+            else f"{refused.reason}; on the regions before refinement: {back.reason}",
+            time_to_first=back.time_to_first + offset,
+            solve_time=elapsed,
+            clearance_queries=refused.clearance_queries + back.clearance_queries,
+            clearance_queries_to_first=first_q + refused.clearance_queries if first_q >= 0 else -1,
+            anytime=[(t + offset, c) for t, c in back.anytime],
+            before_refinement=True,
+        )
 
     def _add_incumbent(self, path: np.ndarray, cost: float) -> None:
         """Add a new certified incumbent to the problem definition (an optimized solution)."""

@@ -95,6 +95,14 @@ class PlannerParams:
         are found lazily, by the oracle and the certificate, as queries meet them), ``drop``
         (found up front at setup by a screen of every region against the change, and not used).
         Either way every answer is certified against the current scene.
+    refined_fallback : bool
+        ``CertifiedGCS`` only: when the library is a refined one
+        (:func:`~ompl_gcscert.regions.refine.refine_library`) and its graph refuses a query
+        (start and goal in different components, no path left), plan the query again, in the
+        time left, on the library it was refined from (:attr:`RegionLibrary.before_refinement`,
+        used with the current scene as a stale library is). The cuts can split what the old
+        regions joined; the certificate judges every answer against the current scene either
+        way. The report says so (``regions before refinement``). Default on.
     cut_corners : bool
         Beyond the paper: the certified local optimiser (:mod:`~ompl_gcscert.planners.shortening`:
         corner cuts and vertex shortcuts, every new segment certified) on every post-processed
@@ -166,6 +174,7 @@ class PlannerParams:
     mixing: int = 20
     seed: int | None = None
     stale_regions: str = "keep"
+    refined_fallback: bool = True
     cut_corners: bool = True
     repolish: bool = True
     ompl_simplifier: bool = False
@@ -254,6 +263,8 @@ class SolveReport:
     #: ``repolish`` by their improvements of the incumbent
     gains: dict[str, float] = field(default_factory=dict)
     clearance_queries_to_first: int = -1  # spent until the first certified path (-1: none)
+    #: planned on the library a refined one was refined from (``refined_fallback``)
+    before_refinement: bool = False
 
     @property
     def certified(self) -> bool:
@@ -285,5 +296,6 @@ class SolveReport:
             "searches INTEGER": str(self.searches),
             "cached certificates INTEGER": str(self.certified_segments_cached),
             "reason STRING": self.reason.replace(";", ",")[:200],
+            "regions before refinement BOOLEAN": "1" if self.before_refinement else "0",
             **{f"gain {k.replace('_', ' ')} REAL": format_real(v) for k, v in self.gains.items()},
         }

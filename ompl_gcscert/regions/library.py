@@ -29,6 +29,8 @@ log = logging.getLogger("ompl_gcscert")
 
 FORMAT = "ompl_gcscert.region_library"
 FORMAT_VERSION = 1
+#: Key prefix of the arrays of a refined library's :attr:`RegionLibrary.before_refinement`.
+BEFORE = "before_refinement."
 #: Job counts above which interface-graph work fans out over local processes by default.
 PARALLEL_ABOVE = 200
 
@@ -62,6 +64,12 @@ def _fan_out(fn: Callable, jobs: list, executor: Any, progress: Callable[[int, i
 
 class RegionLibrary:
     """Convex regions of one scene with their interface graph (see module docstring)."""
+
+    #: For a library :func:`~ompl_gcscert.regions.refine.refine_library` made: the library it
+    #: refined (built for the scene before the change), kept beside it (and saved with it) so
+    #: the certified planner can fall back on it when the refined graph refuses a query; None
+    #: otherwise.
+    before_refinement: RegionLibrary | None = None
 
     def __init__(
         self,
@@ -549,12 +557,33 @@ class RegionLibrary:
         return h
 
     def save(self, path: str | os.PathLike) -> Path:
-        """Write ``path`` (.npz: arrays + header) and ``path`` with suffix .json (the header)."""
+        """Write ``path`` (.npz: arrays + header) and ``path`` with suffix .json (the header).
+
+        A refined library's :attr:`before_refinement` goes into the same .npz (its arrays under
+        the prefix ``before_refinement.``, under the same checksum).
+        """
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_suffix(".npz")
-        header = self.header()
-        text = json.dumps(header, indent=1, sort_keys=True, default=_json_default)
+        text, arrays = self._arrays()
+        before = self.before_refinement
+        if before is not None:
+            arrays.update({BEFORE + k: a for k, a in before._arrays()[1].items()})
+        arrays["checksum"] = np.frombuffer(_checksum(arrays).encode(), dtype=np.uint8)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+        os.replace(tmp, path)
+        json_path = path.with_suffix(".json")
+        tmpj = json_path.with_name(json_path.name + ".tmp")
+        tmpj.write_text(text + "\n")
+        os.replace(tmpj, json_path)
+        return path
+
+    def _arrays(self) -> tuple[str, dict[str, np.ndarray]]:
+        """The header's text and the arrays of the .npz (without the checksum)."""
+        text = json.dumps(self.header(), indent=1, sort_keys=True, default=_json_default)
         F = self.interfaces
         arrays = {
             "A": self._stack.A_all,
@@ -570,17 +599,7 @@ class RegionLibrary:
         }
         lo, hi = self.region_boxes()
         arrays["box_lo"], arrays["box_hi"] = lo, hi
-        arrays["checksum"] = np.frombuffer(_checksum(arrays).encode(), dtype=np.uint8)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(path.name + ".tmp")
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
-        os.replace(tmp, path)
-        json_path = path.with_suffix(".json")
-        tmpj = json_path.with_name(json_path.name + ".tmp")
-        tmpj.write_text(text + "\n")
-        os.replace(tmpj, json_path)
-        return path
+        return text, arrays
 
     @classmethod
     def load(cls, path: str | os.PathLike, scene: Any = None) -> RegionLibrary:
@@ -597,14 +616,37 @@ class RegionLibrary:
                 arrays = {k: z[k] for k in z.files}
         except Exception as exc:  # noqa: BLE001 - zip, zlib, EOF and format errors alike: a bad file
             raise ValueError(f"{path}: not a region library .npz ({type(exc).__name__}: {exc})") from None
-        need = {"A", "b", "offsets", "rows", "if_uv", "if_dim", "if_center", "if_radius", "contacts", "header", "checksum"}
-        missing = need - set(arrays)
-        if missing:
-            raise ValueError(f"{path}: not a region library (missing {sorted(missing)})")
+        if "checksum" not in arrays:
+            raise ValueError(f"{path}: not a region library (missing ['checksum'])")
         try:
             stored = bytes(arrays.pop("checksum")).decode()
-            if stored != _checksum(arrays):
-                raise ValueError(f"{path}: checksum mismatch: the file is corrupt or was edited")
+        except UnicodeDecodeError:
+            stored = ""
+        if stored != _checksum(arrays):
+            raise ValueError(f"{path}: checksum mismatch: the file is corrupt or was edited")
+        nested = {k[len(BEFORE) :]: arrays.pop(k) for k in list(arrays) if k.startswith(BEFORE)}
+        lib = cls._from_arrays(arrays, path, scene, "")
+        if nested:
+            before = cls._from_arrays(nested, path, None, "the library before refinement: ")
+            want = (lib.meta.get("refined_for") or {}).get("from_scene_hash")
+            if before.dim != lib.dim or before.meta.get("scene_hash") not in (None, want):
+                raise ValueError(
+                    f"{path}: the library before refinement is not the one this library was refined from"
+                )
+            lib.before_refinement = before
+        lib.path = path
+        return lib
+
+    @classmethod
+    def _from_arrays(cls, arrays: dict[str, np.ndarray], path: Path, scene: Any, what: str) -> RegionLibrary:
+        """The library of a .npz's arrays (checksum verified), checked as :meth:`load` says;
+        ``what`` prefixes the messages (for a nested library)."""
+        need = {"A", "b", "offsets", "rows", "if_uv", "if_dim", "if_center", "if_radius", "contacts", "header"}
+        missing = need - set(arrays)
+        if missing:
+            raise ValueError(f"{path}: {what}not a region library (missing {sorted(missing)})")
+        path = f"{path}: {what}".rstrip(": ") if what else path
+        try:
             header = json.loads(bytes(arrays["header"]).decode())
             if not isinstance(header, dict):
                 raise ValueError(f"{path}: the header is not a table")
@@ -654,9 +696,7 @@ class RegionLibrary:
             boxes = (arrays["box_lo"], arrays["box_hi"])
             if boxes[0].shape != (len(regions), d) or boxes[1].shape != (len(regions), d):
                 raise ValueError(f"{path}: region boxes have shape {boxes[0].shape}, expected {(len(regions), d)}")
-        lib = cls(regions, meta=meta, region_meta=region_meta, interfaces=interfaces, contacts=contacts, boxes=boxes)
-        lib.path = path
-        return lib
+        return cls(regions, meta=meta, region_meta=region_meta, interfaces=interfaces, contacts=contacts, boxes=boxes)
 
 
 def _ball_kept(F: Interface, before: Sequence[HPolytope], after: Sequence[HPolytope]) -> bool:

@@ -20,6 +20,7 @@ Units: configurations in rad / m; times in seconds.
 
 from __future__ import annotations
 
+import copy
 import json
 import logging
 import os
@@ -425,6 +426,9 @@ def refine_library(
         which hash, how many regions were invaded, cut, regrown, added (of them
         ``reconnected``) and dropped, and how long it took (``screen_time``, ``cut_time``,
         ``graph_time``, ``reconnect_time``, ``time``); ``region_meta[i]["refined"]`` is ``"cut"`` / ``"regrown"`` / ``"added"``.
+        Its :attr:`~RegionLibrary.before_refinement` is ``library`` (saved with it): the
+        certified planner plans on it, certified against ``scene``, when the refined graph
+        refuses a query (``PlannerParams.refined_fallback``).
 
     Raises
     ------
@@ -543,6 +547,11 @@ def refine_library(
         "reconnect_time": round(t_rec, 3),
         "time": round(time.perf_counter() - t0, 3),
     }
+    # kept for the certified planner's fallback: the library itself, not a chain of them
+    before_lib = copy.copy(library)
+    before_lib.meta = {k: v for k, v in library.meta.items() if k != "used_with"}
+    before_lib.before_refinement = None
+    out.before_refinement = before_lib
     log.info(
         "refined %d regions for %s: %d invaded, %d cut, %d regrown, %d dropped in %.1f s",
         len(library.regions),

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import itertools
 
+import numpy as np
 import pytest
 
 from ompl_gcscert.certify.certificate import verify_path
 from ompl_gcscert.certify.validators import make_setup
+from ompl_gcscert.geometry.polytope import HPolytope
 from ompl_gcscert.ompl import ob
 from ompl_gcscert.planners.certified import CertifiedGCS
 from ompl_gcscert.planners.engine import CertifiedEngine
@@ -116,3 +118,47 @@ def test_the_regions_trusting_reference_collides_with_the_stale_library(world):
         verify_path(changed, W, 2000).colliding_probes > 0 for W in answers.values() if len(W) >= 2
     )
     assert colliding >= 1
+
+
+def _split_at(lib, q):
+    """``lib`` with the neighbours of the regions holding ``q`` cut down to small boxes at their
+    centres (each its old polytope plus four rows): ``q``'s regions lose their links."""
+    holders = {int(i) for i in lib.regions_containing(q)}
+    near = {F.v if F.u in holders else F.u for F in lib.interfaces if (F.u in holders) != (F.v in holders)}
+
+    def tiny(P):
+        c, _ = P.chebyshev()
+        box = HPolytope.from_box(c - 0.05, c + 0.05)
+        return HPolytope(np.vstack([P.A, box.A]), np.concatenate([P.b, box.b]))
+
+    return lib.replace_regions({i: tiny(lib.regions[i]) for i in near}, shrunk=sorted(near), executor=None)
+
+
+@pytest.mark.parametrize("fallback", [True, False])
+def test_a_query_the_refined_graph_refuses_is_planned_on_the_regions_before_refinement(world, fallback):
+    scene, lib, _, _, _ = world
+    qs, qg = scene.named("start"), scene.named("goal")
+    refined = _split_at(lib, qg)
+    assert refined.regions_containing(qg).size and not refined.connects(qs, qg)
+    refined.before_refinement = lib
+    params = PlannerParams(rounds=2, direct_route=0, refined_fallback=fallback)
+    ss = _setup(scene, lambda si: CertifiedGCS(si, refined, scene, params), qs, qg)
+    solved = bool(ss.solve(5.0))
+    planner = ss.getPlanner()
+    report = planner.last_result
+    props = planner.run_properties()
+    if not fallback:
+        assert not solved and report.status.value == "refused"
+        assert "different components" in report.reason
+        assert props["regions before refinement BOOLEAN"] == "0"
+        return
+    assert solved and report.certified and report.before_refinement
+    assert props["regions before refinement BOOLEAN"] == "1"
+    assert verify_path(scene, report.path, 2000).certified
+    # the refused attempt's clearance queries and time are part of the one report
+    assert 0 < report.time_to_first <= report.solve_time
+    assert report.anytime and report.anytime[0][0] == pytest.approx(report.time_to_first)
+    # a second solve reuses the prepared engine on the old regions
+    ss.clear()
+    assert ss.solve(5.0) and planner.last_result.before_refinement
+

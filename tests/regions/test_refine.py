@@ -312,3 +312,27 @@ def test_a_cut_in_the_colliding_coordinates_keeps_more_of_the_region():
             assert got.polytope.contains(z) and got.tests[-1]  # the generator's test passed
             kept[label].append(float(np.mean(got.polytope.contains(free))))
     assert np.mean(kept["subspace"]) > np.mean(kept["generator"]) + 0.05, kept
+
+
+def test_the_library_before_refinement_is_kept_saved_and_checked(world, tmp_path):
+    scene, lib, changed, refined = world
+    before = refined.before_refinement
+    assert before is not None and before.regions is lib.regions and before.before_refinement is None
+    path = refined.save(tmp_path / "refined.npz")
+    again = RegionLibrary.load(path, changed)
+    old = again.before_refinement
+    assert old is not None and len(old.regions) == len(lib.regions)
+    assert all(np.array_equal(P.A, Q.A) and np.array_equal(P.b, Q.b) for P, Q in zip(old.regions, lib.regions))
+    assert [(F.u, F.v) for F in old.interfaces] == [(F.u, F.v) for F in lib.interfaces]
+    assert old.meta["scene_hash"] == scene.geometry_hash
+    # refined once more: the new library keeps the one it refined, not a chain of them
+    twice = refine_library(again, changed.with_obstacles(dict(CRATE, name="crate2", xyz=[6.0, 6.0, 0.0])), FAST, samples=300)
+    assert twice.before_refinement.regions is again.regions
+    assert twice.before_refinement.before_refinement is None
+    # the nested arrays are under the file's checksum
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["before_refinement.b"] = arrays["before_refinement.b"] + 0.01
+    np.savez(tmp_path / "edited.npz", **arrays)
+    with pytest.raises(ValueError, match="checksum"):
+        RegionLibrary.load(tmp_path / "edited.npz")
