@@ -80,6 +80,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         print(f"  {report.status.value}: {report.reason}; cost {report.cost:.4f} (raw {report.raw_cost:.4f}), "
               f"gamma {report.gamma:.3f}, first certified after {report.time_to_first:.3f} s, "
               f"{report.clearance_queries} clearance queries, {report.repairs} repairs")
+        if report.before_refinement:
+            print("  planned on the library before refinement: the refined graph refused the query")
     if not ss.haveExactSolutionPath():
         print("  no path")
         return EXIT_NO_PATH
