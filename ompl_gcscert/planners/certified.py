@@ -90,11 +90,25 @@ class CertifiedGCS(PlannerBase):
     # -- lifecycle ------------------------------------------------------------------------------
 
     def prepare(self) -> None:
-        """Draw round one's interface samples and check them (kept across queries and runs)."""
+        """Draw round one's interface samples and check them (kept across queries and runs); for
+        a refined library whose graph has more components than the one before refinement, the
+        same for that one (``refined_fallback``)."""
         if self.engine is None:
             t = time.perf_counter()
             self.engine = self._engine(self.library)
             self.setup_time = time.perf_counter() - t
+        before = self.library.before_refinement
+        if (
+            self._fallback is None
+            and before is not None
+            and self.config.refined_fallback
+            and self.library.components.max() > before.components.max()
+        ):
+            # the cuts split the graph: queries may need the old regions, prepared here as the
+            # refined ones are (not inside a timed solve)
+            t = time.perf_counter()
+            self._fallback = self._engine(before.used_with(self.scene))
+            self.setup_time += time.perf_counter() - t
 
     def _engine(self, library: Any) -> CertifiedEngine:
         """A prepared engine on ``library`` with this run's settings."""
@@ -218,7 +232,7 @@ class CertifiedGCS(PlannerBase):
             self.NAME,
             refused.reason,
         )
-        if self._fallback is None:
+        if self._fallback is None:  # the graph did not look split at setup
             self._fallback = self._engine(self.library.before_refinement.used_with(self.scene))
         back = self._fallback.solve(q_start, q_goal, ptc=stop, on_incumbent=self._add_incumbent)
         elapsed = time.perf_counter() - t0
