@@ -131,6 +131,12 @@ def cmd_refine_library(args: argparse.Namespace) -> int:
         f"{len(ref.interfaces)} interfaces (were {len(lib.interfaces)}); "
         f"screen {info['screen_time']:.1f} s, cuts {info['cut_time']:.1f} s, graph {info['graph_time']:.1f} s"
     )
+    split = int(ref.components.max()) - int(lib.components.max())
+    if split > 0:
+        print(
+            f"the cuts split the region graph into {split} more component(s): CertifiedGCS plans a query "
+            "the refined graph refuses on the library before refinement, which the file keeps"
+        )
     changed = [i for i, m in enumerate(ref.region_meta) if m.get("refined")]
     if args.audit and changed:
         ta = time.perf_counter()
