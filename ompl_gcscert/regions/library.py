@@ -552,7 +552,14 @@ class RegionLibrary:
             "faces": sum(F.kind == "face" for F in self.interfaces),
             "contacts_rejected": len(self.contacts),
         }
-        h.update({k: v for k, v in self.meta.items() if k not in h})
+        h.update({k: v for k, v in self.meta.items() if k not in h and k != "before_refinement"})
+        before = self.before_refinement
+        if before is not None:  # what the .npz keeps beside the regions (its own header there)
+            h["before_refinement"] = {
+                "regions": len(before.regions),
+                "interfaces": len(before.interfaces),
+                "scene_hash": before.meta.get("scene_hash"),
+            }
         h["region_meta"] = self.region_meta
         return h
 
@@ -690,7 +697,7 @@ class RegionLibrary:
             )
         contacts = [Contact(int(u), int(v), int(k)) for u, v, k in arrays["contacts"]]
         region_meta = header.pop("region_meta", None)
-        meta = {k: v for k, v in header.items() if k not in ("format", "version", "regions", "interfaces", "faces", "contacts_rejected")}
+        meta = {k: v for k, v in header.items() if k not in ("format", "version", "regions", "interfaces", "faces", "contacts_rejected", "before_refinement")}
         boxes = None
         if "box_lo" in arrays and "box_hi" in arrays:
             boxes = (arrays["box_lo"], arrays["box_hi"])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -325,6 +327,9 @@ def test_the_library_before_refinement_is_kept_saved_and_checked(world, tmp_path
     assert all(np.array_equal(P.A, Q.A) and np.array_equal(P.b, Q.b) for P, Q in zip(old.regions, lib.regions))
     assert [(F.u, F.v) for F in old.interfaces] == [(F.u, F.v) for F in lib.interfaces]
     assert old.meta["scene_hash"] == scene.geometry_hash
+    sidecar = json.loads(path.with_suffix(".json").read_text())["before_refinement"]
+    assert sidecar == {"regions": len(lib.regions), "interfaces": len(lib.interfaces), "scene_hash": scene.geometry_hash}
+    assert "before_refinement" not in again.meta
     # refined once more: the new library keeps the one it refined, not a chain of them
     twice = refine_library(again, changed.with_obstacles(dict(CRATE, name="crate2", xyz=[6.0, 6.0, 0.0])), FAST, samples=300)
     assert twice.before_refinement.regions is again.regions
