@@ -309,6 +309,27 @@ class HPolytope:
     # -- construction ---------------------------------------------------------------------------
 
     @classmethod
+    def from_unit_rows(cls, A: np.ndarray, b: np.ndarray) -> HPolytope:
+        """An HPolytope of rows that are an HPolytope's already (or several stacked), without
+        checking or normalizing them again: it equals ``HPolytope(A, b)`` array for array (the
+        normalization leaves unit rows alone) at a fraction of the cost (~0.15 ms for 500 rows
+        in 14-D; the interface graph stacks two regions per pair). Other rows: use the
+        constructor."""
+        A = np.ascontiguousarray(A, dtype=float)
+        b = np.ascontiguousarray(b, dtype=float)
+        if A.ndim != 2 or b.ndim != 1 or A.shape[0] != b.shape[0]:
+            raise ValueError(f"rows of shapes {A.shape} and {b.shape} do not make a polytope")
+        A.setflags(write=False)
+        b.setflags(write=False)
+        out = cls.__new__(cls)
+        object.__setattr__(out, "A", A)
+        object.__setattr__(out, "b", b)
+        object.__setattr__(out, "_cache", {})
+        # the constructor keeps a zero row (exactly zero) only when it makes the set empty
+        object.__setattr__(out, "_trivially_empty", bool(A.shape[0]) and not A.any(axis=1).all())
+        return out
+
+    @classmethod
     def from_box(cls, lo: ArrayLike, hi: ArrayLike) -> HPolytope:
         """Axis-aligned box ``lo <= x <= hi`` (configuration units), as ``2 d`` rows."""
         lo = _as_float_array(lo, "lo")
@@ -439,7 +460,7 @@ class HPolytope:
             raise TypeError(f"can only intersect with an HPolytope, not {type(other).__name__}")
         if other.dim != self.dim:
             raise ValueError(f"dimension mismatch: {self.dim} vs {other.dim}")
-        return HPolytope(np.vstack([self.A, other.A]), np.concatenate([self.b, other.b]))
+        return HPolytope.from_unit_rows(np.vstack([self.A, other.A]), np.concatenate([self.b, other.b]))
 
     def erode(self, delta: float) -> HPolytope:
         """Points whose distance to every facet hyperplane is at least ``delta`` (conf. units).

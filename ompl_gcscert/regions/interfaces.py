@@ -79,9 +79,11 @@ class CscView:
     constructor: its format checks cost ~0.2 ms per LP, a fifth of a 14-D Chebyshev LP's time.
     The arrays must already be canonical (sorted row indices, no duplicates)."""
 
-    __slots__ = ("data", "indices", "indptr", "shape", "nnz", "has_canonical_format")
+    __slots__ = ("data", "has_canonical_format", "indices", "indptr", "nnz", "shape")
 
-    def __init__(self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]) -> None:
+    def __init__(
+        self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]
+    ) -> None:
         self.data, self.indices, self.indptr, self.shape = data, indices, indptr, shape
         self.nnz = len(data)
         self.has_canonical_format = True
@@ -200,10 +202,11 @@ def classify_intersection(
 
 def classify_pair(args: tuple) -> tuple:
     """:func:`classify_intersection` of ``{Au x <= bu} ∩ {Av x <= bv}`` in ``d`` dimensions (a job:
-    ``(Au, bu, Av, bv, d)``, or with a sixth element, the ``hint`` of classify_intersection)."""
+    ``(Au, bu, Av, bv, d)``, the rows of two HPolytopes, or with a sixth element, the ``hint`` of
+    classify_intersection)."""
     Au, bu, Av, bv, d = args[:5]
     hint = args[5] if len(args) > 5 else None
-    P = HPolytope(np.vstack([Au, Av]), np.concatenate([bu, bv]))
+    P = HPolytope.from_unit_rows(np.vstack([Au, Av]), np.concatenate([bu, bv]))
     try:
         return classify_intersection(P, d, hint)
     except RuntimeError as exc:  # an LP the solvers could not settle: no interface, said so

@@ -601,3 +601,24 @@ def test_an_lp_the_default_method_leaves_unsettled_is_retried(monkeypatch):
     assert calls[:2] == ["highs", "highs-ipm"]
     np.testing.assert_allclose(c, 0.5, atol=1e-7)
     assert r == pytest.approx(0.5, abs=1e-7)
+
+
+def test_rows_of_polytopes_stacked_without_checks_are_the_checked_polytope():
+    rng = np.random.default_rng(11)
+    parts = []
+    for d in (2, 6, 14):
+        for m in (d + 1, 40, 300):
+            A = rng.normal(size=(m, d)) * rng.uniform(0.1, 10.0, (m, 1))  # rows of any length
+            parts.append(HPolytope(A, rng.uniform(0.5, 2.0, m)))
+    empty = HPolytope(np.zeros((1, 2)), np.array([-1.0]))  # a zero row that empties the set
+    parts.append(empty)
+    for P in parts:
+        for Q in parts:
+            if P.dim != Q.dim:
+                continue
+            A, b = np.vstack([P.A, Q.A]), np.concatenate([P.b, Q.b])
+            ref, got = HPolytope(A, b), HPolytope.from_unit_rows(A, b)
+            assert np.array_equal(ref.A, got.A) and np.array_equal(ref.b, got.b)
+            assert ref.is_empty() == got.is_empty()
+            assert np.array_equal(P.intersect(Q).A, ref.A) and not got.A.flags.writeable
+    assert HPolytope.from_unit_rows(empty.A, empty.b).is_empty()
