@@ -153,15 +153,18 @@ def chebyshev_rows(
     box_A = np.vstack([np.eye(d), -np.eye(d)])
     box_b = np.concatenate([hi, -lo])
     rows = np.argsort(b - A @ np.asarray(near, dtype=float))[:ACTIVE_ROWS]
+    taken = np.zeros(len(b), dtype=bool)  # the rows of the last LP (as a mask: no set ops)
+    taken[rows] = True
     while True:
         x, r = chebyshev_ipm(np.vstack([A[rows], box_A]), np.concatenate([b[rows], box_b]))
         if x is None or r < -CLEARLY_EMPTY:
             return x, r
         over = A @ x + r - b
-        out = np.setdiff1d(np.flatnonzero(over > 1e-9), rows)
+        out = np.flatnonzero((over > 1e-9) & ~taken)
         if not out.size:
             return x, r
-        rows = np.union1d(rows, out[np.argsort(-over[out])][:ACTIVE_ROWS])
+        taken[out[np.argsort(-over[out])][:ACTIVE_ROWS]] = True
+        rows = np.flatnonzero(taken)  # sorted, as the union of the two
 
 
 def classify_intersection(
