@@ -210,6 +210,7 @@ class RegionLibrary:
         added_meta: Sequence[dict[str, Any]] | None = None,
         added_within: Sequence[int | None] | None = None,
         added_partners: Sequence[Sequence[int] | None] | None = None,
+        added_boxes: Sequence[tuple[np.ndarray, np.ndarray] | None] | None = None,
         executor: Any = "auto",
     ) -> RegionLibrary:
         """A library with the regions ``changed`` (index → polytope) replaced, the others kept,
@@ -243,6 +244,9 @@ class RegionLibrary:
             Per added region, regions of this library that include every one it can meet (the
             caller's proof, e.g. the regions that lie in old regions meeting one it was grown
             in), or None.
+        added_boxes : sequence of (lo, hi) or None, optional
+            Per added region, a box ``(lo, hi)`` (dim each) known to contain it (e.g. the box of
+            an old region it was grown in), used instead of solving its box LPs; or None.
         executor : Executor, "auto" or None
             Where the boxes and classifications run (as the constructor's); None: this process.
         """
@@ -291,10 +295,18 @@ class RegionLibrary:
         regions = [changed.get(i, P) for i, P in enumerate(self.regions)] + added
         lo, hi = (np.vstack([np.array(x), np.zeros((len(added), self.dim))]) for x in self.region_boxes())
         order = sorted(changed)
+        origin_box: set[int] = set()
+        if added_boxes is not None and len(added_boxes) != len(added):
+            raise ValueError(f"{len(added_boxes)} added_boxes entries for {len(added)} added regions")
         for w in order:  # a subset of an old polytope lies in its old box
             if w >= n_old and w in origin:
                 lo[w], hi[w] = lo[origin[w]], hi[origin[w]]
-        solve_box = [i for i in order if i not in origin]
+        for k, box in enumerate(added_boxes or []):  # a box the caller knows contains it
+            w = n_old + k
+            if box is not None and w not in origin:
+                lo[w], hi[w] = (np.asarray(x, dtype=float).reshape(self.dim) for x in box)
+                origin_box.add(w)
+        solve_box = [i for i in order if i not in origin and i not in origin_box]
         boxes = _fan_out(outer_box, [(changed[i].A, changed[i].b) for i in solve_box], executor, None)
         for i, (blo, bhi) in zip(solve_box, boxes):
             lo[i], hi[i] = blo, bhi

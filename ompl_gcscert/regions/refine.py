@@ -522,6 +522,11 @@ def refine_library(
                 added_partners=[
                     lineage_partners(library, out, int(m["from_region"])) for _, m in repairs
                 ],
+                # grown inside an old region: in its box
+                added_boxes=[
+                    tuple(x[int(m["from_region"])] for x in library.region_boxes())
+                    for _, m in repairs
+                ],
                 executor=None if _workers(jobs, len(library.regions)) == 1 else "auto",
             )
     t_rec = time.perf_counter() - t_rec

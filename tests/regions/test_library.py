@@ -365,6 +365,15 @@ def test_replace_regions_looks_only_at_the_partners_a_caller_gives_an_added_regi
     assert (partner, len(lib.regions)) not in {(F.u, F.v) for F in less.interfaces}
     with pytest.raises(ValueError, match="added_partners"):
         lib.replace_regions({}, added_partners=[near, near], **kw)
+    # a box the caller knows holds the added region (region 3's): taken, no box LPs
+    lo0, hi0 = lib.region_boxes()
+    boxed = lib.replace_regions({}, added_partners=[near], added_boxes=[(lo0[3], hi0[3])], **kw)
+    lo, hi = boxed.region_boxes()
+    assert np.array_equal(lo[-1], lo0[3]) and np.array_equal(hi[-1], hi0[3])
+    assert not np.array_equal(hi[-1], every.region_boxes()[1][-1])  # the solved box is tighter
+    assert _graph(boxed) == _graph(every)
+    with pytest.raises(ValueError, match="added_boxes"):
+        lib.replace_regions({}, added_boxes=[None, None], **kw)
 
 
 def test_chebyshev_lp_without_scipys_constructor_is_the_same_lp():
