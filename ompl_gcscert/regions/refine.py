@@ -689,13 +689,14 @@ def reconnect_regions(
         rng = np.random.default_rng(rng_ss.spawn(1)[0])
         fit = max(min(float(r), float(np.min(P.b - P.A @ z))), 1e-3)
         checks0 = checker.checks
+        grower = _grower(scene, z, params, rng, checker)
         grown = grow_from(
-            _grower(scene, z, params, rng, checker),
+            grower,
             z.copy(),
             np.eye(len(z)) / fit**2,
             start=P,
             iterations=REGROW_ITERATIONS,
-            ellipsoid=_ellipsoid,
+            ellipsoid=_sampled_ellipsoid(np.zeros((0, len(z))), grower),  # from its chains
         )
         if not grown.polytope.contains(z):
             return None
