@@ -1,9 +1,10 @@
 """The one Clarabel glue of the package: default settings and what a solver status means.
 
 Every conic program of the package (the path programs and ℓ(F) in
-:mod:`ompl_gcscert.geometry.convex`, the MVIE of the region generator, the restrictions and the
-relaxation of the reference planners) is built with :func:`clarabel_settings` (or
-:func:`as_settings`, which also takes a caller's mapping) and judged with :func:`convex_status`.
+:mod:`ompl_gcscert.geometry.convex`, the MVIE of the region generator, the Chebyshev LPs of the
+interface graph, the restrictions and the relaxation of the reference planners) is built with :func:`clarabel_settings` (or
+:func:`as_settings`, which also takes a caller's mapping) and judged with :func:`convex_status`;
+a matrix already in canonical CSC form can go to the solver as a :class:`CscView`.
 
 What the statuses mean here
 ---------------------------
@@ -37,6 +38,7 @@ __all__ = [
     "DUAL_INFEASIBLE_OR_ALMOST",
     "PRIMAL_INFEASIBLE_OR_ALMOST",
     "ConvexStatus",
+    "CscView",
     "SettingsLike",
     "as_settings",
     "clarabel_settings",
@@ -65,6 +67,20 @@ class ConvexStatus(StrEnum):
     OPTIMAL = "optimal"
     INFEASIBLE = "infeasible"
     FAILED = "failed"
+
+
+class CscView:
+    """The fields of a compressed-sparse-column matrix that Clarabel reads (``data``,
+    ``indices``, ``indptr``, ``shape``, ``nnz``, ``has_canonical_format``), without scipy's
+    constructor: its format checks cost ~0.2 ms per LP, a fifth of a 14-D Chebyshev LP's time.
+    The arrays must already be canonical (sorted row indices, no duplicates)."""
+
+    __slots__ = ("data", "has_canonical_format", "indices", "indptr", "nnz", "shape")
+
+    def __init__(self, data: Any, indices: Any, indptr: Any, shape: tuple[int, int]) -> None:
+        self.data, self.indices, self.indptr, self.shape = data, indices, indptr, shape
+        self.nnz = len(data)
+        self.has_canonical_format = True
 
 
 def clarabel_settings(

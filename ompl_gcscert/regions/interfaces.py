@@ -9,6 +9,7 @@ by one block-diagonal LP. Both run as jobs over processes (:func:`classify_pair`
 
 from __future__ import annotations
 
+import functools
 import logging
 from dataclasses import dataclass, field
 
@@ -25,7 +26,6 @@ __all__ = [
     "CLEARLY_EMPTY",
     "OVERLAP_RADIUS",
     "Contact",
-    "CscView",
     "Interface",
     "chebyshev_ipm",
     "chebyshev_rows",
@@ -73,34 +73,13 @@ class Contact:
     dim: int
 
 
-class CscView:
-    """The fields of a compressed-sparse-column matrix that clarabel reads (``data``,
-    ``indices``, ``indptr``, ``shape``, ``nnz``, ``has_canonical_format``), without scipy's
-    constructor: its format checks cost ~0.2 ms per LP, a fifth of a 14-D Chebyshev LP's time.
-    The arrays must already be canonical (sorted row indices, no duplicates)."""
-
-    __slots__ = ("data", "has_canonical_format", "indices", "indptr", "nnz", "shape")
-
-    def __init__(
-        self, data: np.ndarray, indices: np.ndarray, indptr: np.ndarray, shape: tuple[int, int]
-    ) -> None:
-        self.data, self.indices, self.indptr, self.shape = data, indices, indptr, shape
-        self.nnz = len(data)
-        self.has_canonical_format = True
-
-
-_LP_SETTINGS: list = []  # clarabel settings of the Chebyshev LPs, made once per process
-
-
+@functools.cache
 def _lp_settings():
-    if not _LP_SETTINGS:
-        import clarabel
+    """The Chebyshev LPs' Clarabel settings (:func:`~ompl_gcscert.geometry.clarabel.clarabel_settings`,
+    its defaults), made once per process."""
+    from ..geometry.clarabel import clarabel_settings
 
-        settings = clarabel.DefaultSettings()
-        settings.verbose = False
-        settings.direct_solve_method = "qdldl"
-        _LP_SETTINGS.append(settings)
-    return _LP_SETTINGS[0]
+    return clarabel_settings()
 
 
 def chebyshev_ipm(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, float]:
@@ -110,6 +89,8 @@ def chebyshev_ipm(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray | None, floa
     than wide) resolve to a central point. ``(None, nan)`` when the solver fails.
     """
     import clarabel
+
+    from ..geometry.clarabel import CscView
 
     m, d = A.shape
     # variables (x, r): maximize r  s.t.  A x + r <= b,  r <= cap; G = [[A, 1], [0, 1]] built
