@@ -97,17 +97,16 @@ class CertifiedGCS(PlannerBase):
             t = time.perf_counter()
             self.engine = self._engine(self.library)
             self.setup_time = time.perf_counter() - t
-        before = self.library.before_refinement
+        before = self._before_refinement()
         if (
             self._fallback is None
             and before is not None
-            and self.config.refined_fallback
             and self.library.components.max() > before.components.max()
         ):
             # the cuts split the graph: queries may need the old regions, prepared here as the
             # refined ones are (not inside a timed solve)
             t = time.perf_counter()
-            self._fallback = self._engine(before.used_with(self.scene))
+            self._fallback_engine()
             self.setup_time += time.perf_counter() - t
 
     def _engine(self, library: Any) -> CertifiedEngine:
@@ -117,22 +116,24 @@ class CertifiedGCS(PlannerBase):
         engine.prepare()
         return engine
 
+    def _before_refinement(self) -> Any:
+        """The library a refined one was refined from, when ``refined_fallback`` may use it."""
+        return self.library.before_refinement if self.config.refined_fallback else None
+
+    def _fallback_engine(self) -> CertifiedEngine:
+        """The engine on the library before refinement, used with this scene (built once)."""
+        if self._fallback is None:
+            self._fallback = self._engine(self.library.before_refinement.used_with(self.scene))
+        return self._fallback
+
     def reseed(self, seed: int) -> None:
-        """Reseed the engine's random streams for a new run; drop the engine (prepared again in
+        """Reseed the engines' random streams for a new run; drop an engine (prepared again in
         this solve) when its round one depends on the seed and the seed differs."""
-        eng, back = self.engine, self._fallback
-        if back is not None and back.params.seed != seed:
-            if back.roadmap.round_one_seeded:
-                self._fallback = None
-            else:
-                back.restart(seed)
-        if eng is None or eng.params.seed == seed:
-            return
-        if eng.roadmap.round_one_seeded:
-            self.engine = None
-            self._simplifier_si = None
-        else:
-            eng.restart(seed)
+        engine = _reseeded(self.engine, seed)
+        if engine is not self.engine:
+            self._simplifier_si = None  # it holds the dropped engine's certificate
+        self.engine = engine
+        self._fallback = _reseeded(self._fallback, seed)
 
     def config_changed(self, old: PlannerParams, changed: set[str]) -> None:
         """Settings other than the seed changed: the engine (and the simplifier's certified
@@ -210,13 +211,7 @@ class CertifiedGCS(PlannerBase):
 
         t0 = time.perf_counter()
         report = self.engine.solve(q_start, q_goal, ptc=stop, on_incumbent=self._add_incumbent)
-        before = self.library.before_refinement
-        if (
-            report.status is not SolveStatus.REFUSED
-            or before is None
-            or not self.config.refined_fallback
-            or stop()
-        ):
+        if report.status is not SolveStatus.REFUSED or self._before_refinement() is None or stop():
             return report
         return self._solve_before_refinement(q_start, q_goal, stop, report, t0)
 
@@ -232,9 +227,9 @@ class CertifiedGCS(PlannerBase):
             self.NAME,
             refused.reason,
         )
-        if self._fallback is None:  # the graph did not look split at setup
-            self._fallback = self._engine(self.library.before_refinement.used_with(self.scene))
-        back = self._fallback.solve(q_start, q_goal, ptc=stop, on_incumbent=self._add_incumbent)
+        back = self._fallback_engine().solve(
+            q_start, q_goal, ptc=stop, on_incumbent=self._add_incumbent
+        )
         elapsed = time.perf_counter() - t0
         offset = elapsed - back.solve_time  # when the second attempt began
         first_q = back.clearance_queries_to_first
@@ -378,6 +373,16 @@ def is_path_length(objective: Any) -> bool:
         getattr(cls, name) is getattr(base, name)
         for name in ("motionCost", "stateCost", "combineCosts", "identityCost", "isCostBetterThan")
     )
+
+
+def _reseeded(engine: CertifiedEngine | None, seed: int) -> CertifiedEngine | None:
+    """``engine`` with its random streams following ``seed`` from now on, or None when its round
+    one depends on the seed and the seed differs (prepared again)."""
+    if engine is not None and engine.params.seed != seed:
+        if engine.roadmap.round_one_seeded:
+            return None
+        engine.restart(seed)
+    return engine
 
 
 class _EngineCertificate(ob.MotionValidator):
