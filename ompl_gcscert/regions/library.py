@@ -669,7 +669,7 @@ class RegionLibrary:
         nested = {k[len(BEFORE) :]: arrays.pop(k) for k in list(arrays) if k.startswith(BEFORE)}
         lib = cls._from_arrays(arrays, path, scene, "")
         if nested:
-            before = cls._from_arrays(nested, path, None, "the library before refinement: ")
+            before = cls._from_arrays(nested, path, None, "the library before refinement")
             want = (lib.meta.get("refined_for") or {}).get("from_scene_hash")
             if before.dim != lib.dim or before.meta.get("scene_hash") not in (None, want):
                 raise ValueError(
@@ -680,14 +680,14 @@ class RegionLibrary:
         return lib
 
     @classmethod
-    def _from_arrays(cls, arrays: dict[str, np.ndarray], path: Path, scene: Any, what: str) -> RegionLibrary:
+    def _from_arrays(cls, arrays: dict[str, np.ndarray], path: Path | str, scene: Any, what: str) -> RegionLibrary:
         """The library of a .npz's arrays (checksum verified), checked as :meth:`load` says;
-        ``what`` prefixes the messages (for a nested library)."""
+        ``what`` names a nested library in the messages."""
+        path = f"{path}: {what}" if what else path  # where every message says the fault is
         need = {"A", "b", "offsets", "rows", "if_uv", "if_dim", "if_center", "if_radius", "contacts", "header"}
         missing = need - set(arrays)
         if missing:
-            raise ValueError(f"{path}: {what}not a region library (missing {sorted(missing)})")
-        path = f"{path}: {what}".rstrip(": ") if what else path
+            raise ValueError(f"{path}: not a region library (missing {sorted(missing)})")
         try:
             header = json.loads(bytes(arrays["header"]).decode())
             if not isinstance(header, dict):
